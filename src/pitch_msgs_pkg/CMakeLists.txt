@@ -1,0 +1,22 @@
+cmake_minimum_required(VERSION 3.16)
+project(pitch_msgs_pkg)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/SprungPitch.msg"
+  "msg/VehicleState.msg"
+  "msg/VehicleStateBatch.msg"
+  "msg/RoadProfile.msg"
+  "msg/BrakeCommand.msg"
+  "msg/RideStatistics.msg"
+  "msg/RideMetrics.msg"
+  "msg/ConsumerProgress.msg"
+  DEPENDENCIES std_msgs builtin_interfaces
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

@@ -1,0 +1,1 @@
+"""ROS 2 nodes of pitch_sim: parameters in, core calls, messages out. No physics here."""
