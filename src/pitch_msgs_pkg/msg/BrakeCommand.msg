@@ -10,3 +10,10 @@ float64 torque_front             # front axle brake torque (N m), >= 0
 float64 torque_rear              # rear axle brake torque (N m), >= 0
 float64 demand_time              # simulation time of the brake demand (s); NaN if none yet
 float64 valid_until              # simulation time up to which this command is known to hold (s)
+# The actuation program itself (core.brake_actuation.BrakeActuation), so the vehicle evaluates
+# torques_nm(t) at every step of its own clock exactly as the library does, for t <= valid_until.
+float64 reaction_lag             # driver reaction + system lag between demand and pressure rise (s), >= 0
+float64 rise_time                # duration of the linear pressure rise (s), > 0
+float64 target_pressure          # held treadle pressure (kPa), >= 0
+float64 torque_gain              # total brake torque per unit pressure (N m/kPa), >= 0
+float64 front_share              # front axle share of the total torque (-), in [0, 1]; NaN: the vehicle's static tire-load split

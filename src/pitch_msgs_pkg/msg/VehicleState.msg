@@ -38,6 +38,8 @@ float64 brake_torque_front       # applied front brake torque (N m)
 float64 brake_torque_rear        # applied rear brake torque (N m)
 float64 road_front               # road elevation under the front axle z0f (m)
 float64 road_rear                # road elevation under the rear axle z0r (m)
+float64 brake_pressure           # treadle pressure over the step ending at this sample (kPa)
+float64 brake_demand_time        # simulation time of the brake demand the vehicle follows (s); NaN if none
 
 # geometry, so a consumer can compute the paper's measures without the vehicle's parameters
 float64 cg_to_front              # Lf: sprung c.g. to front axle (m)

@@ -1,0 +1,163 @@
+"""brake_node: the emulated driver and brake system (Sec. 6), publishing BrakeCommand.
+
+The node owns a ``core.brake_actuation.BrakeActuation`` (demand time, reaction + lag, rise,
+hold, torque gain and split) and publishes it as a BrakeCommand (transient local, so a vehicle
+that starts later still gets it). The vehicle evaluates ``torques_nm(t)`` of that program at each
+of its own steps, exactly as the library does, as long as ``t <= valid_until``.
+
+``valid_until`` is a lease: the latest simulation time seen on /vehicle/state plus
+``lease_s``. The node renews it when half of the lease is used up, so a live brake node never
+makes the vehicle wait, and a dead one is noticed by the vehicle (stale brake input) within
+``lease_s`` of simulation time.
+
+A demand "now" (``std_srvs/Trigger`` service ``/brake/demand_now`` or any message on the
+``std_msgs/Empty`` topic ``/brake/demand``) sets the demand time to the latest known simulation
+time, if no demand was made yet.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from typing import Any
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from pitch_msgs_pkg.msg import BrakeCommand, VehicleState
+from std_msgs.msg import Empty
+from std_srvs.srv import Trigger
+
+from pitch_sim_pkg.core.brake_actuation import BrakeActuation
+from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.nodes import conversions as cv
+from pitch_sim_pkg.nodes.ros_params import NodeParameters, Param
+
+#: front_share value meaning "the vehicle's static tire-load split" (a ROS parameter cannot be None).
+STATIC_SPLIT = -1.0
+
+
+def _check_demand(value: float) -> None:
+    if value < 0.0:
+        raise ParameterError(f"demand_time_s = {value:g} s is out of range: must be >= 0 (inf: no demand)")
+
+
+def _check_share(value: float) -> None:
+    if value != STATIC_SPLIT and not 0.0 <= value <= 1.0:
+        raise ParameterError(f"front_share = {value:g} is out of range: must be in [0, 1], "
+                             "or -1 for the static tire-load split")
+
+
+def param_specs() -> list[Param]:
+    """The brake node's parameters."""
+    return [
+        Param("demand_time_s", 0.0, "simulation time of the brake demand; inf: only on request",
+              unit="s", check=_check_demand),
+        Param("reaction_lag_s", 0.75, "driver reaction + system lag before the pressure rises",
+              unit="s", lo=0.0, hi=60.0),
+        Param("rise_time_s", 0.25, "duration of the linear pressure rise", unit="s", lo=0.0,
+              hi=60.0, lo_open=True),
+        Param("target_pressure_kpa", 172.0, "held treadle pressure", unit="kPa", lo=0.0, hi=1e4),
+        Param("torque_gain_nm_per_kpa", 98.2, "total brake torque per unit treadle pressure",
+              unit="N m/kPa", lo=0.0, hi=1e4),
+        Param("front_share", STATIC_SPLIT, "front axle share of the brake torque; -1: the "
+              "vehicle's static tire-load split", check=_check_share),
+        Param("lease_s", 1.0, "simulation time a command stays valid beyond the latest vehicle "
+              "time seen (valid_until)", unit="s", lo=0.0, hi=3600.0, lo_open=True),
+        Param("republish_period_s", 0.2, "wall-clock period of re-publishing the command",
+              unit="s", lo=0.0, hi=60.0, lo_open=True, runtime=False),
+    ]
+
+
+def actuation_from_values(v: dict[str, Any]) -> BrakeActuation:
+    """The core's BrakeActuation for the node's parameter values (validated by the core)."""
+    demand = v["demand_time_s"]
+    share = v["front_share"]
+    return BrakeActuation(
+        demand_time_s=None if math.isinf(demand) else demand,
+        reaction_lag_s=v["reaction_lag_s"], rise_time_s=v["rise_time_s"],
+        target_pressure_kpa=v["target_pressure_kpa"],
+        torque_gain_nm_per_kpa=v["torque_gain_nm_per_kpa"],
+        front_share=None if share == STATIC_SPLIT else share)
+
+
+class BrakeNode(Node):
+    """Publishes the brake program with a renewed lease; see the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__("brake_node")
+        self.prm = NodeParameters(self, param_specs(), group_check=actuation_from_values,
+                                  on_change=self._on_change)
+        self.prm.check_all()
+        self.act = actuation_from_values(self.prm.values)
+        self.sim_time = 0.0  # latest simulation time seen (s)
+        self.static_share: float | None = None
+        self.valid_until = -math.inf
+        self.msg = BrakeCommand()
+        self.pub = self.create_publisher(BrakeCommand, cv.BRAKE_TOPIC, cv.latched_qos(1))
+        self.create_subscription(VehicleState, cv.STATE_TOPIC, self._on_state, cv.stream_qos(10))
+        self.create_subscription(Empty, cv.BRAKE_DEMAND_TOPIC, lambda _m: self.demand_now(), 10)
+        self.create_service(Trigger, cv.BRAKE_DEMAND_SERVICE, self._on_trigger)
+        self.create_timer(self.prm.values["republish_period_s"], self.publish)
+        self.publish()
+        d = self.act.demand_time_s
+        self.get_logger().info(
+            "brake program: " + (f"demand at t = {d:g} s" if self.act.brakes else "no demand yet")
+            + f", lag {self.act.reaction_lag_s:g} s, rise {self.act.rise_time_s:g} s to "
+            f"{self.act.target_pressure_kpa:g} kPa, {self.act.torque_gain_nm_per_kpa:g} N m/kPa")
+
+    def _on_change(self, names: list[str]) -> None:
+        self.act = actuation_from_values(self.prm.values)
+        self.publish()
+
+    def _on_state(self, msg: VehicleState) -> None:
+        t = cv.stamp_to_s(msg.header.stamp)
+        if t < self.sim_time - 1.0:  # the simulation restarted
+            self.valid_until = -math.inf
+        self.sim_time = t
+        f, r = msg.tire_load_static_front, msg.tire_load_static_rear
+        self.static_share = f / (f + r) if f + r > 0 else None
+        if t > self.valid_until - 0.5 * self.prm.values["lease_s"]:
+            self.publish()
+
+    def demand_now(self) -> bool:
+        """Demand braking at the latest known simulation time; False if already demanded."""
+        if self.act.brakes and self.act.demand_time_s <= self.sim_time:
+            return False
+        v = dict(self.prm.values)
+        v["demand_time_s"] = self.sim_time
+        self.act = actuation_from_values(v)
+        self.get_logger().info(f"brake demand at t = {self.sim_time:.3f} s")
+        self.publish()
+        return True
+
+    def _on_trigger(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        response.success = self.demand_now()
+        response.message = (f"brake demand at t = {self.act.demand_time_s:.3f} s"
+                            if response.success else
+                            f"already braking since t = {self.act.demand_time_s:.3f} s")
+        return response
+
+    def publish(self) -> None:
+        self.valid_until = self.sim_time + self.prm.values["lease_s"]
+        cv.fill_brake_command(self.msg, self.act, self.sim_time, self.valid_until, self.static_share)
+        self.pub.publish(self.msg)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``brake_node``."""
+    try:
+        with rclpy.init(args=args):
+            try:
+                node = BrakeNode()
+            except ParameterError as exc:
+                print(f"brake_node: {exc}", file=sys.stderr)
+                sys.exit(2)
+            rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+
+
+if __name__ == "__main__":
+    main()

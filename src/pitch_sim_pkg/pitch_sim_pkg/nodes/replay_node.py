@@ -1,0 +1,177 @@
+"""pitch-replay: publish a pitch_sim bag's messages again, with their original timing.
+
+    pitch-replay BAG [--rate R] [--loop] [--start S] [--topics T ...] [--no-clock]
+                     [--wait-subscribers] [--wait-timeout-s S]
+
+Messages are published in receive-time (log time) order, spaced as they were recorded divided by
+``--rate``, starting ``--start`` seconds into the bag. The serialized bytes are published as they
+were recorded (``publish(bytes)``), so nothing is converted on the way.
+
+``/clock``: if the bag holds ``/clock`` (the graph publishes simulation time), those messages are
+replayed like any other, so ``use_sim_time`` consumers see the recorded simulation time. If not,
+``/clock`` is published from the message stamps: the header stamp of every replayed message that
+has one (the simulation time of the sample), once per change.
+
+The bag is validated first: a path that is not a bag, an empty or truncated file, a bag of another
+project (no pitch_msgs_pkg topics) or a graph topic of the wrong type give a one-line error and
+exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Any
+
+from pitch_sim_pkg import bags
+from pitch_sim_pkg.nodes import conversions
+from pitch_sim_pkg.nodes.recorder_node import message_class
+
+
+def _qos_for(info_qos: list | None):
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    durable = bool(info_qos) and all(q.get("durability") == "transient_local" for q in info_qos)
+    return QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if durable
+                      else DurabilityPolicy.VOLATILE)
+
+
+def _offered_qos(bag_info: bags.BagInfo) -> dict[str, list]:
+    """Per topic, the offered QoS profiles recorded in metadata.yaml ({} if none)."""
+    try:
+        meta = bags.read_metadata_yaml(bag_info.path)
+    except bags.BagError:
+        return {}
+    out = {}
+    for entry in meta.get("topics_with_message_count", []):
+        tm = entry.get("topic_metadata", {})
+        q = tm.get("offered_qos_profiles")
+        out[tm.get("name")] = q if isinstance(q, list) else []
+    return out
+
+
+def replay(args: argparse.Namespace) -> int:
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    info = bags.validate(args.bag)
+    topics = sorted(info.topics)
+    if args.topics:
+        unknown = [t for t in args.topics if t not in info.topics]
+        if unknown:
+            raise bags.BagError(f"{args.bag}: no topic {', '.join(unknown)} in the bag (has "
+                                f"{', '.join(topics)})")
+        topics = list(args.topics)
+    duration = info.duration_s
+    if args.start >= duration and duration > 0:
+        raise bags.BagError(f"--start {args.start} s is past the end of the bag ({duration:.3f} s)")
+    qos_of = _offered_qos(info)
+    try:
+        with rclpy.init(args=args.ros_args):
+            node = rclpy.create_node("replay")
+            pubs: dict[str, Any] = {}
+            for t in topics:
+                pubs[t] = node.create_publisher(message_class(info.topics[t]), t,
+                                                _qos_for(qos_of.get(t)))
+            clock_pub = None
+            own_clock = not args.no_clock and conversions.CLOCK_TOPIC not in info.topics
+            if own_clock:
+                from rosgraph_msgs.msg import Clock
+
+                clock_pub = node.create_publisher(Clock, conversions.CLOCK_TOPIC, _qos_for(None))
+                clock_msg = Clock()
+            if args.wait_subscribers:
+                deadline = time.monotonic() + args.wait_timeout_s
+                data_pubs = [p for t, p in pubs.items() if t != conversions.CLOCK_TOPIC]
+                while any(p.get_subscription_count() == 0 for p in data_pubs):
+                    if time.monotonic() > deadline:
+                        missing = [t for t, p in pubs.items() if p.get_subscription_count() == 0]
+                        node.get_logger().warning(
+                            f"no subscriber on {', '.join(missing)} after "
+                            f"{args.wait_timeout_s} s; replaying anyway")
+                        break
+                    rclpy.spin_once(node, timeout_sec=0.05)
+            print(f"pitch-replay: {info.path}: {sum(info.counts[t] for t in topics)} messages on "
+                  f"{len(topics)} topics, {duration:.3f} s at rate {args.rate:g}", flush=True)
+            store = bags.typestore()
+            has_stamp = {t: any(f[0] == "header" for f in store.fielddefs.get(
+                info.topics[t], ([], []))[1]) for t in topics}
+            start_ns = info.start_ns + int(args.start * 1e9)
+            passes = 0
+            published = 0
+            while True:
+                t0_wall = time.monotonic()
+                last_clock = None
+                for topic, msgtype, log_ns, data in bags.iter_raw(info.path, topics):
+                    if log_ns < start_ns:
+                        continue
+                    due = t0_wall + (log_ns - start_ns) * 1e-9 / args.rate
+                    wait = due - time.monotonic()
+                    if wait > 0.002:
+                        time.sleep(wait - 0.001)
+                    while time.monotonic() < due:
+                        pass  # the last millisecond: spin for timing
+                    if clock_pub is not None and has_stamp[topic]:
+                        stamp = store.deserialize_cdr(data, msgtype).header.stamp
+                        key = (stamp.sec, stamp.nanosec)
+                        if key != last_clock:
+                            clock_msg.clock.sec, clock_msg.clock.nanosec = key
+                            clock_pub.publish(clock_msg)
+                            last_clock = key
+                    pubs[topic].publish(data)
+                    published += 1
+                passes += 1
+                if not args.loop:
+                    break
+            # Let reliable readers fetch the last samples before the publishers go away.
+            end = time.monotonic() + 1.0
+            while time.monotonic() < end:
+                rclpy.spin_once(node, timeout_sec=0.05)
+            print(f"pitch-replay: published {published} messages ({passes} pass"
+                  f"{'es' if passes != 1 else ''})", flush=True)
+            node.destroy_node()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    return 0
+
+
+def make_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="pitch-replay", description=__doc__.split("\n\n")[0])
+    p.add_argument("bag", help="bag directory or .mcap file")
+    p.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1: as recorded)")
+    p.add_argument("--loop", action="store_true", help="start again at the end, until Ctrl-C")
+    p.add_argument("--start", type=float, default=0.0, help="skip this many seconds of the bag")
+    p.add_argument("--topics", nargs="+", help="replay only these topics")
+    p.add_argument("--no-clock", action="store_true",
+                   help="do not publish /clock from the message stamps")
+    p.add_argument("--wait-subscribers", action="store_true",
+                   help="wait until every replayed topic has a subscriber before starting")
+    p.add_argument("--wait-timeout-s", type=float, default=10.0,
+                   help="longest wait for --wait-subscribers (default %(default)s s)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    from rclpy.utilities import remove_ros_args
+
+    raw = list(sys.argv if argv is None else ["pitch-replay", *argv])
+    args = make_parser().parse_args(remove_ros_args(raw)[1:])
+    args.ros_args = raw
+    try:
+        if not args.rate > 0:
+            raise bags.BagError(f"--rate {args.rate} must be > 0")
+        if args.start < 0:
+            raise bags.BagError(f"--start {args.start} must be >= 0 s")
+        if not args.wait_timeout_s > 0:
+            raise bags.BagError(f"--wait-timeout-s {args.wait_timeout_s} must be > 0")
+        return replay(args)
+    except bags.BagError as exc:
+        print(f"pitch-replay: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

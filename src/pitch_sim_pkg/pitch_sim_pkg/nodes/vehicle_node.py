@@ -1,0 +1,594 @@
+"""vehicle_node: the truck's pitch dynamics at a fixed 1 ms step, as a ROS 2 node.
+
+A thin adapter over the core: parameters -> ``VehicleParams`` and a core stepper
+(``BrakingStepper``, Eq. 20, or ``RideStepper``, Eq. 1); inputs (road segments, brake program)
+-> the stepper's road and torques; the stepper's state -> messages. No physics here.
+
+Every step k -> k+1 is computed exactly as the library does (``simulate_stop``): torques
+``torques_nm(k·dt)`` of the brake program, one ``step``, then sample k+1 is published. Sample 0
+(the initial state) is published first.
+
+Publications (docs/NODES.md): ``/sprung/pitch`` every step, ``/vehicle/state_batch`` (every
+step, ``batch_size`` samples per message), ``/vehicle/state`` at ``state_rate_hz`` (sim time),
+``/clock`` every ``clock_every_steps`` steps.
+
+Modes:
+- ``realtime``: step k is due at t0 + k ms (absolute deadlines, catch-up, no drift). Missing
+  inputs: the last value is held, counted, flagged in ``stale_inputs`` and warned once a second.
+- ``lockstep``: as fast as possible; before each step it waits for its inputs (road coverage,
+  brake program valid at that time) and never runs more than ``max_lead_steps`` ahead of the
+  slowest declared consumer (ConsumerProgress on /flow/progress): deterministic, lossless.
+
+The stepping loop runs in the main thread; an executor thread runs the subscriptions, whose
+callbacks only swap in new input objects (one attribute assignment, atomic under the GIL).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import threading
+import time
+from typing import Any
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from pitch_msgs_pkg.msg import (BrakeCommand, ConsumerProgress, RoadProfile, SprungPitch,
+                                VehicleState, VehicleStateBatch)
+from rosgraph_msgs.msg import Clock
+
+from pitch_sim_pkg.core import brake_actuation as ba
+from pitch_sim_pkg.core import measures
+from pitch_sim_pkg.core import params as vp
+from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.core.road import FlatRoad
+from pitch_sim_pkg.nodes import conversions as cv
+from pitch_sim_pkg.nodes.pacing import Pacer, TimingStats
+from pitch_sim_pkg.nodes.ros_params import (NodeParameters, Param, vehicle_from_values,
+                                            vehicle_param_specs)
+
+MODES = ("realtime", "lockstep")
+MODELS = ("eq20", "eq1")
+ENDS = ("none", "stop", "duration")
+
+# Road look-ups of one step reach V·dt ahead of the front axle; keep this margin of coverage.
+_ROAD_MARGIN_M = 0.5
+
+
+def node_param_specs() -> list[Param]:
+    """The vehicle node's own parameters (besides the vehicle's fields)."""
+    return [
+        Param("mode", "realtime", "realtime: paced by the wall clock at 1 kHz; lockstep: as fast "
+              "as the slowest consumer allows, waiting for every input", kind="str", choices=MODES,
+              runtime=False),
+        Param("model", "eq20", "eq20: braking model (Eq. 20, 7 DOF); eq1: linear ride model "
+              "(Eq. 1, 4 DOF, constant speed)", kind="str", choices=MODELS, runtime=False),
+        Param("initial_speed_kmh", 100.0, "initial (eq20) or constant (eq1) forward speed",
+              unit="km/h", lo=0.0, hi=300.0, lo_open=True, runtime=False),
+        Param("pitch_margin", math.nan, "pitch margin PM = a_k/L; when set (not the tuning's "
+              "value) the spring rates are ksf = kb(1-D-2PM)/2, ksr = kb(1+D+2PM)/2", runtime=False),
+        Param("gravity_term", False, "add ms*g*phi to the longitudinal equation (MODEL.md)",
+              kind="bool", runtime=False),
+        Param("stop_speed_mps", 1.0, "a stop ends at the first sample below this speed",
+              unit="m/s", lo=0.0, hi=100.0, lo_open=True, runtime=False),
+        Param("end", "none", "end of the run: none (until stopped), stop (V < stop_speed_mps), "
+              "duration (after duration_s)", kind="str", choices=ENDS),
+        Param("duration_s", 60.0, "simulated duration when end = duration", unit="s", lo=0.0,
+              hi=1e6, lo_open=True),
+        Param("road_input", "topic", "topic: road segments from /road/profile (flat until the "
+              "first arrives in realtime); flat: ignore the topic", kind="str",
+              choices=("topic", "flat"), runtime=False),
+        Param("brake_input", "topic", "topic: brake program from /brake/command (no brake until "
+              "the first arrives in realtime); none: never brake", kind="str",
+              choices=("topic", "none"), runtime=False),
+        Param("state_rate_hz", 50.0, "rate of /vehicle/state in simulation time (0: off)",
+              unit="Hz", lo=0.0, hi=1000.0, runtime=False),
+        Param("batch_size", 10, "samples per /vehicle/state_batch message", kind="int", lo=1,
+              hi=1000, runtime=False),
+        Param("clock_every_steps", 10, "publish /clock every this many steps", kind="int", lo=1,
+              hi=1000, runtime=False),
+        Param("consumers", [], "lockstep: names of the consumers (ConsumerProgress.consumer) the "
+              "vehicle waits for; also drained at the end of a run", kind="str_array", runtime=False),
+        Param("max_lead_steps", 2000, "lockstep: most steps the vehicle may run ahead of its "
+              "slowest consumer", kind="int", lo=1, hi=1_000_000, runtime=False),
+        Param("drain_timeout_s", 5.0, "at the end of a run, wait this long (wall) for the "
+              "consumers to report the last step", unit="s", lo=0.0, hi=600.0),
+        Param("spin_us", 200, "realtime: spin-wait this long before each deadline instead of "
+              "sleeping", unit="us", kind="int", lo=0, hi=1000, runtime=False),
+        Param("timing_json", "", "write the timing statistics of the run to this file at the end "
+              "('' : don't)", kind="str"),
+    ]
+
+
+def _apply_pitch_margin(params: vp.VehicleParams, pm: float) -> vp.VehicleParams:
+    ksf, ksr = measures.spring_rates_for_pm(params.kb, params.D, pm)
+    return params.replace(ksf=float(ksf), ksr=float(ksr), tuning="custom")
+
+
+class _HeldRoad:
+    """A road held at its ends: outside the covered range the last elevation, zero slope.
+
+    Used only while the road input is stale (realtime): "hold the last value", never a zero."""
+
+    __slots__ = ("inner", "x0", "x1", "z0", "z1")
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+        self.x0, self.x1 = inner.start_distance, inner.end_distance
+        self.z0 = inner.height_slope(self.x0)[0]
+        self.z1 = inner.height_slope(self.x1)[0]
+
+    def height_slope(self, x: float) -> tuple[float, float]:
+        if x > self.x1:
+            return self.z1, 0.0
+        if x < self.x0:
+            return self.z0, 0.0
+        return self.inner.height_slope(x)
+
+
+class VehicleNode(Node):
+    """Owns one core stepper and publishes its state; see the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__("vehicle_node")
+        overrides = getattr(self, "_parameter_overrides", {})
+
+        def given(name: str, default: Any) -> Any:
+            p = overrides.get(name)
+            return p.value if p is not None else default
+
+        config, tuning = given("config", "I"), given("tuning", "S1")
+        try:
+            base = vp.vehicle(config if config in vp.CONFIGURATIONS else "I",
+                              tuning if tuning in vp.TUNING_NAMES else "S1")
+        except ParameterError:
+            base = vp.vehicle("I", "S1")
+        base = base.replace(config=str(config), tuning=str(tuning)) if isinstance(config, str) \
+            and isinstance(tuning, str) else base
+        specs = vehicle_param_specs(base) + node_param_specs()
+        pm_default = float(measures.pitch_margin(base.ksf, base.ksr, base.D))
+        specs = [Param(p.name, pm_default, p.description, p.unit, p.kind, check=p.check,
+                       runtime=p.runtime) if p.name == "pitch_margin" else p for p in specs]
+        self.pm_default = pm_default
+        self.prm = NodeParameters(self, specs, group_check=self._group_check,
+                                  on_change=self._on_change)
+        self.prm.check_all()  # bad start-up values: ParameterError -> main() exits 2
+        v = self.prm.values
+        self.params = self._vehicle(v)
+        self.mode = v["mode"]
+        self.model = v["model"]
+        self.end = v["end"]
+        self.duration_steps = int(round(v["duration_s"] / cv.STEP_S))
+        self.batch_size = v["batch_size"]
+        self.clock_every = v["clock_every_steps"]
+        rate = v["state_rate_hz"]
+        self.state_every = int(round(1.0 / (rate * cv.STEP_S))) if rate > 0 else 0
+        self.consumers = tuple(v["consumers"])
+        self.max_lead = v["max_lead_steps"]
+        self.road_from_topic = v["road_input"] == "topic"
+        self.brake_from_topic = v["brake_input"] == "topic"
+
+        self.stepper = self._make_stepper(v)
+        self.has_brakes = self.model == "eq20"
+
+        # --- inputs, swapped in whole by the callbacks ---
+        self._brake: tuple[Any, float] | None = None  # (BrakeActuation, valid_until s)
+        self._road: tuple[Any, float, float] | None = None  # (SampledRoad, start, end) road distance
+        self._segments: dict[int, Any] = {}
+        self._acks: dict[str, int] = {}
+        self._min_ack = -1 if self.consumers else 1 << 62
+        self._wake = threading.Event()
+
+        # --- QoS: transient local in lockstep, so a consumer matched late still gets every
+        # sample the flow control let through (depth >= the largest lead) ---
+        if self.mode == "lockstep":
+            depth = self.max_lead + 2 * self.batch_size + 10
+        else:
+            depth = cv.STREAM_DEPTH
+        stream = cv.latched_qos(depth)
+        batch_q = cv.latched_qos(max(10, depth // self.batch_size + 2))
+        self.pub_pitch = self.create_publisher(SprungPitch, cv.PITCH_TOPIC, stream)
+        self.pub_batch = self.create_publisher(VehicleStateBatch, cv.STATE_BATCH_TOPIC, batch_q)
+        self.pub_state = self.create_publisher(VehicleState, cv.STATE_TOPIC, cv.latched_qos(10))
+        self.pub_clock = self.create_publisher(Clock, cv.CLOCK_TOPIC, cv.stream_qos(10))
+        if self.brake_from_topic:
+            self.create_subscription(BrakeCommand, cv.BRAKE_TOPIC, self._on_brake, cv.latched_qos(1))
+        if self.road_from_topic:
+            self.create_subscription(RoadProfile, cv.ROAD_TOPIC, self._on_road, cv.latched_qos(100))
+        self.create_subscription(ConsumerProgress, cv.PROGRESS_TOPIC, self._on_progress,
+                                 cv.control_qos(100))
+
+        # --- preallocated messages ---
+        self.msg_pitch = SprungPitch()
+        self.msg_pitch.header.frame_id = "sprung_cg"
+        self.fill_pitch = cv.make_pitch_filler(self.stepper)
+        self.fill_state = cv.make_state_filler(self.stepper, self.params)
+        self.batch = VehicleStateBatch()
+        self.batch_samples = [cv.prepare_state_msg(VehicleState(), self.stepper, self.params)
+                              for _ in range(self.batch_size)]
+        self.batch.samples = list(self.batch_samples)
+        self.msg_state = cv.prepare_state_msg(VehicleState(), self.stepper, self.params)
+        self.msg_clock = Clock()
+
+        self.stale_road_steps = 0
+        self.stale_brake_steps = 0
+        self.timing = TimingStats()
+        self.ended = ""
+        p = self.params
+        self.get_logger().info(
+            f"vehicle {p.config} {p.tuning} (ksf {p.ksf:.6g}, ksr {p.ksr:.6g} N/m), model {self.model}, "
+            f"mode {self.mode}, {v['initial_speed_kmh']:g} km/h, end {self.end}"
+            + (f", consumers {list(self.consumers)}" if self.consumers else ""))
+
+    # --- parameters -------------------------------------------------------------------------
+    def _vehicle(self, values: dict[str, Any]) -> vp.VehicleParams:
+        params = vehicle_from_values(values)
+        pm = values["pitch_margin"]
+        if abs(pm - self.pm_default) > 1e-12:
+            params = _apply_pitch_margin(params, pm)
+        return params
+
+    def _group_check(self, values: dict[str, Any]) -> None:
+        pm = values["pitch_margin"]
+        params = vehicle_from_values(values)
+        if abs(pm - getattr(self, "pm_default", pm)) > 1e-12:
+            _apply_pitch_margin(params, pm)  # raises the core's sentence when out of bounds
+
+    def _on_change(self, names: list[str]) -> None:
+        v = self.prm.values
+        if "end" in names or "duration_s" in names:
+            self.end = v["end"]
+            self.duration_steps = int(round(v["duration_s"] / cv.STEP_S))
+
+    def _make_stepper(self, v: dict[str, Any]) -> Any:
+        speed = v["initial_speed_kmh"] / 3.6
+        if self.model == "eq20":
+            from pitch_sim_pkg.core.braking_model import BrakingOptions
+            from pitch_sim_pkg.core.braking_sim import BrakingStepper
+
+            options = BrakingOptions(gravity_term=v["gravity_term"], stop_speed_mps=v["stop_speed_mps"])
+            return BrakingStepper(self.params, options, speed, cv.STEP_S, FlatRoad())
+        from pitch_sim_pkg.core.ride_sim import RideStepper
+
+        return RideStepper(self.params, dt_s=cv.STEP_S, road=FlatRoad(), speed_mps=speed)
+
+    # --- input callbacks (executor thread) ---------------------------------------------------
+    def _on_brake(self, msg: BrakeCommand) -> None:
+        try:
+            act = cv.actuation_from_command(msg)
+        except ParameterError as exc:
+            self.get_logger().error(f"ignoring an invalid brake command: {exc}")
+            return
+        self._brake = (act, float(msg.valid_until))
+        self._wake.set()
+
+    def _on_road(self, msg: RoadProfile) -> None:
+        segs = self._segments
+        segs[msg.segment_index] = msg
+        # Forget segments wholly behind the rear axle (with a margin).
+        rear = self.stepper.front_start + self.stepper.distance - self.params.wheelbase - 5.0
+        for i in [i for i, s in segs.items()
+                  if s.start_distance + (len(s.elevation) - 1) * s.spacing < rear]:
+            del segs[i]
+        if not segs:
+            return
+        order = sorted(segs)
+        run = [segs[order[0]]]
+        for i in order[1:]:  # the contiguous run of segments from the first one
+            if i != run[-1].segment_index + 1:
+                break
+            run.append(segs[i])
+        try:
+            road = cv.road_from_segments(run)
+        except (ValueError, ParameterError) as exc:
+            self.get_logger().error(f"ignoring road segments: {exc}")
+            return
+        self._road = (road, road.start_distance, road.end_distance)
+        self._wake.set()
+
+    def _on_progress(self, msg: ConsumerProgress) -> None:
+        if msg.consumer not in self.consumers:
+            return
+        acks = self._acks
+        if msg.last_step > acks.get(msg.consumer, -1):
+            acks[msg.consumer] = msg.last_step
+        if len(acks) == len(self.consumers):
+            self._min_ack = min(acks.values())
+        self._wake.set()
+
+    # --- the run ------------------------------------------------------------------------------
+    def run(self) -> int:
+        """Step until the end condition or shutdown; returns the exit status."""
+        s = self.stepper
+        params = self.params
+        dt = cv.STEP_S
+        realtime = self.mode == "realtime"
+        ok = self.context.ok
+        torques_nm = ba.torques_nm
+        pressure_kpa = ba.pressure_kpa
+        step_fn = s.step if self.has_brakes else None
+        pub_pitch, pub_batch, pub_state, pub_clock = (self.pub_pitch.publish, self.pub_batch.publish,
+                                                      self.pub_state.publish, self.pub_clock.publish)
+        fill_pitch, fill_state = self.fill_pitch, self.fill_state
+        msg_pitch, batch, samples, msg_state = self.msg_pitch, self.batch, self.batch_samples, self.msg_state
+        clock = self.msg_clock.clock
+        B, clock_every, state_every = self.batch_size, self.clock_every, self.state_every
+        wheelbase, front_start = params.wheelbase, s.front_start
+        pacer = Pacer(cv.STEP_NS, self.prm.values["spin_us"] * 1000)
+        timing = self.timing
+        mono = time.monotonic_ns
+        log = self.get_logger()
+        last_warn = {"road": 0.0, "brake": 0.0, "wait": 0.0}
+        said_no_road = not self.road_from_topic
+        said_no_brake = not (self.brake_from_topic and self.has_brakes)
+        t_start = time.monotonic()
+
+        act_none = ba.BrakeActuation(demand_time_s=None)
+        brake_in = None
+        road_in = None
+        stale_mask = 0
+        nb = 0  # samples in the current batch
+        k = 0
+        tf = tr = 0.0
+        pressure = 0.0
+        demand = math.nan
+        current_road: Any = s.road
+
+        def warn(kind: str, text: str) -> None:
+            now = time.monotonic()
+            if now - last_warn[kind] >= 1.0:
+                last_warn[kind] = now
+                log.warning(text)
+
+        def publish_sample(k: int) -> None:
+            nonlocal nb
+            fill_pitch(msg_pitch, k)
+            pub_pitch(msg_pitch)
+            m = samples[nb]
+            fill_state(m, k, stale_mask, self.stale_road_steps, self.stale_brake_steps, pressure, demand)
+            nb += 1
+            if nb == B:
+                batch.header.stamp = m.header.stamp
+                pub_batch(batch)
+                nb = 0
+            if state_every and k % state_every == 0:
+                fill_state(msg_state, k, stale_mask, self.stale_road_steps, self.stale_brake_steps,
+                           pressure, demand)
+                pub_state(msg_state)
+            if k % clock_every == 0:
+                clock.sec, clock.nanosec = cv.stamp_from_step(k)
+                pub_clock(self.msg_clock)
+
+        def flush_batch() -> None:
+            nonlocal nb
+            if nb:
+                batch.samples = samples[:nb]
+                batch.header.stamp = samples[nb - 1].header.stamp
+                pub_batch(batch)
+                batch.samples = list(samples)
+                nb = 0
+
+        # ---------- sample 0 ----------
+        if not realtime:
+            self._wait_inputs(0, wheelbase, front_start)
+            brake_in, road_in = self._brake, self._road
+            if road_in is not None:
+                current_road = s.road = road_in[0]
+            if brake_in is not None:
+                demand = ba.demand_time_or_nan(brake_in[0])
+        else:
+            pacer.restart(0)
+        publish_sample(0)
+        if realtime:
+            timing.record(pacer.deadline_ns(0), mono())
+        check_inputs_at = 1000  # realtime: step at which to say once that an input is missing
+
+        try:
+            while True:
+                t = k * dt
+                # ---------- inputs for the step k -> k + 1 ----------
+                if realtime:
+                    if k & 63 == 0 and not ok():
+                        break
+                    brake_in = self._brake
+                    road_in = self._road
+                else:
+                    if k & 63 == 0 and not ok():
+                        break
+                    if not self._inputs_ready(k, wheelbase, front_start):
+                        if not self._wait_inputs(k, wheelbase, front_start):
+                            break
+                    brake_in = self._brake
+                    road_in = self._road
+                stale_mask = 0
+                # brake program
+                if brake_in is not None and self.has_brakes:
+                    act, valid_until = brake_in
+                    if t <= valid_until:
+                        tf, tr = torques_nm(t, act, params)
+                        pressure = pressure_kpa(t, act)
+                    else:  # lease expired (realtime only): hold the last value
+                        tf, tr = torques_nm(valid_until, act, params)
+                        pressure = pressure_kpa(valid_until, act)
+                        stale_mask |= cv.STALE_BRAKE
+                        self.stale_brake_steps += 1
+                        warn("brake", f"brake command stale since t = {valid_until:.3f} s: holding "
+                             f"{tf + tr:.0f} N m ({self.stale_brake_steps} steps so far)")
+                    demand = act.demand_time_s if act.brakes else math.nan
+                else:
+                    tf = tr = 0.0
+                # road coverage
+                if road_in is not None:
+                    road, r0, r1 = road_in
+                    xf = front_start + s.distance
+                    if xf + _ROAD_MARGIN_M <= r1 and xf - wheelbase >= r0:
+                        if current_road is not road:
+                            current_road = s.road = road
+                    else:
+                        if current_road.__class__ is not _HeldRoad or current_road.inner is not road:
+                            current_road = s.road = _HeldRoad(road)
+                        stale_mask |= cv.STALE_ROAD
+                        self.stale_road_steps += 1
+                        warn("road", f"road stale: front axle at {xf:.1f} m, road covers "
+                             f"[{r0:.1f}, {r1:.1f}] m; holding its end ({self.stale_road_steps} steps so far)")
+                if realtime and k == check_inputs_at:
+                    if not said_no_road and road_in is None:
+                        log.info(f"no road publisher on {cv.ROAD_TOPIC}: running on a flat road"
+                                 if self.count_publishers(cv.ROAD_TOPIC) == 0 else
+                                 f"no road segment received on {cv.ROAD_TOPIC} yet: flat road meanwhile")
+                        said_no_road = True
+                    if not said_no_brake and brake_in is None:
+                        log.info(f"no brake publisher on {cv.BRAKE_TOPIC}: no brake"
+                                 if self.count_publishers(cv.BRAKE_TOPIC) == 0 else
+                                 f"no brake command received on {cv.BRAKE_TOPIC} yet: no brake meanwhile")
+                        said_no_brake = True
+                # ---------- the step ----------
+                if realtime:
+                    deadline = pacer.wait_until(k + 1)
+                if step_fn is not None:
+                    step_fn(tf, tr)
+                else:
+                    s.step()
+                k += 1
+                publish_sample(k)
+                if realtime:
+                    timing.record(deadline, mono())
+                # ---------- end of the run ----------
+                if self.end == "stop" and s.stopped:
+                    self.ended = f"stopped (V = {s.speed:.3f} m/s < stop speed) at t = {k * dt:.3f} s"
+                    break
+                if self.end == "duration" and k >= self.duration_steps:
+                    self.ended = f"duration reached at t = {k * dt:.3f} s"
+                    break
+        except KeyboardInterrupt:
+            pass  # Ctrl-C: end quietly with the summary
+        if ok():
+            flush_batch()
+            if k % clock_every:
+                clock.sec, clock.nanosec = cv.stamp_from_step(k)
+                pub_clock(self.msg_clock)
+            if state_every and k % state_every:
+                fill_state(msg_state, k, stale_mask, self.stale_road_steps, self.stale_brake_steps,
+                           pressure, demand)
+                pub_state(msg_state)
+        wall = time.monotonic() - t_start
+        summary = {"mode": self.mode, "steps": k, "sim_time_s": k * dt, "wall_time_s": wall,
+                   "rtf": (k * dt) / wall if wall > 0 else math.nan,
+                   "stale_road_steps": self.stale_road_steps,
+                   "stale_brake_steps": self.stale_brake_steps,
+                   "t0_wall_ns": pacer.t0_wall_ns, "ended": self.ended or "interrupted"}
+        if realtime:
+            summary.update(timing.summary())
+        self.timing_summary = summary
+        log.info("timing: " + ", ".join(
+            f"{k_}={v_:.6g}" if isinstance(v_, float) else f"{k_}={v_}" for k_, v_ in summary.items()))
+        if self.ended and ok():
+            log.info(f"run ended: {self.ended}; {k} steps")
+            self._drain(k)
+        path = self.prm.values["timing_json"]
+        if path:
+            with open(path, "w", encoding="utf-8") as fh:
+                json.dump(summary, fh, indent=1)
+        return 0
+
+    def _inputs_ready(self, k: int, wheelbase: float, front_start: float) -> bool:
+        """Lockstep: are the inputs for step k -> k+1 here, and is the lead within bounds?"""
+        if k + 1 > self._min_ack + self.max_lead:
+            return False
+        if self.brake_from_topic and self.has_brakes:
+            b = self._brake
+            if b is None or k * cv.STEP_S > b[1]:
+                return False
+        if self.road_from_topic:
+            r = self._road
+            if r is None:
+                return False
+            xf = front_start + self.stepper.distance
+            if not (xf + _ROAD_MARGIN_M <= r[2] and xf - wheelbase >= r[1]):
+                return False
+        return True
+
+    def _wait_inputs(self, k: int, wheelbase: float, front_start: float) -> bool:
+        """Lockstep: block until the inputs of step k are ready; False on shutdown."""
+        t_wait = time.monotonic()
+        while not self._inputs_ready(k, wheelbase, front_start):
+            if not self.context.ok():
+                return False
+            self._wake.wait(0.2)
+            self._wake.clear()
+            if time.monotonic() - t_wait >= 1.0:
+                t_wait = time.monotonic()
+                self.get_logger().warning(f"lockstep: waiting at step {k} for " + self._missing(k, wheelbase, front_start))
+        return True
+
+    def _missing(self, k: int, wheelbase: float, front_start: float) -> str:
+        what = []
+        if k + 1 > self._min_ack + self.max_lead:
+            late = [c for c in self.consumers if self._acks.get(c, -1) + self.max_lead < k + 1]
+            what.append("consumer progress from " + ", ".join(late))
+        if self.brake_from_topic and self.has_brakes and (self._brake is None or k * cv.STEP_S > self._brake[1]):
+            what.append(f"a brake command on {cv.BRAKE_TOPIC}")
+        if self.road_from_topic:
+            what.append(f"road coverage on {cv.ROAD_TOPIC}") if not self._inputs_ready_road(wheelbase, front_start) else None
+        return "; ".join(what) or "nothing (racing)"
+
+    def _inputs_ready_road(self, wheelbase: float, front_start: float) -> bool:
+        r = self._road
+        if r is None:
+            return False
+        xf = front_start + self.stepper.distance
+        return xf + _ROAD_MARGIN_M <= r[2] and xf - wheelbase >= r[1]
+
+    def _drain(self, k: int) -> None:
+        """Wait (bounded) until every declared consumer has reported the last step."""
+        if not self.consumers:
+            return
+        deadline = time.monotonic() + self.prm.values["drain_timeout_s"]
+        while self._min_ack < k and time.monotonic() < deadline and self.context.ok():
+            self._wake.wait(0.05)
+            self._wake.clear()
+        if self._min_ack < k:
+            late = [c for c in self.consumers if self._acks.get(c, -1) < k]
+            self.get_logger().warning(f"consumers {', '.join(late)} did not report step {k} in time")
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``vehicle_node`` (``ros2 run pitch_sim_pkg vehicle_node``)."""
+    status = 0
+    try:
+        with rclpy.init(args=args):
+            try:
+                node = VehicleNode()
+            except ParameterError as exc:
+                print(f"vehicle_node: {exc}", file=sys.stderr)
+                sys.exit(2)
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            spinner = threading.Thread(target=_spin_quietly, args=(executor,), daemon=True)
+            spinner.start()
+            try:
+                status = node.run()
+            finally:
+                executor.shutdown(timeout_sec=1.0)
+                spinner.join(timeout=2.0)
+                node.destroy_node()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    sys.exit(status)
+
+
+def _spin_quietly(executor: SingleThreadedExecutor) -> None:
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception as exc:  # noqa: BLE001 - an executor crash must not hang the stepping loop
+        if rclpy.ok():
+            print(f"vehicle_node: executor stopped: {exc}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()

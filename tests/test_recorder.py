@@ -1,0 +1,142 @@
+"""pitch-record with real processes over DDS: decodable bags, exact counts, crash recovery."""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+
+from pitch_sim_pkg import bags
+from procs import RosProcess
+
+HERE = Path(__file__).resolve().parent
+PUB = [sys.executable, str(HERE / "recorder_pub.py")]
+TOPICS = ["/sprung/pitch", "/vehicle/state", "/vehicle/state_batch", "/clock"]
+
+
+def _published(proc: RosProcess) -> dict[str, int]:
+    return {m.group(1): int(m.group(2))
+            for m in re.finditer(r"published (\S+) (\d+)", proc.output)}
+
+
+def _record(ros_env, bag: Path, steps: int, timeout_s: float) -> tuple[dict, str]:
+    """Record `steps` ms of the test publisher; returns (published counts, recorder output)."""
+    with RosProcess(["pitch-record", "-o", str(bag), "--topics", *TOPICS],
+                    env=ros_env, stop_timeout_s=20) as rec:
+        rec.wait_for(r"pitch-record: bag ", 20)
+        pub = RosProcess(PUB + ["--steps", str(steps)], env=ros_env)
+        try:
+            pub.wait_for("matched", 30)
+            assert pub.wait(timeout_s) == 0, pub.output
+        finally:
+            pub.kill()
+        rc = rec.stop()
+        assert rc == 0, rec.output
+    return _published(pub), rec.output
+
+
+@pytest.fixture(scope="module")
+def short_bag(tmp_path_factory, ros_domain):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain), PYTHONUNBUFFERED="1")
+    bag = tmp_path_factory.mktemp("rec") / "short"
+    published, out = _record(env, bag, 2000, 40)
+    return bag, published, out
+
+
+def test_bag_decodes_with_rosbags_anyreader(short_bag):
+    bag, published, _ = short_bag
+    with AnyReader([bag]) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        assert types["/vehicle/state_batch"] == "pitch_msgs_pkg/msg/VehicleStateBatch"
+        decoded = {}
+        for conn, _, raw in reader.messages():
+            decoded.setdefault(conn.topic, reader.deserialize(raw, conn.msgtype))
+    assert decoded["/sprung/pitch"].header.frame_id == "sprung_cg"
+    assert decoded["/vehicle/state"].speed == 27.0
+    assert [s.step for s in decoded["/vehicle/state_batch"].samples] == list(range(10))
+
+
+def test_bag_decodes_with_mcap_ros2_decoder(short_bag):
+    bag, _, _ = short_bag
+    seen = {}
+    with open(bags.mcap_file_of(bag), "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        for _, channel, _, msg in reader.iter_decoded_messages():
+            seen.setdefault(channel.topic, msg)
+    assert set(seen) == set(TOPICS)
+    assert seen["/vehicle/state"].speed == 27.0
+    assert len(seen["/vehicle/state_batch"].samples) == 10
+    assert seen["/clock"].clock.sec == 0
+
+
+def test_metadata_counts_are_what_was_received_and_published(short_bag):
+    bag, published, out = short_bag
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    counts = {t["topic_metadata"]["name"]: t["message_count"]
+              for t in meta["topics_with_message_count"]}
+    received = json.loads(meta["custom_data"]["pitch_sim.received"])
+    summary = json.loads(meta["custom_data"]["pitch_sim.record_summary"])
+    assert counts == received
+    assert published == {"/sprung/pitch": 2000, "/vehicle/state": 2000,
+                         "/vehicle/state_batch": 200, "/clock": 2000}
+    assert counts == published
+    for topic in TOPICS:
+        assert summary[topic]["lost"] in (0, None), summary
+    assert bags.validate(bag).counts == counts
+
+
+def test_realtime_30s_published_equals_recorded(ros_env, tmp_path):
+    bag = tmp_path / "rt30"
+    published, out = _record(ros_env, bag, 30_000, 90)
+    counts = bags.validate(bag).counts
+    assert published["/sprung/pitch"] == 30_000
+    assert counts == published, out
+    states = bags.vehicle_states(bag)  # raises on a gap
+    assert states.rows == 30_000
+
+
+def test_sigkill_ten_times_repair_loses_at_most_last_second(ros_env, tmp_path):
+    rng = random.Random(12345)
+    pub = RosProcess(PUB + ["--steps", "0", "--wait-subs", "0"], env=ros_env)
+    try:
+        pub.wait_for("matched", 30)
+        for i in range(10):
+            bag = tmp_path / f"killed{i}"
+            rec = RosProcess(["pitch-record", "-o", str(bag), "--topics", *TOPICS], env=ros_env)
+            try:
+                rec.wait_for(r"first message on /sprung/pitch", 20)
+                # The random moment (not a synchronization); >= 1 s so the 1 s bound is about the
+                # flush policy, not about a recording shorter than the bound itself.
+                time.sleep(rng.uniform(1.0, 3.0))
+                killed_ns = time.time_ns()
+                rec.kill()
+            finally:
+                rec.kill()
+            assert not (bag / "metadata.yaml").exists()
+            done = subprocess.run(["pitch-record", "--repair", str(bag)], env=ros_env,
+                                  capture_output=True, text=True, timeout=60)
+            if done.returncode != 0 and "nothing to recover" in done.stderr:
+                pytest.fail(f"kill {i}: nothing recovered: {done.stderr}")
+            assert done.returncode == 0, done.stderr
+            info = bags.validate(bag)
+            assert (bag / "metadata.yaml").exists()
+            table = bags.read_topics(bag, ["/sprung/pitch"]).get("/sprung/pitch")
+            assert table is not None and table.rows > 0, f"kill {i}: no /sprung/pitch recovered"
+            steps = table["step"].astype(np.int64)
+            assert np.all(np.diff(steps) == 1), f"kill {i}: gap in the recovered steps"
+            lost_s = (killed_ns - info.end_ns) * 1e-9
+            assert lost_s <= 1.0, f"kill {i}: lost the last {lost_s:.3f} s"
+    finally:
+        pub.stop()
