@@ -220,3 +220,10 @@ def test_road_replaceable_between_steps():
 def test_bad_input(call, word):
     with pytest.raises(ParameterError, match=word):
         call()
+
+
+def test_half_step_changes_nothing_visible():
+    a = simulate_stop(P).metrics()
+    b = simulate_stop(P, dt_s=5e-4).metrics()
+    for key in ("peak_pitch", "peak_travel", "stop_time", "max_decel"):
+        assert b[key] == pytest.approx(a[key], rel=1e-4), key

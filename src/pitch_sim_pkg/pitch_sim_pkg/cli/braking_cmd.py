@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import sys
 
 from pitch_sim_pkg.cli.output import FORMATS, UsageError, emit
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
@@ -77,15 +78,14 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         from pitch_sim_pkg import plotting_braking  # matplotlib only when plotting
 
-        plotting_braking.plot_histories(hists, os.path.join(args.plot, "braking_histories.png"))
-        plotting_braking.plot_fig12(rows, os.path.join(args.plot, "braking_fig12.png"))
+        for path in (plotting_braking.plot_histories(hists, os.path.join(args.plot, "braking_histories.png")),
+                     plotting_braking.plot_fig12(rows, os.path.join(args.plot, "braking_fig12.png"))):
+            print(f"pitch-study: wrote {path}", file=sys.stderr)
     return 0
 
 
 def main(argv: list[str] | None = None) -> int:
     """Stand-alone entry (``python -m pitch_sim_pkg.cli.braking_cmd``), same errors as study.py."""
-    import sys
-
     from pitch_sim_pkg.core.params import ParameterError
 
     parser = argparse.ArgumentParser(prog="pitch-study")

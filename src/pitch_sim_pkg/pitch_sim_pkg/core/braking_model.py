@@ -23,8 +23,9 @@ cancel exactly, so the code works with the dynamic parts (ksf·δf + ...) and th
 equilibrium to rounding with no brake on a flat road.
 
 Low speed (documented in docs/BRAKING.md): slip is singular at V = 0 and the wheel-spin mode has
-the eigenvalue λ ≈ −μ·B·C·Fz·r²/(Iw·V), stiff at low speed (λ·dt = −2.6 at 5 m/s for the front
-axle of configuration III at 1 ms). The remedy is *slip regularization*: below the floor speed
+the eigenvalue λ ≈ −μ·B·C·Fz·r²/(Iw·V), stiff at low speed (at 1 ms and static load, λ·dt is
+−0.42 at 100 km/h, −2.35 at 5 m/s and −11.8 at 1 m/s for the front axle of configuration III;
+RK4 is stable only for λ·dt > −2.785). The remedy is *slip regularization*: below the floor speed
 ``v_floor`` the slip denominator is held at ``v_floor``, so |λ| ≤ μ·B·C·Fz·r²/(Iw·v_floor) and
 the explicit fixed-step integrator stays stable down to standstill; above ``v_floor`` the
 equations are exactly Eq. 20. ``v_floor = 0`` gives plain Eq. 20 (for reference solvers).

@@ -188,11 +188,15 @@ def simulate_batch(params: Sequence[VehicleParams], speeds_mps: Sequence[float],
         Wm = np.empty((m, n, 4), dtype=complex)
         Wm.real = R[:, :, :4].swapaxes(0, 1)
         Wm.imag = R[:, :, 4:].swapaxes(0, 1)
-        Zs = np.empty((m, n, 4), dtype=complex)
-        for j in range(m):
-            Zs[j] = z
-            z = lam * z
-            z += Wm[j]
+        Zs = np.empty((m + 1, n, 4), dtype=complex)
+        Zs[0] = z
+        mul_, add_ = np.multiply, np.add
+        for j in range(m):  # z[k+1] = λ·z[k] + w[k], in place: 2 numpy calls per step
+            nxt = Zs[j + 1]
+            mul_(lam, Zs[j], out=nxt)
+            add_(nxt, Wm[j], out=nxt)
+        z = Zs[m].copy()
+        Zs = Zs[:m]
         u_next = U[-1:]
         lo = max(0, n_warm - k)
         if lo < m:

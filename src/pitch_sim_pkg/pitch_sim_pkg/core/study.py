@@ -178,8 +178,8 @@ def pm_sweep(base: VehicleParams, n_points: int = 41, roads: Sequence[str] = PAP
     D, wheelbase and kb, at ``n_points`` PMs evenly inside the open interval of PM bounds,
     normalized by the PM = 0 tuning (the paper's S1). Rows: pm, psr, cpsr, ksf, ksr, nca_*,
     ncd, ncst (plus config and a tuning label "PM=…")."""
-    if not (isinstance(n_points, int) and 2 <= n_points <= 2001):
-        raise ParameterError(f"n_points = {n_points!r} is out of range: must be an integer in [2, 2001]")
+    if not (isinstance(n_points, int) and 1 <= n_points <= 2001):
+        raise ParameterError(f"n_points = {n_points!r} is out of range: must be an integer in [1, 2001]")
     lo, hi = (float(b) for b in pm_bounds(base.D))
     pms = np.linspace(lo, hi, n_points + 2)[1:-1]
     speeds = [check_speed_kmh(v) for v in speeds_kmh]

@@ -22,6 +22,7 @@ import sys
 from typing import Any
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
@@ -90,6 +91,7 @@ class BrakeNode(Node):
         self.prm = NodeParameters(self, param_specs(), group_check=actuation_from_values,
                                   on_change=self._on_change)
         self.prm.check_all()
+        self.requested_demand: float | None = None  # a demand "now" overrides demand_time_s
         self.act = actuation_from_values(self.prm.values)
         self.sim_time = 0.0  # latest simulation time seen (s)
         self.static_share: float | None = None
@@ -99,7 +101,9 @@ class BrakeNode(Node):
         self.create_subscription(VehicleState, cv.STATE_TOPIC, self._on_state, cv.stream_qos(10))
         self.create_subscription(Empty, cv.BRAKE_DEMAND_TOPIC, lambda _m: self.demand_now(), 10)
         self.create_service(Trigger, cv.BRAKE_DEMAND_SERVICE, self._on_trigger)
-        self.create_timer(self.prm.values["republish_period_s"], self.publish)
+        # a wall-clock timer, also under use_sim_time (the lease is renewed on sim time)
+        self.create_timer(self.prm.values["republish_period_s"], self.publish,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.publish()
         d = self.act.demand_time_s
         self.get_logger().info(
@@ -108,7 +112,10 @@ class BrakeNode(Node):
             f"{self.act.target_pressure_kpa:g} kPa, {self.act.torque_gain_nm_per_kpa:g} N m/kPa")
 
     def _on_change(self, names: list[str]) -> None:
-        self.act = actuation_from_values(self.prm.values)
+        v = dict(self.prm.values)
+        if self.requested_demand is not None:
+            v["demand_time_s"] = self.requested_demand
+        self.act = actuation_from_values(v)
         self.publish()
 
     def _on_state(self, msg: VehicleState) -> None:
@@ -125,6 +132,7 @@ class BrakeNode(Node):
         """Demand braking at the latest known simulation time; False if already demanded."""
         if self.act.brakes and self.act.demand_time_s <= self.sim_time:
             return False
+        self.requested_demand = self.sim_time
         v = dict(self.prm.values)
         v["demand_time_s"] = self.sim_time
         self.act = actuation_from_values(v)

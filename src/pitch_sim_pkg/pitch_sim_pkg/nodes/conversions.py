@@ -24,6 +24,14 @@ BRAKE_DEMAND_TOPIC = "/brake/demand"  # std_msgs/Empty: "brake now"
 BRAKE_DEMAND_SERVICE = "/brake/demand_now"  # std_srvs/Trigger: "brake now"
 METRICS_TOPIC = "/metrics/ride"  # pitch_msgs_pkg/RideMetrics
 PROGRESS_TOPIC = "/flow/progress"  # pitch_msgs_pkg/ConsumerProgress (lockstep flow control)
+# The flow-control contract of a declared consumer (vehicle_node `consumers`): publish
+# ConsumerProgress(consumer=<its name>, last_step=<last step fully processed>) on PROGRESS_TOPIC
+# - at most every ~PROGRESS_EVERY_STEPS steps (every ack costs the vehicle ~100 us of CPU), and
+# - again every PROGRESS_RESEND_S of wall time even without news: an ack sent before the
+#   vehicle's subscription matched is lost, and a vehicle waiting for it would wait forever.
+# The vehicle stays at most `max_lead_steps` (default 2000) ahead of the slowest consumer.
+PROGRESS_EVERY_STEPS = 100
+PROGRESS_RESEND_S = 0.1
 CLOCK_TOPIC = "/clock"  # rosgraph_msgs/Clock, simulation time
 
 #: Every topic of the graph with its message type, e.g. for the recorder's default topic list.

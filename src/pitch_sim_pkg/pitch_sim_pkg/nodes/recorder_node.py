@@ -35,10 +35,12 @@ from pitch_sim_pkg.nodes import conversions
 # Flow-control topic of lockstep mode (shared with vehicle_node and metrics_node).
 PROGRESS_TOPIC = conversions.PROGRESS_TOPIC
 PROGRESS_TYPE = conversions.GRAPH_TOPICS[PROGRESS_TOPIC]
+READER_DEPTH = 20_000  # messages per topic the reader may hold unread
 # Never recorded by default: ROS infrastructure and the flow-control chatter itself.
 DEFAULT_EXCLUDED = ("/rosout", "/parameter_events")
-STEP_TYPES = ("pitch_msgs_pkg/msg/SprungPitch", "pitch_msgs_pkg/msg/VehicleState",
-              "pitch_msgs_pkg/msg/VehicleStateBatch")
+# Topics that carry every simulation step: the recorder's progress is the last step written on
+# all of them (the sampled /vehicle/state would hold it back, so it is not one of them).
+STEP_TYPES = ("pitch_msgs_pkg/msg/SprungPitch", "pitch_msgs_pkg/msg/VehicleStateBatch")
 
 
 def default_bag_dir() -> Path:
@@ -121,12 +123,14 @@ def build_node(writer: bags.BagWriter, topics: list[str] | None, lockstep: bool,
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    qos = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
+    # A deep reader queue: in lockstep the vehicle may burst max_lead_steps (2000) steps ahead
+    # before it waits for our progress; a queue shorter than that would overwrite unread samples.
+    qos = QoSProfile(depth=READER_DEPTH, history=HistoryPolicy.KEEP_LAST,
                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
     # Latched topics (road, brake command): a transient-local reader gets what was published
     # before the recorder started; it matches transient-local writers only, so it is used when
     # every writer of the topic offers it (as rosbag2 does).
-    latched = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
+    latched = QoSProfile(depth=READER_DEPTH, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -147,7 +151,8 @@ def build_node(writer: bags.BagWriter, topics: list[str] | None, lockstep: bool,
                 from pitch_msgs_pkg.msg import ConsumerProgress
 
                 self._progress_cls = ConsumerProgress
-                self.progress_pub = self.create_publisher(ConsumerProgress, PROGRESS_TOPIC, qos)
+                self.progress_pub = self.create_publisher(ConsumerProgress, PROGRESS_TOPIC,
+                                                          conversions.control_qos(100))
             self.create_timer(discovery_period_s, self.discover)
             self.create_timer(0.1, self.writer.flush_if_due)
             self.discover()

@@ -204,13 +204,7 @@ class VehicleNode(Node):
         # --- preallocated messages ---
         self.msg_pitch = SprungPitch()
         self.msg_pitch.header.frame_id = "sprung_cg"
-        self.fill_pitch = cv.make_pitch_filler(self.stepper)
-        self.fill_state = cv.make_state_filler(self.stepper, self.params)
-        self.batch = VehicleStateBatch()
-        self.batch_samples = [cv.prepare_state_msg(VehicleState(), self.stepper, self.params)
-                              for _ in range(self.batch_size)]
-        self.batch.samples = list(self.batch_samples)
-        self.msg_state = cv.prepare_state_msg(VehicleState(), self.stepper, self.params)
+        self._bind_stepper(self.stepper)
         self.msg_clock = Clock()
 
         self.stale_road_steps = 0
@@ -243,17 +237,31 @@ class VehicleNode(Node):
             self.end = v["end"]
             self.duration_steps = int(round(v["duration_s"] / cv.STEP_S))
 
-    def _make_stepper(self, v: dict[str, Any]) -> Any:
+    def _make_stepper(self, v: dict[str, Any], road: Any = None) -> Any:
+        """A new core stepper at t = 0 on ``road`` (flat by default), exactly as the library
+        builds it (simulate_stop / RideStepper)."""
         speed = v["initial_speed_kmh"] / 3.6
+        road = FlatRoad() if road is None else road
         if self.model == "eq20":
             from pitch_sim_pkg.core.braking_model import BrakingOptions
             from pitch_sim_pkg.core.braking_sim import BrakingStepper
 
             options = BrakingOptions(gravity_term=v["gravity_term"], stop_speed_mps=v["stop_speed_mps"])
-            return BrakingStepper(self.params, options, speed, cv.STEP_S, FlatRoad())
+            return BrakingStepper(self.params, options, speed, cv.STEP_S, road)
         from pitch_sim_pkg.core.ride_sim import RideStepper
 
-        return RideStepper(self.params, dt_s=cv.STEP_S, road=FlatRoad(), speed_mps=speed)
+        return RideStepper(self.params, dt_s=cv.STEP_S, road=road, speed_mps=speed)
+
+    def _bind_stepper(self, stepper: Any) -> None:
+        """Use ``stepper`` from now on: message fillers bound to it, constant fields set."""
+        self.stepper = stepper
+        self.fill_pitch = cv.make_pitch_filler(stepper)
+        self.fill_state = cv.make_state_filler(stepper, self.params)
+        self.batch = VehicleStateBatch()
+        self.batch_samples = [cv.prepare_state_msg(VehicleState(), stepper, self.params)
+                              for _ in range(self.batch_size)]
+        self.batch.samples = list(self.batch_samples)
+        self.msg_state = cv.prepare_state_msg(VehicleState(), stepper, self.params)
 
     # --- input callbacks (executor thread) ---------------------------------------------------
     def _on_brake(self, msg: BrakeCommand) -> None:
@@ -302,10 +310,16 @@ class VehicleNode(Node):
     # --- the run ------------------------------------------------------------------------------
     def run(self) -> int:
         """Step until the end condition or shutdown; returns the exit status."""
+        realtime = self.mode == "realtime"
+        if not realtime:
+            # Lockstep: start exactly as the library does, on the road as it is at t = 0.
+            if not self._wait_inputs(0, self.params.wheelbase, self.stepper.front_start):
+                return 0
+            if self._road is not None:
+                self._bind_stepper(self._make_stepper(self.prm.values, self._road[0]))
         s = self.stepper
         params = self.params
         dt = cv.STEP_S
-        realtime = self.mode == "realtime"
         ok = self.context.ok
         torques_nm = ba.torques_nm
         pressure_kpa = ba.pressure_kpa
@@ -373,7 +387,6 @@ class VehicleNode(Node):
 
         # ---------- sample 0 ----------
         if not realtime:
-            self._wait_inputs(0, wheelbase, front_start)
             brake_in, road_in = self._brake, self._road
             if road_in is not None:
                 current_road = s.road = road_in[0]
@@ -457,10 +470,10 @@ class VehicleNode(Node):
                 if realtime:
                     timing.record(deadline, mono())
                 # ---------- end of the run ----------
-                if self.end == "stop" and s.stopped:
+                if self.end == "stop" and self.has_brakes and s.stopped:
                     self.ended = f"stopped (V = {s.speed:.3f} m/s < stop speed) at t = {k * dt:.3f} s"
                     break
-                if self.end == "duration" and k >= self.duration_steps:
+                if self.end != "none" and k >= self.duration_steps:
                     self.ended = f"duration reached at t = {k * dt:.3f} s"
                     break
         except KeyboardInterrupt:

@@ -1,0 +1,259 @@
+"""``pitch-study``: the paper's suspension measures and random-road ride study from the shell.
+
+    pitch-study measures                      Tables 1–3 recomputed beside the printed values
+    pitch-study ride [--method freq|time] [--config I] [--tuning S1] [--road medium] [--speed-kmh 70]
+    pitch-study tables [--method freq|time]   Tables 4–6 (NCA, NCD, NCST) beside the paper's
+    pitch-study sweep --config I              NCA/NCD/NCST as functions of PM (the tuning picture)
+    pitch-study braking ... / run ...         (registered from their own modules when present)
+
+Every subcommand takes ``--format table|json|csv|markdown`` and ``--plot DIR``. Bad arguments
+and bad files print one line on stderr and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import Sequence
+
+import numpy as np
+
+from pitch_sim_pkg.cli.output import FORMATS, UsageError, emit
+from pitch_sim_pkg.core import paper
+from pitch_sim_pkg.core.measures import alpha_from_d, cpsr_from_pm, pm_bounds, psr_from_pm, suspension_measures
+from pitch_sim_pkg.core.params import (CONFIG_NAMES, CONFIGURATIONS, TUNING_NAMES, ParameterError,
+                                       VehicleParams, load_yaml, vehicle)
+from pitch_sim_pkg.core.ride_sim import progress_bar
+from pitch_sim_pkg.core.road import PAPER_ROADS, road_spec
+from pitch_sim_pkg.core import study
+
+PROG = "pitch-study"
+#: Subcommands written in other modules: each has add_parser(subparsers) setting ``func``.
+EXTERNAL_COMMANDS: tuple[str, ...] = ("pitch_sim_pkg.cli.braking_cmd", "pitch_sim_pkg.cli.run_cmd")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (no usage dump) and exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        sys.exit(2)
+
+
+def _common(p: argparse.ArgumentParser, vehicle_file: bool = True) -> None:
+    p.add_argument("--format", choices=FORMATS, default="table", help="output format (default: table)")
+    p.add_argument("--plot", metavar="DIR", help="write PNG figures into DIR")
+    if vehicle_file:
+        p.add_argument("--vehicle", metavar="FILE.yaml",
+                       help="vehicle YAML (params.load_yaml): its fields override the defaults")
+
+
+def _speed(text: str) -> float:
+    try:
+        return study.check_speed_kmh(float(text))
+    except (ValueError, ParameterError) as exc:
+        raise argparse.ArgumentTypeError(str(exc) if isinstance(exc, ParameterError)
+                                         else f"{text!r} is not a speed in km/h") from None
+
+
+def _progress_for(method: str, n_steps: int):
+    if method != "time":
+        return None, None
+    bar = progress_bar(n_steps, "time-domain study")
+    return bar.update, bar
+
+
+def _base(args) -> VehicleParams | None:
+    return load_yaml(args.vehicle) if getattr(args, "vehicle", None) else None
+
+
+# --- measures -----------------------------------------------------------------------------
+def cmd_measures(args) -> int:
+    rows = []
+    for c in CONFIG_NAMES:
+        for t in TUNING_NAMES:
+            s = suspension_measures(vehicle(c, t))
+            row = {"config": c, "tuning": t, "ksf": s["ksf"], "ksr": s["ksr"], "beta": s["beta"],
+                   "pm": s["pm"], "psr": s["psr"], "cpsr": s["cpsr"]}
+            bad = []
+            for col in ("beta", "pm", "psr", "cpsr"):
+                printed = paper.table_1_3_value(c, t, col)
+                row[f"paper_{col}"] = float(printed)
+                if not paper.matches_printed(s[col], printed):
+                    bad.append(col + (" (known misprint)" if (c, t, col) in paper.MISPRINTS else ""))
+            row["mismatch"] = ", ".join(bad)
+            rows.append(row)
+    n_bad = sum(1 for r in rows if r["mismatch"])
+    emit(rows, args.format, title="Tables 1–3: measures recomputed from the spring rates (SI) "
+                                  "beside the printed values" if args.format in ("table", "markdown") else None)
+    if args.format in ("table", "markdown"):
+        print(f"\n{n_bad} row(s) differ from the printed rounding; known misprints: "
+              + "; ".join(f"{c} {t} {col}: {why}" for (c, t, col), why in paper.MISPRINTS.items()))
+    if args.plot:
+        from pitch_sim_pkg import plotting
+
+        curves = {}
+        for c, cfg in CONFIGURATIONS.items():
+            lo, hi = (float(b) for b in pm_bounds(cfg.D))
+            pm = np.linspace(lo, hi, 201)
+            cos2b = 2 * pm + cfg.D
+            curves[c] = {"pm": pm, "beta": 0.5 * np.arccos(np.clip(cos2b, -1, 1)),
+                         "psr": psr_from_pm(pm, cfg.D), "cpsr": cpsr_from_pm(pm, cfg.D)}
+        _report_plots(plotting.plot_measures(rows, curves, args.plot))
+    _ = alpha_from_d  # measures of the load distribution are in suspension_measures
+    return 0
+
+
+# --- ride ---------------------------------------------------------------------------------
+def cmd_ride(args) -> int:
+    for r in args.road or []:
+        road_spec(r)
+    roads = args.road or list(PAPER_ROADS)
+    speeds = args.speed_kmh or list(study.SPEEDS_KMH)
+    base = _base(args)
+    if base is not None and not (args.config or args.tuning):
+        cases = [(base, r, v) for r in roads for v in speeds]
+    else:
+        cases = study.paper_cases(configs=args.config or CONFIG_NAMES, tunings=args.tuning or TUNING_NAMES,
+                                  roads=roads, speeds_kmh=speeds, base=base)
+    steps = int(round((args.record_s + study.WARMUP_S) / 1e-3))
+    update, bar = _progress_for(args.method, steps)
+    try:
+        rows = study.ride_rows(cases, args.method, record_s=args.record_s, seed=args.seed, progress=update)
+    finally:
+        if bar is not None:
+            bar.close()
+    emit(rows, args.format, title=f"Ride rms per case ({args.method} method; SI units)"
+         if args.format in ("table", "markdown") else None)
+    if args.plot:
+        from pitch_sim_pkg import plotting
+
+        _report_plots(plotting.plot_ride(rows, args.plot, args.method))
+    return 0
+
+
+# --- tables -------------------------------------------------------------------------------
+def cmd_tables(args) -> int:
+    steps = int(round((args.record_s + study.WARMUP_S) / 1e-3))
+    update, bar = _progress_for(args.method, steps)
+    try:
+        rows, tables = study.run_tables(args.method, progress=update, base=_base(args),
+                                        record_s=args.record_s, seed=args.seed)
+    finally:
+        if bar is not None:
+            bar.close()
+    emit(tables, args.format, title=f"Tables 4–6 recomputed ({args.method} method) beside the paper's (paper_*)"
+         if args.format in ("table", "markdown") else None)
+    if args.plot:
+        from pitch_sim_pkg import plotting
+
+        _report_plots(plotting.plot_ride(rows, args.plot, args.method)
+                      + plotting.plot_tables(tables, args.plot, args.method))
+    return 0
+
+
+# --- sweep --------------------------------------------------------------------------------
+def cmd_sweep(args) -> int:
+    base = _base(args)
+    if base is None:
+        base = vehicle(args.config, "S1")
+    elif args.config_given:
+        base = vehicle(args.config, "S1", **{k: v for k, v in base.to_dict().items()
+                                             if k not in ("config", "tuning", "ms", "Is", "D", "ksf", "ksr")})
+    rows = study.pm_sweep(base, args.points)
+    emit(rows, args.format, title=f"PM sweep of configuration {base.config} (frequency domain, normalized by PM = 0)"
+         if args.format in ("table", "markdown") else None)
+    if args.plot:
+        from pitch_sim_pkg import plotting
+        from pitch_sim_pkg.core.measures import pitch_margin
+
+        marks = []
+        if base.config in CONFIGURATIONS:
+            marks = [{"pm": float(pitch_margin(*_rates(base.config, t), base.D)), "label": t} for t in TUNING_NAMES]
+        _report_plots(plotting.plot_sweep(rows, args.plot, marks))
+    return 0
+
+
+def _rates(config: str, tuning: str) -> tuple[float, float]:
+    from pitch_sim_pkg.core.params import TUNINGS
+
+    return TUNINGS[config][tuning]
+
+
+def _report_plots(paths: Sequence[str]) -> None:
+    for p in paths:
+        print(f"{PROG}: wrote {p}", file=sys.stderr)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog=PROG, description="Suspension measures, random-road ride study and PM sweep of "
+                                            "Cao, Rakheja & Su (2008), Part I.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    p = sub.add_parser("measures", help="Tables 1–3 recomputed beside the printed values")
+    _common(p, vehicle_file=False)
+    p.set_defaults(func=cmd_measures)
+
+    for name, func, helptext in (("ride", cmd_ride, "rms ride measures, one row per case"),
+                                 ("tables", cmd_tables, "Tables 4–6 (NCA, NCD, NCST) beside the paper's")):
+        p = sub.add_parser(name, help=helptext)
+        _common(p)
+        p.add_argument("--method", choices=study.METHODS, default="freq",
+                       help="freq: exact frequency-domain rms; time: 1 ms simulation (default: freq)")
+        p.add_argument("--record-s", type=float, default=study.RECORD_S,
+                       help=f"time method: recorded seconds per case (default {study.RECORD_S:g})")
+        p.add_argument("--seed", type=int, default=study.DEFAULT_SEED, help="time method: road seed base")
+        if name == "ride":
+            p.add_argument("--config", action="append", choices=CONFIG_NAMES, help="configuration (repeatable; default all)")
+            p.add_argument("--tuning", action="append", choices=TUNING_NAMES, help="tuning (repeatable; default all)")
+            p.add_argument("--road", action="append", help="smooth|medium|rough or ISO class A..H (repeatable; default the 3 roads)")
+            p.add_argument("--speed-kmh", action="append", type=_speed, help="speed in km/h (repeatable; default 30..110)")
+        p.set_defaults(func=func)
+
+    p = sub.add_parser("sweep", help="NCA, NCD, NCST as functions of PM between its bounds")
+    _common(p)
+    p.add_argument("--config", choices=CONFIG_NAMES, default=None, help="configuration (default I)")
+    p.add_argument("--points", type=int, default=41, help="number of PM values (default 41)")
+    p.set_defaults(func=cmd_sweep)
+
+    for modname in EXTERNAL_COMMANDS:
+        try:
+            mod = importlib.import_module(modname)
+        except ModuleNotFoundError as exc:
+            if exc.name == modname:
+                continue  # not written yet: skipped silently
+            print(f"{PROG}: warning: {modname} unavailable: {exc}", file=sys.stderr)
+            continue
+        except Exception as exc:  # a broken optional subcommand must not take the others down
+            print(f"{PROG}: warning: {modname} unavailable: {exc}", file=sys.stderr)
+            continue
+        mod.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command == "sweep":
+        args.config_given = args.config is not None
+        if args.config is None:
+            args.config = "I"
+    if getattr(args, "record_s", 1.0) is not None and getattr(args, "record_s", 1.0) <= 0:
+        print(f"{PROG}: error: --record-s {args.record_s:g} s is out of range: must be > 0", file=sys.stderr)
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except (ParameterError, UsageError, OSError, ValueError) as exc:
+        text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if isinstance(exc, OSError) and exc.filename:
+            text = f"{exc.strerror}: {exc.filename}"
+        print(f"{PROG}: error: {text}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,494 @@
+"""pitch-graph: start the pitch_sim node graph as separate processes, with one parameter YAML.
+
+    pitch-graph [SCENARIO_OR_YAML] [--mode realtime|lockstep] [--set node.param=value ...]
+                [--no-record] [--bag-dir DIR] [--duration-s S] [--summary-json FILE]
+
+SCENARIO_OR_YAML is a scenario name (``braking``, ``ride``: ``config/<name>.yaml`` of the
+package) or a path to a YAML in the ROS 2 params-file format (``node: {ros__parameters: ...}``;
+the section ``pitch_graph`` holds the launcher's own settings). The launcher merges the file,
+the mode and the ``--set`` overrides, validates every value with the nodes' own parameter specs
+(a bad value: one line, exit 2, before anything starts), writes the merged params file into the
+run directory and starts each node with ``--ros-args --params-file FILE``; the recorder
+``pitch-record`` too unless ``--no-record``.
+
+It forwards Ctrl-C (SIGINT/SIGTERM) to the nodes and stops them in order (vehicle first, so
+the consumers see its last sample, the recorder last); it fails fast, naming the node, when one
+dies; it ends by itself when the scenario ends (the vehicle node exits 0 at a stop or after the
+duration) and prints the metrics summary (peak pitch, peak travel, stop time and distance, ...)
+and the CPU time of every node.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import json
+import math
+import os
+import resource
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from pitch_sim_pkg.cli.output import UsageError, render
+from pitch_sim_pkg.core.params import ParameterError
+
+SCENARIOS = ("braking", "ride")
+MODES = ("realtime", "lockstep")
+#: Nodes the launcher knows, in start order (the vehicle last: its consumers are up first).
+NODE_ORDER = ("road_profile_node", "brake_node", "metrics_node", "vehicle_node")
+LAUNCHER_SECTION = "pitch_graph"
+METRICS_CONSUMER = "metrics_node"
+RECORDER_CONSUMER = "recorder"
+# Stop order: the vehicle first (so the consumers see its last sample), the recorder last.
+STOP_ORDER = ("vehicle_node", "brake_node", "road_profile_node", "metrics_node", "recorder")
+
+
+def config_dir() -> Path:
+    """The package's config/ directory (source tree with --symlink-install, else share/)."""
+    here = Path(__file__).resolve().parent.parent / "config"
+    if here.is_dir():
+        return here
+    root = os.environ.get("PITCH_SIM_ROOT")
+    if root and (Path(root) / "src/pitch_sim_pkg/config").is_dir():
+        return Path(root) / "src/pitch_sim_pkg/config"
+    prefix = Path(sys.prefix)
+    for cand in [Path(p) / "share/pitch_sim_pkg/config" for p in os.environ.get("AMENT_PREFIX_PATH", "").split(":") if p] + [prefix / "share/pitch_sim_pkg/config"]:
+        if cand.is_dir():
+            return cand
+    return here
+
+
+def scenario_path(name_or_path: str) -> Path:
+    """A scenario name or a YAML path -> the YAML file (UsageError if missing)."""
+    if name_or_path in SCENARIOS:
+        p = config_dir() / f"{name_or_path}.yaml"
+    else:
+        p = Path(name_or_path)
+    if not p.is_file():
+        raise UsageError(f"scenario {name_or_path!r}: no such scenario or YAML file "
+                         f"(scenarios: {', '.join(SCENARIOS)})")
+    return p
+
+
+def load_params_file(path: Path) -> dict[str, dict[str, Any]]:
+    """node -> parameters of a ROS 2 params file (UsageError on a malformed one)."""
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise UsageError(f"cannot read {path}: {str(exc).splitlines()[0]}") from None
+    if not isinstance(data, dict):
+        raise UsageError(f"{path}: expected a mapping of node: {{ros__parameters: ...}}")
+    out: dict[str, dict[str, Any]] = {}
+    for node, body in data.items():
+        if not isinstance(body, dict) or not isinstance(body.get("ros__parameters", {}), dict):
+            raise UsageError(f"{path}: section {node!r} must hold ros__parameters: {{...}}")
+        out[str(node)] = dict(body.get("ros__parameters") or {})
+    return out
+
+
+def node_specs() -> dict[str, dict[str, Any]]:
+    """node -> {param name: Param} from the nodes' own modules (one source of truth)."""
+    from pitch_sim_pkg.nodes import brake_node, metrics_node, road_profile_node
+    from pitch_sim_pkg.nodes import vehicle_node
+    from pitch_sim_pkg.nodes.ros_params import vehicle_param_specs
+
+    return {
+        "vehicle_node": {p.name: p for p in vehicle_param_specs() + vehicle_node.node_param_specs()},
+        "road_profile_node": {p.name: p for p in road_profile_node.param_specs()},
+        "brake_node": {p.name: p for p in brake_node.param_specs()},
+        "metrics_node": {p.name: p for p in metrics_node.param_specs()},
+    }
+
+
+def parse_set(item: str) -> tuple[str, str, Any]:
+    """``node.param=value`` -> (node, param, YAML-parsed value)."""
+    if "=" not in item or "." not in item.split("=", 1)[0]:
+        raise UsageError(f"--set {item!r}: expected node.param=value")
+    key, text = item.split("=", 1)
+    node, param = key.split(".", 1)
+    try:
+        value = yaml.safe_load(text) if text.strip() else ""
+    except yaml.YAMLError:
+        value = text
+    return node, param, value
+
+
+def validate(params: dict[str, dict[str, Any]]) -> None:
+    """Check every node's values with its specs (and the group checks); ParameterError."""
+    from pitch_sim_pkg.nodes import brake_node, road_profile_node
+    from pitch_sim_pkg.nodes.ros_params import check_param, normalize_yaml_value, vehicle_from_values
+
+    specs = node_specs()
+    for node, values in params.items():
+        if node not in specs:
+            continue
+        for name, value in list(values.items()):
+            if name == "use_sim_time":
+                continue
+            p = specs[node].get(name)
+            if p is None:
+                raise ParameterError(f"{node} has no parameter {name!r}; allowed: "
+                                     + ", ".join(sorted(specs[node])))
+            value = normalize_yaml_value(p, value)
+            values[name] = check_param(p, value)
+            if p.kind == "float":
+                values[name] = float(values[name])
+    full = {n: {k: p.default for k, p in specs[n].items()} for n in specs}
+    for n in full:
+        full[n].update({k: v for k, v in params.get(n, {}).items() if k in full[n]})
+    vehicle_from_values(full["vehicle_node"])
+    brake_node.actuation_from_values(full["brake_node"])
+    road_profile_node._check_values(full["road_profile_node"])  # noqa: SLF001 - same package
+
+
+def utc_stamp() -> str:
+    return datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+
+
+def bag_name(scenario: str, params: dict[str, dict[str, Any]], mode: str) -> str:
+    """scenario_config_tuning_road_speed_mode_UTC, e.g. braking_I_S1_flat_100kmh_lockstep_20260101T000000Z."""
+    v = params.get("vehicle_node", {})
+    road = params.get("road_profile_node", {}).get("road", "flat")
+    if v.get("road_input") == "flat":
+        road = "flat"
+    speed = float(v.get("initial_speed_kmh", 100.0))
+    return (f"{scenario}_{v.get('config', 'I')}_{v.get('tuning', 'S1')}_{road}_{speed:g}kmh_"
+            f"{mode}_{utc_stamp()}")
+
+
+def _executable(name: str) -> list[str]:
+    exe = shutil.which(name)
+    if exe:
+        return [exe]
+    module = {"pitch-record": "pitch_sim_pkg.nodes.recorder_node"}.get(name, f"pitch_sim_pkg.nodes.{name}")
+    return [sys.executable, "-m", module]
+
+
+def _die_with_parent() -> None:
+    """Child pre-exec: SIGTERM when the launcher dies (no orphaned nodes), own process group."""
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+class Child:
+    """One node process: output prefixed with its name, rusage collected at exit."""
+
+    def __init__(self, name: str, cmd: list[str], env: dict[str, str], quiet: bool) -> None:
+        self.name = name
+        self.cmd = cmd
+        self.quiet = quiet
+        self.lines: list[str] = []
+        self.proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, text=True, bufsize=1,
+                                     start_new_session=True, preexec_fn=_die_with_parent)
+        self.returncode: int | None = None
+        self.cpu_s = math.nan
+        self.t_start = time.monotonic()
+        self.wall_s = math.nan
+        self.reader = threading.Thread(target=self._read, daemon=True)
+        self.reader.start()
+
+    def _read(self) -> None:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            line = line.rstrip("\n")
+            self.lines.append(line)
+            if not self.quiet or "ERROR" in line or "WARN" in line:
+                print(f"[{self.name}] {line}", flush=True)
+
+    def poll(self) -> int | None:
+        """Exit status if the process has ended (reaping it with its rusage), else None."""
+        if self.returncode is not None:
+            return self.returncode
+        try:
+            pid, status, usage = os.wait4(self.proc.pid, os.WNOHANG)
+        except ChildProcessError:
+            self.returncode = self.proc.poll() if self.proc.poll() is not None else -1
+            return self.returncode
+        if pid == 0:
+            return None
+        self.returncode = os.waitstatus_to_exitcode(status)
+        self.proc.returncode = self.returncode
+        self.cpu_s = usage.ru_utime + usage.ru_stime
+        self.wall_s = time.monotonic() - self.t_start
+        return self.returncode
+
+    def signal(self, sig: int) -> None:
+        if self.poll() is None:
+            try:
+                os.killpg(self.proc.pid, sig)
+            except ProcessLookupError:
+                pass
+
+    def stop(self, timeout_s: float) -> int:
+        """SIGINT, then SIGKILL after ``timeout_s``; returns the exit status."""
+        self.signal(signal.SIGINT)
+        deadline = time.monotonic() + timeout_s
+        while self.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.02)
+        if self.poll() is None:
+            self.signal(signal.SIGKILL)
+            while self.poll() is None:
+                time.sleep(0.02)
+        self.reader.join(timeout=2.0)
+        return self.returncode  # type: ignore[return-value]
+
+
+def build_run(args: argparse.Namespace) -> tuple[str, dict[str, dict[str, Any]], dict[str, Any]]:
+    """(scenario name, node params, launcher settings) after merging file, mode and --set."""
+    path = scenario_path(args.scenario)
+    params = load_params_file(path)
+    settings = params.pop(LAUNCHER_SECTION, {})
+    scenario = str(settings.get("scenario", path.stem))
+    for node in NODE_ORDER:
+        params.setdefault(node, {})
+    v = params["vehicle_node"]
+    if args.mode:
+        v["mode"] = args.mode
+    mode = v.setdefault("mode", "realtime")
+    if args.duration_s is not None:
+        if not (args.duration_s > 0 and math.isfinite(args.duration_s)):
+            raise UsageError(f"--duration-s {args.duration_s:g} must be > 0")
+        v["duration_s"] = float(args.duration_s)
+    for item in args.set or []:
+        node, name, value = parse_set(item)
+        if node not in params and node != "/**":
+            raise UsageError(f"--set {item!r}: unknown node {node!r}; nodes: {', '.join(NODE_ORDER)}")
+        params.setdefault(node, {})[name] = value
+    mode = v.get("mode", mode)
+    record = settings.get("record", True) and not args.no_record
+    # Flow control and the end-of-run drain: the vehicle knows its consumers.
+    consumers = [METRICS_CONSUMER] + ([RECORDER_CONSUMER] if record else [])
+    params["metrics_node"].setdefault("consumer_name", METRICS_CONSUMER)
+    v.setdefault("consumers", consumers)
+    # A ride on a synthesized road: the same samples as the library's road_for_run().
+    if settings.get("road_for_run", False):
+        from pitch_sim_pkg.nodes.ros_params import vehicle_from_values
+
+        r = params["road_profile_node"]
+        vp_ = vehicle_from_values({k: val for k, val in v.items() if k in _vehicle_field_names()})
+        travel = float(v.get("initial_speed_kmh", 100.0)) / 3.6 * float(v.get("duration_s", 60.0))
+        r.setdefault("length_m", vp_.wheelbase + travel + 2.0 * float(r.get("spacing_m", 0.05)) + 1.0)
+    validate(params)
+    settings = dict(settings, scenario=scenario, mode=mode, record=record, source=str(path))
+    return scenario, params, settings
+
+
+def _vehicle_field_names() -> tuple[str, ...]:
+    from pitch_sim_pkg.core.params import FIELD_NAMES
+
+    return FIELD_NAMES
+
+
+def write_params_file(params: dict[str, dict[str, Any]], path: Path) -> None:
+    body = {node: {"ros__parameters": values} for node, values in params.items()}
+    path.write_text(yaml.safe_dump(body, sort_keys=False), encoding="utf-8")
+
+
+def summary_rows(metrics: dict[str, Any], timing: dict[str, Any], children: list[Child]) -> list[dict[str, Any]]:
+    rows: list[dict[str, Any]] = []
+
+    def row(name: str, value: Any, unit: str = "") -> None:
+        rows.append({"measure": name, "value": value, "unit": unit})
+
+    b = metrics.get("braking") or {}
+    r = metrics.get("ride") or {}
+    row("simulated time", metrics.get("sim_time_s"), "s")
+    if b.get("demand_time") is not None:
+        row("peak pitch (nose-down)", b.get("peak_pitch"), "rad")
+        row("peak travel", b.get("peak_travel"), "m")
+        row("stop time", b.get("stop_time"), "s")
+        row("stop distance", b.get("stop_distance"), "m")
+        row("max deceleration", b.get("max_decel"), "m/s^2")
+    if r:
+        row("rms pitch accel", r.get("rms_pitch_accel"), "rad/s^2")
+        row("rms vertical accel (5 pts)", r.get("rms_vertical_accel"), "m/s^2")
+        row("DLC front", r.get("dlc_front"))
+        row("DLC rear", r.get("dlc_rear"))
+        row("rms travel front", r.get("rms_travel_front"), "m")
+        row("rms travel rear", r.get("rms_travel_rear"), "m")
+        if b.get("demand_time") is None:
+            row("peak pitch (nose-down)", r.get("peak_pitch"), "rad")
+            row("peak travel front", r.get("peak_travel_front"), "m")
+            row("peak travel rear", r.get("peak_travel_rear"), "m")
+    row("samples missed by metrics", metrics.get("samples_missed"))
+    row("stale road / brake steps", f"{metrics.get('stale_road_steps')} / {metrics.get('stale_brake_steps')}")
+    if timing:
+        row("real-time factor", timing.get("rtf"))
+        if "within_deadline_pct" in timing:
+            row("steps within 1 ms of deadline", timing.get("within_deadline_pct"), "%")
+    for c in children:
+        row(f"CPU {c.name}", (c.cpu_s / c.wall_s * 100.0) if c.wall_s and c.wall_s > 0 else None,
+            "% of a core")
+    return [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r_.items()}
+            for r_ in rows]
+
+
+def run(args: argparse.Namespace) -> int:
+    scenario, params, settings = build_run(args)
+    mode = settings["mode"]
+    run_dir = Path(args.run_dir) if args.run_dir else Path(tempfile.mkdtemp(prefix=f"pitch_graph_{scenario}_"))
+    run_dir.mkdir(parents=True, exist_ok=True)
+    metrics_json = run_dir / "metrics_summary.json"
+    timing_json = run_dir / "vehicle_timing.json"
+    params["metrics_node"]["summary_json"] = str(metrics_json)
+    params["vehicle_node"]["timing_json"] = str(timing_json)
+    # Every consumer runs on the simulation clock the vehicle publishes.
+    params.setdefault("/**", {}).setdefault("use_sim_time", False)
+    for node in ("metrics_node", "brake_node", "road_profile_node"):
+        params[node].setdefault("use_sim_time", True)
+    params_file = run_dir / "params.yaml"
+    write_params_file(params, params_file)
+    env = dict(os.environ)
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
+
+    nodes = [n for n in NODE_ORDER if settings.get(f"start_{n}", True)]
+    print(f"pitch-graph: scenario {scenario} ({settings['source']}), mode {mode}, "
+          f"nodes {', '.join(nodes)}{' + recorder' if settings['record'] else ''}; "
+          f"params {params_file}; ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}", flush=True)
+    children: list[Child] = []
+    stopping = {"signal": 0}
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        stopping["signal"] = signum
+
+    old_int = signal.signal(signal.SIGINT, on_signal)
+    old_term = signal.signal(signal.SIGTERM, on_signal)
+    bag_path = None
+    status = 0
+    try:
+        if settings["record"]:
+            bag_dir = Path(args.bag_dir) if args.bag_dir else (
+                Path(os.environ.get("PITCH_SIM_ROOT", ".")) / "bags")
+            bag_dir.mkdir(parents=True, exist_ok=True)
+            bag_path = bag_dir / bag_name(scenario, params, mode)
+            params_json = run_dir / "run_params.json"
+            params_json.write_text(json.dumps({"scenario": scenario, "mode": mode,
+                                               "params": params}, indent=1, default=str))
+            cmd = _executable("pitch-record") + ["--output", str(bag_path), "--params-json",
+                                                 str(params_json)]
+            if mode == "lockstep":
+                cmd += ["--lockstep", "--consumer", RECORDER_CONSUMER]
+            if args.record_topics:
+                cmd += ["--topics", *args.record_topics]
+            children.append(Child("recorder", cmd, env, args.quiet))
+        for n in nodes:
+            children.append(Child(n, _executable(n) + ["--ros-args", "--params-file", str(params_file)],
+                                  env, args.quiet))
+        by_name = {c.name: c for c in children}
+        vehicle = by_name.get("vehicle_node")
+        while True:
+            if stopping["signal"]:
+                print("pitch-graph: interrupted; stopping the graph", flush=True)
+                status = 130
+                break
+            if vehicle is not None and vehicle.poll() is not None:
+                if vehicle.returncode == 0:
+                    break  # the scenario ended
+                print(f"pitch-graph: node vehicle_node died (exit status {vehicle.returncode}); "
+                      "stopping the graph", file=sys.stderr, flush=True)
+                status = 1
+                break
+            dead = [c for c in children if c is not vehicle and c.poll() is not None]
+            if dead:
+                c = dead[0]
+                print(f"pitch-graph: node {c.name} died (exit status {c.returncode}); "
+                      "stopping the graph", file=sys.stderr, flush=True)
+                tail = "\n".join(c.lines[-5:])
+                if tail:
+                    print(tail, file=sys.stderr, flush=True)
+                status = 1
+                break
+            time.sleep(0.05)
+    finally:
+        for name in STOP_ORDER:
+            for c in children:
+                if c.name == name:
+                    c.stop(timeout_s=args.stop_timeout_s)
+        for c in children:
+            c.stop(timeout_s=args.stop_timeout_s)
+        signal.signal(signal.SIGINT, old_int)
+        signal.signal(signal.SIGTERM, old_term)
+
+    metrics = _read_json(metrics_json)
+    timing = _read_json(timing_json)
+    result = {"scenario": scenario, "mode": mode, "status": status, "run_dir": str(run_dir),
+              "bag": str(bag_path) if bag_path else None, "metrics": metrics, "vehicle_timing": timing,
+              "cpu_percent": {c.name: (c.cpu_s / c.wall_s * 100.0 if c.wall_s and c.wall_s > 0 else None)
+                              for c in children},
+              "cpu_s": {c.name: c.cpu_s for c in children},
+              "exit_status": {c.name: c.returncode for c in children}}
+    if metrics or timing:
+        print(render(summary_rows(metrics, timing, children), "table",
+                     title=f"pitch-graph: {scenario} ({mode}) summary"), flush=True)
+    if bag_path:
+        print(f"pitch-graph: bag {bag_path}", flush=True)
+    if args.summary_json:
+        Path(args.summary_json).write_text(json.dumps(_json_safe(result), indent=1), encoding="utf-8")
+    if status == 0 and not metrics:
+        print("pitch-graph: the metrics node wrote no summary", file=sys.stderr)
+        status = 1
+    return status
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+
+
+def _json_safe(obj: Any) -> Any:
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    return obj
+
+
+def make_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="pitch-graph", description=__doc__.split("\n\n")[0])
+    p.add_argument("scenario", nargs="?", default="braking",
+                   help=f"scenario name ({', '.join(SCENARIOS)}) or params YAML (default braking)")
+    p.add_argument("--mode", choices=MODES, help="vehicle mode (default: the scenario's)")
+    p.add_argument("--set", action="append", metavar="NODE.PARAM=VALUE",
+                   help="override one parameter (repeatable), e.g. vehicle_node.tuning=S3")
+    p.add_argument("--no-record", action="store_true", help="do not start pitch-record")
+    p.add_argument("--bag-dir", help="directory of the bag (default bags/ of the project)")
+    p.add_argument("--record-topics", nargs="+", metavar="TOPIC", help="record only these topics")
+    p.add_argument("--duration-s", type=float, help="simulated duration (ride) / longest stop (braking)")
+    p.add_argument("--summary-json", help="write the run's summary (metrics, timing, CPU) here")
+    p.add_argument("--run-dir", help="directory for the merged params file and summaries")
+    p.add_argument("--quiet", action="store_true", help="show only warnings and errors of the nodes")
+    p.add_argument("--stop-timeout-s", type=float, default=10.0, help=argparse.SUPPRESS)
+    return p
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = make_parser().parse_args(argv)
+    try:
+        status = run(args)
+    except (UsageError, ParameterError) as exc:
+        print(f"pitch-graph: {exc}", file=sys.stderr)
+        status = 2
+    sys.exit(status)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,242 @@
+"""metrics_node: the paper's ride and braking measures, online, published as RideMetrics.
+
+Samples come from /vehicle/state_batch (every step's full state, batched: one message per
+``batch_size`` steps instead of one per step, TOOLCHAIN.md) and, with ``pitch_source = topic``,
+the pitch channel from /sprung/pitch. Each sample costs O(1) (``core.online_stats``): rms pitch
+acceleration, rms vertical acceleration at the 5 points, DLC, rms travel, peak nose-down pitch,
+peak travel over a sliding window and since start; largest deceleration, stop time and
+distance from the brake demand (the vehicle stamps the demand time on every sample).
+
+RideMetrics is published every ``1/publish_rate_hz`` of SIMULATION time (driven by the sample
+stamps, so a lockstep run publishes the same metrics as a realtime one, and ``use_sim_time`` is
+honoured by construction). With ``consumer_name`` set, the node reports its progress on
+/flow/progress so a lockstep vehicle never outruns it. At shutdown it logs a summary table and
+writes it to ``summary_json`` if set.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from typing import Any
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from pitch_msgs_pkg.msg import ConsumerProgress, RideMetrics, SprungPitch, VehicleStateBatch
+
+from pitch_sim_pkg.cli.output import render
+from pitch_sim_pkg.core.online_stats import OnlineBrakingStats, OnlineRideStats
+from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.nodes import conversions as cv
+from pitch_sim_pkg.nodes.ros_params import NodeParameters, Param
+
+
+def param_specs() -> list[Param]:
+    """The metrics node's parameters."""
+    return [
+        Param("window_s", 10.0, "length of the sliding window", unit="s", lo=0.0, hi=3600.0,
+              lo_open=True, runtime=False),
+        Param("publish_rate_hz", 10.0, "RideMetrics rate in simulation time", unit="Hz",
+              lo=0.0, hi=1000.0, lo_open=True),
+        Param("stop_speed_mps", 1.0, "a stop ends when V falls below this", unit="m/s", lo=0.0,
+              hi=100.0, lo_open=True, runtime=False),
+        Param("pitch_source", "batch", "where pitch samples come from: batch (/vehicle/state_batch) "
+              "or topic (/sprung/pitch, 1 message per step)", kind="str",
+              choices=("batch", "topic"), runtime=False),
+        Param("consumer_name", "", "report progress on /flow/progress under this name "
+              "('' : don't; lockstep flow control)", kind="str", runtime=False),
+        Param("ack_every_steps", 100, "report progress at least every this many steps",
+              kind="int", lo=1, hi=1_000_000),
+        Param("summary_json", "", "write the final summary to this file at shutdown ('' : don't)",
+              kind="str"),
+    ]
+
+
+class MetricsNode(Node):
+    """Online measures of the run; see the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__("metrics_node")
+        self.prm = NodeParameters(self, param_specs())
+        self.prm.check_all()
+        v = self.prm.values
+        self.window_s = v["window_s"]
+        self.ride: OnlineRideStats | None = None  # built at the first sample (geometry, loads)
+        self.brake = OnlineBrakingStats(v["stop_speed_mps"])
+        self.pitch_from_topic = v["pitch_source"] == "topic"
+        self.consumer = v["consumer_name"]
+        self.next_step = 0
+        self.samples_missed = 0
+        self.last_step = -1
+        self.last_acked = -1
+        self.stale_road = 0
+        self.stale_brake = 0
+        self.stale_flags_seen = 0
+        self.pitch_buf: dict[int, tuple[float, float]] = {}
+        self.pitch_late = 0
+        self.next_publish_step = 0
+        self.msg = RideMetrics()
+        self.pub = self.create_publisher(RideMetrics, cv.METRICS_TOPIC, cv.latched_qos(10))
+        self.pub_progress = self.create_publisher(ConsumerProgress, cv.PROGRESS_TOPIC, cv.control_qos(10))
+        # Transient local + deep queue: a lockstep vehicle's history reaches a late subscriber.
+        self.create_subscription(VehicleStateBatch, cv.STATE_BATCH_TOPIC, self._on_batch,
+                                 cv.latched_qos(2000))
+        if self.pitch_from_topic:
+            self.create_subscription(SprungPitch, cv.PITCH_TOPIC, self._on_pitch, cv.latched_qos(20000))
+        if self.consumer:
+            self.progress = ConsumerProgress()
+            self.progress.consumer = self.consumer
+            self.create_timer(0.1, self._ack_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    # --- samples ------------------------------------------------------------------------------
+    def _on_pitch(self, msg: SprungPitch) -> None:
+        self.pitch_buf[msg.step] = (msg.pitch, msg.pitch_accel)
+
+    def _on_batch(self, msg: VehicleStateBatch) -> None:
+        ride = self.ride
+        brake = self.brake
+        dt = cv.STEP_S
+        every = max(1, int(round(1.0 / (self.prm.values["publish_rate_hz"] * dt))))
+        for s in msg.samples:
+            step = s.step
+            if step < self.next_step:
+                continue  # a duplicate (transient-local history after a re-match)
+            if step > self.next_step:
+                self.samples_missed += step - self.next_step
+            self.next_step = step + 1
+            if ride is None:
+                window = max(1, int(round(self.window_s / dt)))
+                ride = self.ride = OnlineRideStats(s.cg_to_front, s.cg_to_rear, s.tire_load_static_front,
+                                                   s.tire_load_static_rear, window, dt)
+            pitch, pitch_accel = s.pitch, s.pitch_accel
+            if self.pitch_from_topic:
+                got = self.pitch_buf.pop(step, None)
+                if got is None:
+                    self.pitch_late += 1  # not (yet) received on /sprung/pitch: the batch's copy
+                else:
+                    pitch, pitch_accel = got
+            ride.update(s.bounce_accel, pitch_accel, s.tire_load_front, s.tire_load_rear,
+                        s.deflection_front, s.deflection_rear, pitch)
+            d = s.brake_demand_time
+            if d == d and d != brake.demand_time:
+                brake.set_demand(d)
+            brake.update(step * dt, s.speed, s.distance, s.accel_x, pitch, s.deflection_front,
+                         s.deflection_rear)
+            self.stale_road, self.stale_brake = s.stale_road_steps, s.stale_brake_steps
+            self.stale_flags_seen |= s.stale_inputs
+            self.last_step = step
+            if step >= self.next_publish_step:
+                self.next_publish_step = step + every
+                self.publish(s.header.stamp)
+        if self.consumer and self.last_step - self.last_acked >= self.prm.values["ack_every_steps"]:
+            self._ack()
+
+    def _ack(self) -> None:
+        self.progress.last_step = self.last_step
+        self.progress.header.stamp.sec, self.progress.header.stamp.nanosec = cv.stamp_from_step(self.last_step)
+        self.pub_progress.publish(self.progress)
+        self.last_acked = self.last_step
+
+    def _ack_timer(self) -> None:
+        # Re-sent every period even without news: an ack published before the vehicle's
+        # subscription matched is lost, and a waiting vehicle would wait forever.
+        self.progress.last_step = max(self.last_step, 0)
+        self.pub_progress.publish(self.progress)
+        self.last_acked = self.last_step
+
+    # --- output -------------------------------------------------------------------------------
+    def publish(self, stamp: Any) -> None:
+        if self.ride is None:
+            return
+        m = self.msg
+        m.header.stamp = stamp
+        cv.fill_ride_statistics(m.window, self.ride.windowed())
+        cv.fill_ride_statistics(m.cumulative, self.ride.cumulative())
+        m.window_length = self.window_s
+        b = self.brake
+        m.max_decel = b.max_decel_run
+        m.stop_time = b.stop_time
+        m.stop_distance = b.stop_distance
+        m.stale_road_steps = self.stale_road
+        m.stale_brake_steps = self.stale_brake
+        m.samples_missed = self.samples_missed
+        self.pub.publish(m)
+
+    def summary(self) -> dict[str, Any]:
+        """The run's final measures: ride (since start), braking, input health."""
+        ride = self.ride.cumulative() if self.ride is not None else {}
+        out: dict[str, Any] = {"samples": ride.get("sample_count", 0),
+                               "sim_time_s": (self.last_step * cv.STEP_S) if self.last_step >= 0 else 0.0,
+                               "samples_missed": self.samples_missed,
+                               "stale_road_steps": self.stale_road,
+                               "stale_brake_steps": self.stale_brake}
+        out["ride"] = ride
+        out["braking"] = self.brake.summary()
+        return out
+
+    def log_summary(self) -> None:
+        s = self.summary()
+        r, b = s["ride"], s["braking"]
+        rows = []
+
+        def row(name: str, value: Any, unit: str) -> None:
+            rows.append({"measure": name, "value": value, "unit": unit})
+
+        row("simulated time", s["sim_time_s"], "s")
+        row("samples (missed)", f"{s['samples']} ({s['samples_missed']})", "")
+        if r:
+            row("rms pitch accel", r["rms_pitch_accel"], "rad/s^2")
+            row("rms vertical accel (5 pts)", r["rms_vertical_accel"], "m/s^2")
+            row("DLC front / rear", f"{r['dlc_front']:.4g} / {r['dlc_rear']:.4g}", "-")
+            row("rms travel front / rear", f"{r['rms_travel_front']:.4g} / {r['rms_travel_rear']:.4g}", "m")
+            row("peak pitch (nose-down)", r["peak_pitch"], "rad")
+            row("peak travel front / rear", f"{r['peak_travel_front']:.4g} / {r['peak_travel_rear']:.4g}", "m")
+        if b["demand_time"] == b["demand_time"]:
+            row("brake demand at", b["demand_time"], "s")
+            row("peak pitch over the stop", b["peak_pitch"], "rad")
+            row("peak travel over the stop", b["peak_travel"], "m")
+            row("max deceleration", b["max_decel"], "m/s^2")
+            row("stop time", b["stop_time"], "s")
+            row("stop distance", b["stop_distance"], "m")
+        row("stale road / brake steps", f"{s['stale_road_steps']} / {s['stale_brake_steps']}", "")
+        # print, not the logger: this runs after the context is shut down (no /rosout)
+        print("metrics_node: run summary\n" + render(rows, "table"), flush=True)
+        path = self.prm.values["summary_json"]
+        if path:
+            with open(path, "w", encoding="utf-8") as fh:
+                json.dump(_json_safe(s), fh, indent=1)
+
+
+def _json_safe(obj: Any) -> Any:
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    return obj
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``metrics_node``."""
+    node = None
+    try:
+        with rclpy.init(args=args):
+            try:
+                node = MetricsNode()
+            except ParameterError as exc:
+                print(f"metrics_node: {exc}", file=sys.stderr)
+                sys.exit(2)
+            rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    if node is not None:
+        node.log_summary()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,158 @@
+"""road_profile_node: the distance-indexed road as RoadProfile segments that follow the vehicle.
+
+At start the node makes the whole profile with the core (``road.synthesize`` for an ISO 8608
+class or a given Gd(n0), w; ``road.load_csv`` for a measured road; zeros for ``flat``), then
+publishes it in fixed segments of ``segment_length_m``: always enough to cover the road from
+the rear axle to ``look_ahead_m`` ahead of it, so the vehicle never needs the whole road and never
+waits. The vehicle's position comes from /vehicle/state (distance ``x``; with the position
+convention of ``core.road`` the rear axle is at road distance ``x`` when ``front_start`` is the
+wheelbase). Segments are published reliable and transient local (the last few are kept for a
+vehicle that starts later). Consecutive segments share one sample (the last of one is the first
+of the next), so the vehicle joins them without a gap.
+
+The same parameters give the same samples as ``synthesize(spec, length_m, spacing_m, seed)`` in
+the library, so a lockstep run on a random road equals the library run on that road.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from typing import Any
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from pitch_msgs_pkg.msg import RoadProfile, VehicleState
+
+from pitch_sim_pkg.core import road as rd
+from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.nodes import conversions as cv
+from pitch_sim_pkg.nodes.ros_params import NodeParameters, Param
+
+ROAD_NAMES = ("flat", "custom", "file") + tuple(rd.ROAD_ALIASES) + tuple(rd.ROAD_CLASSES)
+
+
+def param_specs() -> list[Param]:
+    """The road node's parameters."""
+    return [
+        Param("road", "flat", "road: flat, an ISO 8608 class A..H or smooth/medium/rough "
+              "(A/B/C), custom (gd_n0 and waviness) or file (profile_file)", kind="str",
+              choices=ROAD_NAMES, runtime=False),
+        Param("gd_n0", 64e-6, "ISO 8608 displacement PSD Gd(n0) at n0 = 0.1 cycle/m (road = custom)",
+              unit="m^3", lo=0.0, lo_open=True, runtime=False),
+        Param("waviness", 2.0, "ISO 8608 exponent w (road = custom)", lo=0.0, hi=5.0,
+              lo_open=True, runtime=False),
+        Param("seed", 0, "random seed of the synthesized profile", kind="int", lo=0,
+              hi=2 ** 32 - 1, runtime=False),
+        Param("spacing_m", 0.05, "distance between road samples", unit="m", lo=0.0, hi=10.0,
+              lo_open=True, runtime=False),
+        Param("length_m", 5000.0, "length of the synthesized road from road distance 0",
+              unit="m", lo=0.0, hi=1e6, lo_open=True, runtime=False),
+        Param("profile_file", "", "CSV file of distance,elevation rows (road = file)", kind="str",
+              runtime=False),
+        Param("look_ahead_m", 100.0, "road published ahead of the rear axle (must exceed the "
+              "wheelbase)", unit="m", lo=1.0, hi=1e5),
+        Param("segment_length_m", 25.0, "length of one RoadProfile segment", unit="m", lo=0.0,
+              hi=1e4, lo_open=True, runtime=False),
+    ]
+
+
+def road_from_values(v: dict[str, Any]) -> tuple[rd.SampledRoad, str, float, float]:
+    """(road, class label, Gd(n0), w) for the node's parameter values; the core validates."""
+    name = v["road"]
+    dx, length, seed = v["spacing_m"], v["length_m"], v["seed"]
+    if name == "file":
+        if not v["profile_file"]:
+            raise ParameterError("road = file needs profile_file (a CSV of distance,elevation)")
+        return rd.load_csv(v["profile_file"], spacing_m=dx), "file", 0.0, 0.0
+    if name == "flat":
+        n = int(math.ceil(length / dx - 1e-9)) + 1
+        return rd.SampledRoad(0.0, dx, np.zeros(n), name="flat"), "flat", 0.0, 0.0
+    if name == "custom":
+        spec = rd.RoadSpec(gd_n0=v["gd_n0"], waviness=v["waviness"], name="custom")
+    else:
+        spec = rd.road_spec(name)
+    label = rd.ROAD_ALIASES.get(name, name)
+    return rd.synthesize(spec, length, dx, seed), label, spec.gd_n0, spec.waviness
+
+
+def _check_values(v: dict[str, Any]) -> None:
+    """Group check without synthesizing a long road: the core's checks on a short one."""
+    short = dict(v)
+    if v["road"] != "file":
+        short["length_m"] = min(v["length_m"], 100 * v["spacing_m"])
+    road, *_ = road_from_values(short)
+    n = int(round(v["segment_length_m"] / road.spacing))
+    if n < 1:
+        raise ParameterError(f"segment_length_m = {v['segment_length_m']:g} m is shorter than "
+                             f"the spacing {road.spacing:g} m")
+
+
+class RoadProfileNode(Node):
+    """Publishes the road window around the vehicle; see the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__("road_profile_node")
+        self.prm = NodeParameters(self, param_specs(), group_check=_check_values)
+        self.prm.check_all()
+        v = self.prm.values
+        self.road, self.label, self.gd_n0, self.waviness = road_from_values(v)
+        self.seg_n = max(1, int(round(v["segment_length_m"] / self.road.spacing)))
+        self.n_samples = self.road.elevation.size
+        self.n_segments = int(math.ceil((self.n_samples - 1) / self.seg_n))
+        depth = int(math.ceil(v["look_ahead_m"] / (self.seg_n * self.road.spacing))) + 4
+        self.pub = self.create_publisher(RoadProfile, cv.ROAD_TOPIC, cv.latched_qos(depth))
+        self.create_subscription(VehicleState, cv.STATE_TOPIC, self._on_state, cv.stream_qos(10))
+        self.next_segment = 0
+        self.rear = 0.0
+        self.said_end = False
+        self.msg = RoadProfile()
+        self.publish_ahead()
+        self.get_logger().info(
+            f"road {v['road']} ({self.label}), {self.road.length:.0f} m from "
+            f"{self.road.start_distance:g} m, spacing {self.road.spacing:g} m, seed {v['seed']}, "
+            f"{self.n_segments} segments of {self.seg_n * self.road.spacing:g} m")
+
+    def _on_state(self, msg: VehicleState) -> None:
+        self.rear = msg.distance
+        self.publish_ahead()
+
+    def publish_ahead(self) -> None:
+        """Publish every segment that starts before rear axle + look-ahead."""
+        horizon = self.rear + self.prm.values["look_ahead_m"]
+        road, n = self.road, self.seg_n
+        while self.next_segment < self.n_segments:
+            j = self.next_segment
+            i0 = j * n
+            if road.start_distance + i0 * road.spacing > horizon:
+                break
+            i1 = min(i0 + n, self.n_samples - 1)
+            cv.fill_road_segment(self.msg, road, i0, i1, j, self.label, self.gd_n0, self.waviness)
+            self.pub.publish(self.msg)
+            self.next_segment += 1
+        if self.next_segment >= self.n_segments and not self.said_end and horizon > road.end_distance:
+            self.said_end = True
+            self.get_logger().warning(
+                f"the road ends at {road.end_distance:.1f} m (length_m); the vehicle will hold "
+                "its last elevation beyond it")
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``road_profile_node``."""
+    try:
+        with rclpy.init(args=args):
+            try:
+                node = RoadProfileNode()
+            except ParameterError as exc:
+                print(f"road_profile_node: {exc}", file=sys.stderr)
+                sys.exit(2)
+            rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+
+
+if __name__ == "__main__":
+    main()
