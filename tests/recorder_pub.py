@@ -18,7 +18,7 @@ import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from pitch_msgs_pkg.msg import SprungPitch, VehicleState, VehicleStateBatch
@@ -34,13 +34,18 @@ def main() -> int:
     with rclpy.init():
         signal.signal(signal.SIGINT, lambda *a: stop.update(flag=True))
         node = rclpy.create_node("recorder_test_pub")
+        # The vehicle node's profiles: the per-step streams reliable + transient local (a reader
+        # matched mid-stream still gets every sample since), /clock reliable + volatile.
         qos = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE)
+        latched = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
         pubs = {
-            "/sprung/pitch": node.create_publisher(SprungPitch, "/sprung/pitch", qos),
-            "/vehicle/state": node.create_publisher(VehicleState, "/vehicle/state", qos),
+            "/sprung/pitch": node.create_publisher(SprungPitch, "/sprung/pitch", latched),
+            "/vehicle/state": node.create_publisher(VehicleState, "/vehicle/state", latched),
             "/vehicle/state_batch": node.create_publisher(VehicleStateBatch,
-                                                          "/vehicle/state_batch", qos),
+                                                          "/vehicle/state_batch", latched),
             "/clock": node.create_publisher(Clock, "/clock", qos),
         }
         deadline = time.monotonic() + 30.0
@@ -49,12 +54,13 @@ def main() -> int:
                 print("timeout waiting for subscribers", flush=True)
                 return 1
             rclpy.spin_once(node, timeout_sec=0.02)
-        print("matched", flush=True)
         counts = dict.fromkeys(pubs, 0)
         pitch, state, clock = SprungPitch(), VehicleState(), Clock()
         state.header.frame_id = pitch.header.frame_id = "sprung_cg"
         batch: list[VehicleState] = []
         t0 = time.monotonic()
+        # Step k is due at wall time t0_ns + k ms: a test can tell when a step was published.
+        print(f"matched t0_ns={time.time_ns()}", flush=True)
         k = 0
         while not stop["flag"] and (args.steps == 0 or k < args.steps):
             due = t0 + k * 1e-3

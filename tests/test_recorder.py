@@ -97,21 +97,47 @@ def test_metadata_counts_are_what_was_received_and_published(short_bag):
     assert bags.validate(bag).counts == counts
 
 
-def test_realtime_30s_published_equals_recorded(ros_env, tmp_path):
-    bag = tmp_path / "rt30"
-    published, out = _record(ros_env, bag, 30_000, 90)
+def test_1khz_on_every_topic_published_equals_recorded(ros_env, tmp_path):
+    bag = tmp_path / "khz"
+    published, out = _record(ros_env, bag, 10_000, 60)
     counts = bags.validate(bag).counts
-    assert published["/sprung/pitch"] == 30_000
+    assert published["/sprung/pitch"] == 10_000
     assert counts == published, out
     states = bags.vehicle_states(bag)  # raises on a gap
-    assert states.rows == 30_000
+    assert states.rows == 10_000
+
+
+def test_realtime_graph_30s_published_equals_recorded(ros_env, tmp_path):
+    summary_json = tmp_path / "summary.json"
+    done = subprocess.run(["pitch-graph", "ride", "--mode", "realtime", "--duration-s", "30",
+                           "--bag-dir", str(tmp_path), "--summary-json", str(summary_json),
+                           "--quiet"], env=ros_env, capture_output=True, text=True, timeout=150)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    run = json.loads(summary_json.read_text())
+    bag = Path(run["bag"])
+    steps = run["vehicle_timing"]["steps"]
+    assert steps >= 30_000
+    counts = bags.validate(bag).counts
+    meta = bags.read_metadata_yaml(bag)
+    summary = json.loads(meta["custom_data"]["pitch_sim.record_summary"])
+    # The per-step streams: every step the vehicle published is in the bag.
+    assert counts["/sprung/pitch"] == steps
+    assert bags.vehicle_states(bag).rows == steps  # the batches: no gap, nothing missing
+    for topic, s in summary.items():
+        # Every topic: what its publishers sent (sequence numbers) was received and written;
+        # /clock is volatile, so messages sent before the recorder matched are counted apart.
+        assert s["lost"] == 0, (topic, s)
+        assert s["received"] == counts[topic] == s["published"], (topic, s)
+        if topic in ("/sprung/pitch", "/vehicle/state_batch", "/vehicle/state"):
+            assert s["published_before_first"] == 0, (topic, s)
 
 
 def test_sigkill_ten_times_repair_loses_at_most_last_second(ros_env, tmp_path):
     rng = random.Random(12345)
+    transport_gaps = 0  # steps DDS did not deliver (not the recorder's doing): reported only
     pub = RosProcess(PUB + ["--steps", "0", "--wait-subs", "0"], env=ros_env)
     try:
-        pub.wait_for("matched", 30)
+        t0_ns = int(pub.wait_for(r"matched t0_ns=(\d+)", 30).group(1))
         for i in range(10):
             bag = tmp_path / f"killed{i}"
             rec = RosProcess(["pitch-record", "-o", str(bag), "--topics", *TOPICS], env=ros_env)
@@ -135,8 +161,21 @@ def test_sigkill_ten_times_repair_loses_at_most_last_second(ros_env, tmp_path):
             table = bags.read_topics(bag, ["/sprung/pitch"]).get("/sprung/pitch")
             assert table is not None and table.rows > 0, f"kill {i}: no /sprung/pitch recovered"
             steps = table["step"].astype(np.int64)
-            assert np.all(np.diff(steps) == 1), f"kill {i}: gap in the recovered steps"
-            lost_s = (killed_ns - info.end_ns) * 1e-9
+            # Crash + repair leave a prefix of what the recorder wrote: its per-topic receive
+            # index (the MCAP sequence) runs 0..n-1 without a hole on every topic.
+            with open(bags.mcap_file_of(bag), "rb") as fh:
+                seqs: dict[str, list[int]] = {}
+                for _, channel, message in make_reader(fh).iter_messages(log_time_order=False):
+                    seqs.setdefault(channel.topic, []).append(message.sequence)
+            for topic, seq in seqs.items():
+                assert sorted(seq) == list(range(len(seq))), f"kill {i}: hole in {topic}"
+            transport_gaps += bags.step_gaps(table)
+            # Loss measured from the publisher's side: step k was published at t0 + k ms (paced
+            # 1 kHz), so this also counts what was received but still queued when killed.
+            published_ns = t0_ns + int(steps[-1]) * 1_000_000
+            lost_s = (killed_ns - published_ns) * 1e-9
             assert lost_s <= 1.0, f"kill {i}: lost the last {lost_s:.3f} s"
+            assert (killed_ns - info.end_ns) * 1e-9 <= 1.0  # and by the recorder's clock
     finally:
         pub.stop()
+    print(f"steps missing inside the recovered ranges (DDS delivery, all kills): {transport_gaps}")

@@ -9,6 +9,7 @@ pitch_graph:
 vehicle_node:
   ros__parameters:
     mode: realtime
+    fifo_priority: 10         # realtime: SCHED_FIFO for the stepping thread if permitted (else a warning)
     model: eq1
     config: I
     tuning: S1

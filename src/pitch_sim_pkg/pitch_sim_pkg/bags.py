@@ -248,9 +248,6 @@ class BagWriter:
             topic=topic, message_encoding="cdr", schema_id=self._schemas[msgtype],
             metadata={"offered_qos_profiles": yaml.safe_dump(qos_list, sort_keys=False).strip()})
         self.topics[topic] = _Topic(topic, msgtype, channel, rihs01, qos_list)
-        # Schema and channel records sit in the open chunk: put them on disk now, so that a bag
-        # killed before its first timed flush still says which topics it recorded.
-        self.flush()
         return channel
 
     def write(self, topic: str, data: bytes, log_time_ns: int,
@@ -267,7 +264,9 @@ class BagWriter:
             self.first_ns = log_time_ns
         if self.last_ns is None or log_time_ns > self.last_ns:
             self.last_ns = log_time_ns
-        if time.monotonic() - self._last_flush >= self.flush_interval_s:
+        # The first message of a topic is flushed at once: with it go the schema and channel
+        # records (held in the open chunk until then), so a crashed bag lists every topic.
+        if entry.count == 1 or time.monotonic() - self._last_flush >= self.flush_interval_s:
             self.flush()
 
     def flush(self) -> None:

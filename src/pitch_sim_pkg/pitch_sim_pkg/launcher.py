@@ -271,8 +271,11 @@ def build_run(args: argparse.Namespace) -> tuple[str, dict[str, dict[str, Any]],
     mode = v.get("mode", mode)
     record = settings.get("record", True) and not args.no_record
     # Flow control and the end-of-run drain: the vehicle knows its consumers.
-    consumers = [METRICS_CONSUMER] + ([RECORDER_CONSUMER] if record else [])
+    # (the recorder reports progress only in lockstep mode)
+    consumers = [METRICS_CONSUMER] + ([RECORDER_CONSUMER] if record and mode == "lockstep" else [])
     params["metrics_node"].setdefault("consumer_name", METRICS_CONSUMER)
+    if mode == "lockstep":
+        v.setdefault("batch_size", 50)  # fewer, larger messages: what lets consumers keep up
     v.setdefault("consumers", consumers)
     # A ride on a synthesized road: the same samples as the library's road_for_run().
     if settings.get("road_for_run", False):

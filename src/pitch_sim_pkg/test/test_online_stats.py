@@ -173,9 +173,14 @@ def test_braking_stats_equal_core_braking_metrics(demand):
     want = bs.braking_metrics(t, v, x, ph, df, dr, ax, demand, p, stop_speed_mps=1.0)
     b = OnlineBrakingStats(1.0)
     b.set_demand(demand)
-    for vals in zip(t, v, x, ax, ph, df, dr):
+    late = OnlineBrakingStats(1.0)  # learns the demand 100 samples after it
+    for i, vals in enumerate(zip(t, v, x, ax, ph, df, dr)):
         b.update(*map(float, vals))
+        late.update(*map(float, vals))
+        if i == int(demand * 1000) + 100:
+            late.set_demand(demand)
     got = b.summary()
+    assert late.summary() == got
     for key in ("peak_pitch", "peak_travel", "travel_front", "travel_rear", "max_decel",
                 "stop_time", "stop_distance"):
         assert got[key] == pytest.approx(want[key], rel=1e-12, abs=1e-15), key

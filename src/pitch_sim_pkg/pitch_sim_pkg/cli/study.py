@@ -21,10 +21,9 @@ import numpy as np
 
 from pitch_sim_pkg.cli.output import FORMATS, UsageError, emit
 from pitch_sim_pkg.core import paper
-from pitch_sim_pkg.core.measures import alpha_from_d, cpsr_from_pm, pm_bounds, psr_from_pm, suspension_measures
+from pitch_sim_pkg.core.measures import cpsr_from_pm, pm_bounds, psr_from_pm, suspension_measures
 from pitch_sim_pkg.core.params import (CONFIG_NAMES, CONFIGURATIONS, TUNING_NAMES, ParameterError,
                                        VehicleParams, load_yaml, vehicle)
-from pitch_sim_pkg.core.ride_sim import progress_bar
 from pitch_sim_pkg.core.road import PAPER_ROADS, road_spec
 from pitch_sim_pkg.core import study
 
@@ -55,6 +54,22 @@ def _speed(text: str) -> float:
     except (ValueError, ParameterError) as exc:
         raise argparse.ArgumentTypeError(str(exc) if isinstance(exc, ParameterError)
                                          else f"{text!r} is not a speed in km/h") from None
+
+
+def progress_bar(total: int, desc: str):
+    """A tqdm bar on stderr when it is a terminal, else a no-op (returns an object with
+    update(n) and close())."""
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+        return tqdm(total=total, desc=desc, unit="step", file=sys.stderr, leave=False)
+
+    class _Null:
+        def update(self, n: int = 1) -> None:
+            pass
+
+        def close(self) -> None:
+            pass
+    return _Null()
 
 
 def _progress_for(method: str, n_steps: int):
@@ -101,7 +116,6 @@ def cmd_measures(args) -> int:
             curves[c] = {"pm": pm, "beta": 0.5 * np.arccos(np.clip(cos2b, -1, 1)),
                          "psr": psr_from_pm(pm, cfg.D), "cpsr": cpsr_from_pm(pm, cfg.D)}
         _report_plots(plotting.plot_measures(rows, curves, args.plot))
-    _ = alpha_from_d  # measures of the load distribution are in suspension_measures
     return 0
 
 

@@ -33,6 +33,7 @@ import numpy as np
 from pitch_sim_pkg import bags
 from pitch_sim_pkg.cli.output import FORMATS, UsageError, emit, render
 from pitch_sim_pkg.core.params import ParameterError, VehicleParams, vehicle
+from pitch_sim_pkg.nodes import conversions
 
 SECTIONS = ("ride", "tables", "braking")
 BRAKE_TYPE = "pitch_msgs_pkg/msg/BrakeCommand"
@@ -47,6 +48,7 @@ class RunSpec:
     road: str
     speed_kmh: float
     warmup_s: float  # ride: samples before this simulation time are not measured
+    duration_s: float | None  # ride: measured record length after the warm-up (None: to the end)
     demand_time_s: float | None  # braking: time of the brake demand (s)
     stop_speed_mps: float
     raw: dict
@@ -105,6 +107,8 @@ def run_spec(info: bags.BagInfo) -> RunSpec:
     return RunSpec(scenario=kind, params=params, road=_paper_road_name(str(road)),
                    speed_kmh=float(speed) if speed is not None else math.nan,
                    warmup_s=float(raw.get("warmup_s", vnode.get("warmup_s", 0.0))),
+                   duration_s=(float(raw.get("duration_s", vnode["duration_s"]))
+                               if "duration_s" in raw or "duration_s" in vnode else None),
                    demand_time_s=None if demand is None else float(demand),
                    stop_speed_mps=float(stop_speed), raw=raw)
 
@@ -128,8 +132,14 @@ def ride_row(spec: RunSpec, states: Mapping[str, np.ndarray]) -> dict[str, Any]:
     from pitch_sim_pkg.core.ride_measures import ride_metrics_from_samples
     from pitch_sim_pkg.core.study import RIDE_KEYS
 
-    t = np.asarray(states["stamp"], float)
-    sel = t >= spec.warmup_s - 1e-12
+    # The window of ride_sim.simulate_batch: samples k = warmup/dt .. (warmup + duration)/dt − 1
+    # (the run's last sample, k = (warmup + duration)/dt, is not measured).
+    step = np.asarray(states["step"], dtype=np.int64)
+    dt = conversions.STEP_S
+    k0 = int(round(spec.warmup_s / dt))
+    sel = step >= k0
+    if spec.duration_s is not None:
+        sel &= step < k0 + int(round(spec.duration_s / dt))
     if not np.any(sel):
         raise bags.BagError(f"no samples after the warm-up of {spec.warmup_s:g} s")
     m = ride_metrics_from_samples(*(np.asarray(states[k], float)[sel] for k in (

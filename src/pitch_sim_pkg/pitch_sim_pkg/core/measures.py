@@ -25,8 +25,6 @@ import numpy as np
 
 from .params import ParameterError, VehicleParams
 
-ArrayLike = "np.ndarray | float"
-
 
 def alpha(Lf: np.ndarray | float, Lr: np.ndarray | float) -> np.ndarray:
     """Load-distribution angle α = atan(√(Lr/Lf)) (rad)."""

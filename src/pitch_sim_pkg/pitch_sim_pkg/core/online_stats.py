@@ -199,7 +199,7 @@ class OnlineBrakingStats:
     Before a demand (or without one) nothing but ``max_decel_run`` (over every sample) moves.
     """
 
-    def __init__(self, stop_speed_mps: float = 1.0) -> None:
+    def __init__(self, stop_speed_mps: float = 1.0, history_samples: int = 60000) -> None:
         if not (isinstance(stop_speed_mps, (int, float)) and math.isfinite(stop_speed_mps)
                 and stop_speed_mps > 0):
             raise ParameterError(f"stop_speed_mps = {stop_speed_mps!r} m/s is out of range: must be > 0")
@@ -217,11 +217,29 @@ class OnlineBrakingStats:
         self._x_demand = math.nan
         self._d0f = self._d0r = 0.0
         self._prev: tuple[float, float, float] | None = None  # (t, v, x) of the previous sample
+        # Recent samples, so a demand time learnt late (it reached the node after samples past
+        # it) is still measured from its own sample: replayed once, O(history) once.
+        self._hist: deque = deque(maxlen=history_samples)
 
     def set_demand(self, demand_time_s: float) -> None:
-        """The brake demand time (s); NaN: none. Takes effect for samples not yet seen."""
-        if not self._in_stop and not self._done:
-            self.demand_time = float(demand_time_s)
+        """The brake demand time (s); NaN: none. Samples already seen at or after it (within
+        the history) are replayed, so the result does not depend on when the demand is learnt."""
+        td = float(demand_time_s)
+        if self._done or td == self.demand_time:
+            return
+        self.demand_time = td
+        self._in_stop = False
+        self._prev = None
+        if td != td:
+            return
+        hist = list(self._hist)
+        self._hist.clear()
+        for sample in hist:
+            if sample[0] < td - 1e-12:
+                self._hist.append(sample)
+                self._prev = sample[:3]
+            else:
+                self.update(*sample)
 
     @property
     def stopped(self) -> bool:
@@ -231,6 +249,8 @@ class OnlineBrakingStats:
     def update(self, t_s: float, speed: float, distance: float, accel_x: float, pitch: float,
                deflection_front: float, deflection_rear: float) -> None:
         """Add one sample (s, m/s, m, m/s², rad, m, m), in time order."""
+        if not self._done:
+            self._hist.append((t_s, speed, distance, accel_x, pitch, deflection_front, deflection_rear))
         decel = -accel_x
         if decel > self.max_decel_run:
             self.max_decel_run = decel

@@ -22,7 +22,6 @@ road.
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass
 from operator import mul
 from typing import Callable, Sequence
@@ -103,7 +102,7 @@ def _modal_form(disc: Discrete) -> tuple[np.ndarray, ...] | None:
 
 def simulate_batch(params: Sequence[VehicleParams], speeds_mps: Sequence[float], roads: Sequence[Road],
                    duration_s: float, dt_s: float = DT_DEFAULT, warmup_s: float = 0.0,
-                   front_start: float | None = None, chunk_steps: int = 4000,
+                   front_start: float | None = None, chunk_steps: int = 1000,
                    progress: Callable[[int], None] | None = None) -> BatchResult:
     """Simulate many cases at once and return the rms of every output (OUTPUT_NAMES order).
 
@@ -140,17 +139,18 @@ def simulate_batch(params: Sequence[VehicleParams], speeds_mps: Sequence[float],
     lam = np.stack([discs[p][1][0] for p in params])            # (c, 4)
     W0 = np.stack([discs[p][1][2] for p in params])             # (c, 4, 2)
     W1 = np.stack([discs[p][1][3] for p in params])
-    # Base signals b = Mb·[Re z, Im z, u] (6 × 10 per case): b = (Cb V)·2Re z... written real.
+    # Base signals b = 2·Re(Cb·V·z) + Db·u. With z viewed as interleaved floats
+    # [Re z0, Im z0, Re z1, ...] that is b = Mz·z_f + Db·u, Mz = [2 Re CV, −2 Im CV] interleaved.
     names = list(OUTPUT_NAMES)
     rows = [names.index(b) for b in _BASE]
-    Mb = np.empty((n, len(_BASE), 10))
+    MzT = np.empty((n, 8, len(_BASE)))
+    DbT = np.empty((n, 2, len(_BASE)))
     for i, p in enumerate(params):
         d, (_, V, _, _, _) = discs[p]
-        CV = d.Cy[rows] @ V
-        Mb[i, :, :4] = 2.0 * CV.real
-        Mb[i, :, 4:8] = -2.0 * CV.imag
-        Mb[i, :, 8:] = d.Dy[rows]
-    MbT = np.ascontiguousarray(np.swapaxes(Mb, 1, 2))           # (c, 10, 6)
+        CV = d.Cy[rows] @ V                                      # (6, 4) complex
+        MzT[i, 0::2] = 2.0 * CV.real.T
+        MzT[i, 1::2] = -2.0 * CV.imag.T
+        DbT[i] = d.Dy[rows].T
     wb = np.array([p.wheelbase for p in params])
     fs = wb if front_start is None else np.full(n, float(front_start))
     n_warm = int(round(warmup_s / dt_s))
@@ -176,38 +176,34 @@ def simulate_batch(params: Sequence[VehicleParams], speeds_mps: Sequence[float],
     s1 = np.zeros((n, nb))
     s2 = np.zeros((n, nb))
     s_ap = np.zeros(n)  # Σ z̈s·φ̈
-    # [u[k], u[k+1]] (4) → [Re, Im] of V⁻¹(Γ0u + Γ1u⁺) (8): one real matmul per chunk.
-    Win = np.concatenate([W0, W1], axis=2)                      # (c, 4 modes, 4 inputs)
-    WinT = np.ascontiguousarray(np.concatenate([Win.real, Win.imag], axis=1).swapaxes(1, 2))  # (c, 4, 8)
+    # [u[k], u[k+1]] (4 inputs) → V⁻¹(Γ0u + Γ1u⁺) as interleaved [Re, Im] floats (8): a real
+    # matmul whose result views as complex without a copy.
+    Win = np.concatenate([W0, W1], axis=2)                      # (c, 4 modes, 4 inputs) complex
+    WinT = np.empty((n, 4, 8))
+    WinT[:, :, 0::2] = Win.real.swapaxes(1, 2)
+    WinT[:, :, 1::2] = Win.imag.swapaxes(1, 2)
+    mul_, add_ = np.multiply, np.add
     k = 0
     while k < total:
         m = min(chunk_steps, total - k)
         U = np.concatenate([u_next, inputs(k + 1, k + m + 1)])  # u[k .. k+m], (m+1, c, 2)
-        Uc = np.ascontiguousarray(np.concatenate([U[:-1], U[1:]], axis=2).swapaxes(0, 1))  # (c, m, 4)
-        R = np.matmul(Uc, WinT)                                  # (c, m, 8)
-        Wm = np.empty((m, n, 4), dtype=complex)
-        Wm.real = R[:, :, :4].swapaxes(0, 1)
-        Wm.imag = R[:, :, 4:].swapaxes(0, 1)
+        Uc = np.concatenate([U[:-1], U[1:]], axis=2).transpose(1, 0, 2).copy()  # (c, m, 4)
+        Wm = np.matmul(Uc, WinT).view(complex).transpose(1, 0, 2).copy()     # (m, c, 4)
         Zs = np.empty((m + 1, n, 4), dtype=complex)
         Zs[0] = z
-        mul_, add_ = np.multiply, np.add
         for j in range(m):  # z[k+1] = λ·z[k] + w[k], in place: 2 numpy calls per step
             nxt = Zs[j + 1]
             mul_(lam, Zs[j], out=nxt)
             add_(nxt, Wm[j], out=nxt)
         z = Zs[m].copy()
-        Zs = Zs[:m]
         u_next = U[-1:]
         lo = max(0, n_warm - k)
         if lo < m:
-            S = np.empty((n, m - lo, 10))
-            S[:, :, :4] = Zs.real[lo:].swapaxes(0, 1)
-            S[:, :, 4:8] = Zs.imag[lo:].swapaxes(0, 1)
-            S[:, :, 8:] = Uc[:, lo:, :2]
-            B = np.matmul(S, MbT)                                # (c, k, 6)
+            Zf = Zs[lo:m].transpose(1, 0, 2).copy().view(float)               # (c, k, 8)
+            B = np.matmul(Zf, MzT) + np.matmul(Uc[:, lo:, :2], DbT)          # (c, k, 6)
             s1 += B.sum(axis=1)
-            s2 += (B * B).sum(axis=1)
-            s_ap += (B[:, :, 0] * B[:, :, 1]).sum(axis=1)
+            s2 += np.einsum("cki,cki->ci", B, B)
+            s_ap += np.einsum("ck,ck->c", B[:, :, 0], B[:, :, 1])
         k += m
         if progress is not None:
             progress(m)
@@ -378,19 +374,3 @@ class RideStepper:
         pts = [zsdd - (self._Lf - i * L / 4.0) * phidd for i in range(5)]
         return pts + [phidd, self._ktf * (self._uf - x[2]), self._ktr * (self._ur - x[3]),
                       self.deflection_front, self.deflection_rear, zsdd]
-
-
-def progress_bar(total: int, desc: str):
-    """A tqdm bar on stderr when it is a terminal, else a no-op (returns an object with
-    update(n) and close())."""
-    if sys.stderr.isatty():
-        from tqdm import tqdm
-        return tqdm(total=total, desc=desc, unit="step", file=sys.stderr, leave=False)
-
-    class _Null:
-        def update(self, n: int = 1) -> None:
-            pass
-
-        def close(self) -> None:
-            pass
-    return _Null()

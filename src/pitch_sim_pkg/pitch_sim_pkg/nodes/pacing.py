@@ -106,7 +106,7 @@ class TimingStats:
         """Counts, % within the deadline, lateness and publish-interval p50/p99/max (µs)."""
         n = self.count
         return {
-            "steps": n,
+            "published": n,
             "missed": self.missed,
             "within_deadline_pct": 100.0 * (n - self.missed) / n if n else math.nan,
             "lateness_mean_us": self.late_sum / n / 1000.0 if n else math.nan,

@@ -98,6 +98,11 @@ def node_param_specs() -> list[Param]:
               "consumers to report the last step", unit="s", lo=0.0, hi=600.0),
         Param("spin_us", 200, "realtime: spin-wait this long before each deadline instead of "
               "sleeping", unit="us", kind="int", lo=0, hi=1000, runtime=False),
+        Param("nice", -10, "realtime: scheduling niceness of the process (lower = more CPU "
+              "share; needs privileges below 0, else left unchanged with a warning)", kind="int",
+              lo=-20, hi=19, runtime=False),
+        Param("fifo_priority", 0, "realtime: SCHED_FIFO priority of the stepping thread (1..99; "
+              "0: normal scheduling)", kind="int", lo=0, hi=99, runtime=False),
         Param("timing_json", "", "write the timing statistics of the run to this file at the end "
               "('' : don't)", kind="str"),
     ]
@@ -311,6 +316,8 @@ class VehicleNode(Node):
     def run(self) -> int:
         """Step until the end condition or shutdown; returns the exit status."""
         realtime = self.mode == "realtime"
+        if realtime:
+            self._raise_priority()
         if not realtime:
             # Lockstep: start exactly as the library does, on the road as it is at t = 0.
             if not self._wait_inputs(0, self.params.wheelbase, self.stepper.front_start):
@@ -350,6 +357,7 @@ class VehicleNode(Node):
         pressure = 0.0
         demand = math.nan
         current_road: Any = s.road
+        road_started = not realtime  # lockstep waited for full coverage already
 
         def warn(kind: str, text: str) -> None:
             now = time.monotonic()
@@ -440,6 +448,9 @@ class VehicleNode(Node):
                     if xf + _ROAD_MARGIN_M <= r1 and xf - wheelbase >= r0:
                         if current_road is not road:
                             current_road = s.road = road
+                        road_started = True
+                    elif not road_started:
+                        pass  # segments still arriving at start-up: stay on the initial road
                     else:
                         if current_road.__class__ is not _HeldRoad or current_road.inner is not road:
                             current_road = s.road = _HeldRoad(road)
@@ -506,6 +517,19 @@ class VehicleNode(Node):
             with open(path, "w", encoding="utf-8") as fh:
                 json.dump(summary, fh, indent=1)
         return 0
+
+    def _raise_priority(self) -> None:
+        """Realtime: ask the OS for a larger CPU share (niceness, optionally SCHED_FIFO)."""
+        import os
+
+        v = self.prm.values
+        try:
+            if v["nice"] != 0:
+                os.setpriority(os.PRIO_PROCESS, 0, v["nice"])
+            if v["fifo_priority"] > 0:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(v["fifo_priority"]))
+        except (OSError, AttributeError) as exc:
+            self.get_logger().warning(f"could not raise the scheduling priority: {exc}")
 
     def _inputs_ready(self, k: int, wheelbase: float, front_start: float) -> bool:
         """Lockstep: are the inputs for step k -> k+1 here, and is the lead within bounds?"""

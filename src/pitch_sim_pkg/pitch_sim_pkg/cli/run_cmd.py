@@ -1,0 +1,224 @@
+"""``pitch-study run --through-graph {ride,braking}``: the study's cases through the real node graph.
+
+    pitch-study run --through-graph braking [--config I ...] [--tuning S1 ...] [--speed-kmh 100]
+                    [--road flat] [--duration-s S] [--bag-dir DIR] [--jobs N] [--format ...]
+    pitch-study run --through-graph ride [--config ...] [--tuning ...] [--road smooth medium rough]
+                    [--speed-kmh 30 50 70 90 110] [--duration-s S] [--bag-dir DIR] [--jobs N]
+
+Each selected case is one ``pitch-graph SCENARIO --mode lockstep`` run (deterministic, lossless:
+the recorder is a declared consumer of the vehicle), which writes one bag into DIR (default
+``bags/study_<scenario>_<UTC>``). Parallel jobs (``--jobs``) each get their own ROS_DOMAIN_ID
+(claimed with a lock file, as the tests do), so their graphs never see each other. At the end the
+rows are computed from the bags with ``pitch-tables``' code and printed; ``pitch-tables DIR``
+regenerates them (and Tables 4–6 once every case is there) at any time.
+
+Defaults: braking: the 15 configuration/tuning pairs at 100 km/h on a flat road (the scenario's
+own values); ride: all 225 cases (3 configurations × 5 tunings × 3 roads × 5 speeds) for the
+scenario's duration (``config/ride.yaml``) unless ``--duration-s`` is given.
+"""
+
+from __future__ import annotations
+
+import argparse
+import fcntl
+import os
+import subprocess
+import sys
+import threading
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+from pitch_sim_pkg.cli.output import FORMATS, UsageError, emit
+
+SCENARIOS = ("ride", "braking")
+#: Domains for graph runs started here; the tests' fixture uses 1..100, so no overlap.
+DOMAIN_RANGE = range(101, 201)
+MAX_JOBS = 16
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``run`` on ``subparsers`` (pitch-study's) and set ``func``."""
+    p = subparsers.add_parser(
+        "run", help="run study cases through the real node graph, one bag per case",
+        description=__doc__.split("\n\n")[0])
+    p.add_argument("--through-graph", required=True, choices=SCENARIOS, metavar="{ride,braking}",
+                   help="which study to run through pitch-graph (lockstep)")
+    p.add_argument("--config", nargs="+", help="configurations (default: I II III)")
+    p.add_argument("--tuning", nargs="+", help="tunings (default: S1..S5)")
+    p.add_argument("--road", nargs="+", help="roads (ride default: smooth medium rough; "
+                   "braking default: flat)")
+    p.add_argument("--speed-kmh", nargs="+", type=float,
+                   help="speeds in km/h (ride default: 30 50 70 90 110; braking: 100)")
+    p.add_argument("--duration-s", type=float,
+                   help="simulated duration (ride) / longest stop (braking), s")
+    p.add_argument("--bag-dir", help="directory of the bags (default bags/study_<scenario>_<UTC>)")
+    p.add_argument("--jobs", type=int, default=1, help="graphs run in parallel (default 1)")
+    p.add_argument("--format", choices=FORMATS, default="table", help="output format of the rows")
+    p.set_defaults(func=run)
+    return p
+
+
+def cases(args: argparse.Namespace) -> list[dict[str, Any]]:
+    """The selected cases: dicts of config, tuning, road, speed_kmh (validated)."""
+    from pitch_sim_pkg.core.params import CONFIG_NAMES, TUNING_NAMES
+    from pitch_sim_pkg.core.road import PAPER_ROADS, road_spec
+    from pitch_sim_pkg.core.study import SPEEDS_KMH, check_speed_kmh
+
+    configs = args.config or list(CONFIG_NAMES)
+    tunings = args.tuning or list(TUNING_NAMES)
+    for c in configs:
+        if c not in CONFIG_NAMES:
+            raise UsageError(f"--config {c!r} is not one of {', '.join(CONFIG_NAMES)}")
+    for t in tunings:
+        if t not in TUNING_NAMES:
+            raise UsageError(f"--tuning {t!r} is not one of {', '.join(TUNING_NAMES)}")
+    ride = args.through_graph == "ride"
+    roads = args.road or (list(PAPER_ROADS) if ride else ["flat"])
+    for r in roads:
+        if r != "flat":
+            road_spec(r)  # ParameterError names the allowed roads
+        elif ride:
+            raise UsageError("--road flat: a ride on a flat road has no input; choose a road "
+                             "class (smooth, medium, rough or A..H)")
+    speeds = [check_speed_kmh(v) for v in (args.speed_kmh or (SPEEDS_KMH if ride else [100.0]))]
+    if args.duration_s is not None and not (args.duration_s > 0 and args.duration_s < 1e5):
+        raise UsageError(f"--duration-s {args.duration_s:g} is out of range: must be > 0")
+    return [{"config": c, "tuning": t, "road": r, "speed_kmh": v}
+            for c in configs for t in tunings for r in roads for v in speeds]
+
+
+def graph_command(scenario: str, case: dict[str, Any], bag_dir: Path,
+                  duration_s: float | None) -> list[str]:
+    """The pitch-graph command line of one case (lockstep, recording into bag_dir)."""
+    cmd = ["pitch-graph", scenario, "--mode", "lockstep", "--bag-dir", str(bag_dir), "--quiet",
+           "--set", f"vehicle_node.config={case['config']}",
+           "--set", f"vehicle_node.tuning={case['tuning']}",
+           "--set", f"vehicle_node.initial_speed_kmh={case['speed_kmh']:g}",
+           "--set", f"road_profile_node.road={case['road']}"]
+    if duration_s is not None:
+        cmd += ["--duration-s", f"{duration_s:g}"]
+    return cmd
+
+
+class DomainPool:
+    """ROS domain ids held by lock files (/tmp/pitch_sim_domain_<id>.lock) for parallel jobs."""
+
+    def __init__(self, n: int) -> None:
+        self._free: list[int] = []
+        self._locks = []
+        for domain in DOMAIN_RANGE:
+            if len(self._free) == n:
+                break
+            fh = open(f"/tmp/pitch_sim_domain_{domain}.lock", "w")
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                fh.close()
+                continue
+            self._free.append(domain)
+            self._locks.append(fh)
+        if len(self._free) < n:
+            self.close()
+            raise UsageError(f"--jobs {n}: only {len(self._free)} free ROS domain ids in "
+                             f"{DOMAIN_RANGE.start}..{DOMAIN_RANGE.stop - 1}")
+        self._cond = threading.Condition()
+
+    def take(self) -> int:
+        with self._cond:
+            while not self._free:
+                self._cond.wait()
+            return self._free.pop()
+
+    def give(self, domain: int) -> None:
+        with self._cond:
+            self._free.append(domain)
+            self._cond.notify()
+
+    def close(self) -> None:
+        for fh in self._locks:
+            fh.close()
+
+
+def _run_case(scenario: str, case: dict, bag_dir: Path, duration_s: float | None,
+              pool: DomainPool) -> tuple[dict, int, str]:
+    domain = pool.take()
+    try:
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+                   PYTHONUNBUFFERED="1")
+        done = subprocess.run(graph_command(scenario, case, bag_dir, duration_s), env=env,
+                              capture_output=True, text=True, stdin=subprocess.DEVNULL)
+        tail = (done.stderr.strip() or done.stdout.strip()).splitlines()
+        return case, done.returncode, tail[-1] if tail else ""
+    finally:
+        pool.give(domain)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pitch_sim_pkg import bags
+    from pitch_sim_pkg.cli import tables
+
+    selected = cases(args)
+    if not (isinstance(args.jobs, int) and 1 <= args.jobs <= MAX_JOBS):
+        raise UsageError(f"--jobs {args.jobs} is out of range: must be in 1..{MAX_JOBS}")
+    scenario = args.through_graph
+    root = Path(os.environ.get("PITCH_SIM_ROOT", "."))
+    bag_dir = Path(args.bag_dir) if args.bag_dir else root / "bags" / f"study_{scenario}_{bags.utc_stamp()}"
+    if bag_dir.exists() and not bag_dir.is_dir():
+        raise UsageError(f"--bag-dir {bag_dir} exists and is not a directory")
+    bag_dir.mkdir(parents=True, exist_ok=True)
+    before = {p for p in bag_dir.iterdir()}
+    pool = DomainPool(min(args.jobs, len(selected)))
+    bar = None
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(selected), desc=f"{scenario} through the graph", unit="case",
+                   file=sys.stderr)
+    failed: list[str] = []
+    try:
+        with ThreadPoolExecutor(max_workers=min(args.jobs, len(selected))) as ex:
+            futures = [ex.submit(_run_case, scenario, c, bag_dir, args.duration_s, pool)
+                       for c in selected]
+            for fut in as_completed(futures):
+                case, rc, last = fut.result()
+                if rc != 0:
+                    failed.append(f"{case['config']}/{case['tuning']} {case['road']} "
+                                  f"{case['speed_kmh']:g} km/h: exit {rc}: {last}")
+                if bar is not None:
+                    bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+        pool.close()
+    for line in failed:
+        print(f"pitch-study run: case {line}", file=sys.stderr)
+    new = sorted(p for p in bag_dir.iterdir() if p not in before and p.is_dir())
+    if new:
+        results = tables.rows_from_bags(new)
+        rows = results.braking if scenario == "braking" else results.ride
+        emit(rows, args.format, title=f"{scenario} through the graph ({len(new)} bags)"
+             if args.format in ("table", "markdown") else None)
+    print(f"pitch-study run: {len(new)} bag(s) in {bag_dir}; `pitch-tables {bag_dir}` "
+          f"regenerates the tables", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Standalone entry (``python -m pitch_sim_pkg.cli.run_cmd ...``), same as pitch-study run."""
+    from pitch_sim_pkg import bags
+    from pitch_sim_pkg.core.params import ParameterError
+
+    parser = argparse.ArgumentParser(prog="pitch-study")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_parser(sub)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (UsageError, ParameterError, bags.BagError) as exc:
+        print(f"pitch-study: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

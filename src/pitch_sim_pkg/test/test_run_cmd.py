@@ -1,0 +1,61 @@
+"""pitch-study run --through-graph: argument handling and the case list (no graph started)."""
+
+from __future__ import annotations
+
+import argparse
+
+import pytest
+
+from pitch_sim_pkg.cli import run_cmd
+from pitch_sim_pkg.cli.output import UsageError
+from pitch_sim_pkg.core.params import ParameterError
+
+
+def parse(*argv: str) -> argparse.Namespace:
+    parser = argparse.ArgumentParser()
+    run_cmd.add_parser(parser.add_subparsers(dest="command"))
+    return parser.parse_args(["run", *argv])
+
+
+def test_registers_run_with_func():
+    args = parse("--through-graph", "braking")
+    assert args.func is run_cmd.run and args.jobs == 1
+
+
+def test_default_cases_are_the_studies():
+    ride = run_cmd.cases(parse("--through-graph", "ride"))
+    assert len(ride) == 225
+    assert {c["road"] for c in ride} == {"smooth", "medium", "rough"}
+    braking = run_cmd.cases(parse("--through-graph", "braking"))
+    assert len(braking) == 15
+    assert {(c["road"], c["speed_kmh"]) for c in braking} == {("flat", 100.0)}
+
+
+def test_selection_and_command_line(tmp_path):
+    (case,) = run_cmd.cases(parse("--through-graph", "ride", "--config", "II", "--tuning", "S3",
+                                  "--road", "rough", "--speed-kmh", "90"))
+    cmd = run_cmd.graph_command("ride", case, tmp_path, 2.0)
+    assert cmd[:4] == ["pitch-graph", "ride", "--mode", "lockstep"]
+    for item in ("vehicle_node.config=II", "vehicle_node.tuning=S3",
+                 "vehicle_node.initial_speed_kmh=90", "road_profile_node.road=rough"):
+        assert item in cmd
+    assert cmd[-2:] == ["--duration-s", "2"]
+
+
+@pytest.mark.parametrize("argv, error", [
+    (("--config", "IV"), UsageError),
+    (("--tuning", "S9"), UsageError),
+    (("--road", "flat"), UsageError),
+    (("--road", "bumpy"), ParameterError),
+    (("--speed-kmh", "-5"), ParameterError),
+    (("--duration-s", "0"), UsageError),
+])
+def test_bad_selection_is_rejected(argv, error):
+    with pytest.raises(error):
+        run_cmd.cases(parse("--through-graph", "ride", *argv))
+
+
+def test_bad_jobs_exit_2(capsys):
+    assert run_cmd.main(["run", "--through-graph", "braking", "--jobs", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--jobs 0" in err[0]

@@ -1,0 +1,162 @@
+"""The node graph through real processes over DDS: lockstep = library, realtime tracking,
+stale inputs when a node dies, the launcher's fail-fast."""
+
+import json
+import math
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from graph_helpers import InProcessNode, listener_cmd, load
+from procs import RosProcess, temp_dir
+
+pytestmark = pytest.mark.ros
+
+
+def test_lockstep_braking_equals_the_library(ros_env):
+    from pitch_sim_pkg.core.brake_actuation import BrakeActuation
+    from pitch_sim_pkg.core.braking_sim import simulate_stop
+    from pitch_sim_pkg.core.params import vehicle
+
+    d = temp_dir()
+    out, summary = os.path.join(d, "pitch.json"), os.path.join(d, "summary.json")
+    cmd = ["pitch-graph", "braking", "--mode", "lockstep", "--no-record", "--quiet",
+           "--set", "vehicle_node.consumers=metrics_node,test_listener",
+           "--summary-json", summary, "--run-dir", d]
+    with RosProcess(listener_cmd(out, "--qos", "consumer", "--consumer", "test_listener"),
+                    env=ros_env) as listener:
+        with RosProcess(cmd, env=ros_env) as graph:
+            assert graph.wait(timeout_s=120) == 0, graph.output[-3000:]
+        listener.stop()
+    lib = simulate_stop(vehicle("I", "S1"), BrakeActuation(), initial_speed_mps=100 / 3.6)
+    want = lib.metrics()
+    got = json.load(open(summary))["metrics"]["braking"]
+    for key in ("peak_pitch", "peak_travel", "travel_front", "travel_rear", "stop_time",
+                "stop_distance", "max_decel"):
+        assert got[key] == pytest.approx(want[key], rel=1e-9), key
+    r = load(out)
+    steps = np.array(r["step"])
+    n = len(lib)
+    assert steps.tolist() == list(range(n)), "every sample 0..stop, once, in order"
+    for key in ("pitch", "pitch_rate", "pitch_accel"):
+        np.testing.assert_allclose(r[key], lib.columns[key], rtol=1e-9, atol=1e-15, err_msg=key)
+    vt = json.load(open(summary))["vehicle_timing"]
+    print(f"lockstep braking: {n} steps, {vt['rtf']:.2f}x real time")
+
+
+def test_realtime_20s_tracks_wall_time(ros_env):
+    d = temp_dir()
+    out, summary = os.path.join(d, "pitch.json"), os.path.join(d, "summary.json")
+    cmd = ["pitch-graph", "ride", "--mode", "realtime", "--duration-s", "20", "--no-record",
+           "--quiet", "--summary-json", summary, "--run-dir", d]
+    with RosProcess(listener_cmd(out, "--qos", "default", "--duration-s", "60"), env=ros_env) as listener:
+        with RosProcess(cmd, env=ros_env) as graph:
+            assert graph.wait(timeout_s=90) == 0, graph.output[-3000:]
+        listener.stop()
+    r = load(out)
+    stamps = np.array(r["stamp_ns"]) * 1e-9
+    recv = np.array(r["recv_ns"]) * 1e-9
+    # from the first message received after 1 s (start-up) to the last
+    print(f"received {stamps.size} messages, stamps {stamps[0]:.3f}..{stamps[-1]:.3f} s")
+    sel = stamps >= 1.0
+    sim_span = stamps[sel][-1] - stamps[sel][0]
+    wall_span = recv[sel][-1] - recv[sel][0]
+    vt = json.load(open(summary))["vehicle_timing"]
+    print(f"realtime 20 s: sim {sim_span:.4f} s over wall {wall_span:.4f} s "
+          f"(ratio {sim_span / wall_span:.5f}); vehicle: RTF {vt['rtf']:.5f}, "
+          f"{vt['missed']} of {vt['published']} steps published > 1 ms after their deadline "
+          f"({vt['within_deadline_pct']:.2f} % within), lateness p50/p99/max "
+          f"{vt['lateness_p50_us']:.0f}/{vt['lateness_p99_us']:.0f}/{vt['lateness_max_us']:.0f} us")
+    assert sim_span > 15.0
+    assert abs(sim_span / wall_span - 1.0) < 0.01
+    assert abs(vt["rtf"] - 1.0) < 0.01
+    assert vt["steps"] == 20000
+
+
+def _stale_graph(ros_env, d):
+    """vehicle + road + brake + metrics, started one by one (no launcher: it would stop the
+    graph when a node dies), realtime, 36 km/h on a class B road, no brake demand."""
+    params = os.path.join(d, "params.yaml")
+    with open(params, "w") as fh:
+        fh.write("""
+vehicle_node:
+  ros__parameters: {mode: realtime, model: eq20, initial_speed_kmh: 36.0, end: none}
+road_profile_node:
+  ros__parameters: {road: B, look_ahead_m: 12.0, segment_length_m: 2.0, length_m: 2000.0}
+brake_node:
+  ros__parameters: {demand_time_s: .inf, lease_s: 0.5}
+metrics_node:
+  ros__parameters: {publish_rate_hz: 20.0}
+""")
+    ros_args = ["--ros-args", "--params-file", params]
+    return {name: RosProcess([name] + ros_args, env=ros_env)
+            for name in ("road_profile_node", "brake_node", "metrics_node", "vehicle_node")}
+
+
+def test_killing_brake_or_road_node_is_flagged_and_reported(ros_env):
+    from pitch_msgs_pkg.msg import RideMetrics
+    from pitch_sim_pkg.nodes import conversions as cv
+
+    d = temp_dir()
+    procs = _stale_graph(ros_env, d)
+    got: list = []
+    try:
+        with InProcessNode("stale_test") as t:
+            t.node.create_subscription(RideMetrics, cv.METRICS_TOPIC, got.append, 100)
+            t.wait_until(lambda: len(got) > 5, 60, "RideMetrics")
+            assert got[-1].stale_brake_steps == 0 and got[-1].stale_road_steps == 0
+            procs["brake_node"].kill()
+            t.wait_until(lambda: got[-1].stale_brake_steps > 0, 20, "stale brake steps reported")
+            m = got[-1]
+            procs["road_profile_node"].kill()
+            t.wait_until(lambda: got[-1].stale_road_steps > 0, 20, "stale road steps reported")
+            # the vehicle keeps stepping: simulation time keeps advancing
+            t0 = cv.stamp_to_s(got[-1].header.stamp)
+            t.wait_until(lambda: cv.stamp_to_s(got[-1].header.stamp) > t0 + 1.0, 20, "time advancing")
+            assert got[-1].stale_brake_steps > m.stale_brake_steps
+            # nothing lost after start-up (a late-matched first batch is counted, not hidden)
+            assert got[-1].samples_missed == m.samples_missed
+        v = procs["vehicle_node"]
+        v.wait_for(r"brake command stale since", timeout_s=5)
+        v.wait_for(r"road stale: front axle", timeout_s=5)
+        assert v.proc.poll() is None
+    finally:
+        for p in procs.values():
+            p.stop()
+
+
+def _children(pid: int) -> dict[str, int]:
+    out = {}
+    try:
+        kids = open(f"/proc/{pid}/task/{pid}/children").read().split()
+    except OSError:
+        return out
+    for k in kids:
+        try:
+            cmd = open(f"/proc/{k}/cmdline").read().split("\0")
+        except OSError:
+            continue
+        for part in cmd:
+            base = os.path.basename(part)
+            if base.endswith("_node"):
+                out[base] = int(k)
+    return out
+
+
+def test_launcher_fails_fast_naming_the_dead_node(ros_env):
+    with RosProcess(["pitch-graph", "braking", "--no-record"], env=ros_env) as graph:
+        graph.wait_for(r"\[vehicle_node\].*vehicle I S1", timeout_s=60)
+        kids = _children(graph.proc.pid)
+        assert "brake_node" in kids, kids
+        os.kill(kids["brake_node"], signal.SIGKILL)
+        t0 = time.monotonic()
+        rc = graph.wait(timeout_s=30)
+    assert rc == 1
+    assert "node brake_node died" in graph.output
+    assert time.monotonic() - t0 < 20
+    # the others were stopped, not orphaned
+    for name, pid in kids.items():
+        assert not os.path.exists(f"/proc/{pid}") or open(f"/proc/{pid}/stat").read().split()[2] == "Z", name

@@ -1,0 +1,77 @@
+"""pitch-replay of a recorded run into a fresh metrics_node reproduces the live run's metrics."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from pitch_sim_pkg import bags
+from pitch_sim_pkg.nodes import conversions as cv
+from procs import RosProcess
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        elif isinstance(v, list):
+            out.update({f"{prefix}{k}[{i}]": x for i, x in enumerate(v)})
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def test_replay_into_metrics_node_reproduces_live_metrics(ros_env, tmp_path):
+    live_json = tmp_path / "live.json"
+    done = subprocess.run(["pitch-graph", "braking", "--mode", "lockstep", "--bag-dir",
+                           str(tmp_path / "bags"), "--summary-json", str(live_json), "--quiet"],
+                          env=ros_env, capture_output=True, text=True, timeout=240)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    live = json.loads(live_json.read_text())
+    bag = Path(live["bag"])
+    info = bags.validate(bag)
+    mparams = info.params["params"]["metrics_node"]
+
+    replayed_json = tmp_path / "replayed.json"
+    cmd = ["metrics_node", "--ros-args", "-r", f"{cv.METRICS_TOPIC}:=/metrics/replayed",
+           "-p", f"summary_json:={replayed_json}", "-p", "use_sim_time:=true"]
+    for name in ("window_s", "publish_rate_hz", "stop_speed_mps", "pitch_source"):
+        if name in mparams:
+            cmd += ["-p", f"{name}:={mparams[name]}"]
+    with RosProcess(cmd, env=ros_env, stop_timeout_s=20) as metrics:
+        play = subprocess.run(["pitch-replay", str(bag), "--topics", cv.STATE_BATCH_TOPIC,
+                               cv.CLOCK_TOPIC, cv.BRAKE_TOPIC, "--wait-subscribers"],
+                              env=ros_env, capture_output=True, text=True, timeout=180)
+        assert play.returncode == 0, play.stderr
+        assert metrics.stop() == 0, metrics.output
+    replayed = json.loads(replayed_json.read_text())
+    a, b = _flat(live["metrics"]), _flat(replayed)
+    assert a.keys() == b.keys()
+    checked = 0
+    for k, v in a.items():
+        if isinstance(v, float) and math.isfinite(v):
+            assert b[k] == pytest.approx(v, rel=1e-12, abs=1e-15), k
+            checked += 1
+        else:
+            assert b[k] == v, k
+    assert checked > 10
+    assert replayed["samples_missed"] == 0
+    assert replayed["braking"]["peak_pitch"] > 0.01  # a real stop was measured
+
+
+def test_replay_rejects_bad_bags(ros_env, tmp_path):
+    (tmp_path / "empty.mcap").write_bytes(b"")
+    (tmp_path / "text.mcap").write_text("hello\n")
+    for target, words in [(tmp_path / "missing", "no such file"),
+                          (tmp_path / "empty.mcap", "empty file"),
+                          (tmp_path / "text.mcap", "not an MCAP file")]:
+        done = subprocess.run(["pitch-replay", str(target)], env=ros_env, capture_output=True,
+                              text=True, timeout=60)
+        assert done.returncode == 2, done.stderr
+        lines = done.stderr.strip().splitlines()
+        assert len(lines) == 1 and words in lines[0], done.stderr
