@@ -276,7 +276,7 @@ def build_run(args: argparse.Namespace) -> tuple[str, dict[str, dict[str, Any]],
     params["metrics_node"].setdefault("consumer_name", METRICS_CONSUMER)
     if mode == "lockstep":
         v.setdefault("batch_size", 50)  # fewer, larger messages: what lets consumers keep up
-    v.setdefault("consumers", consumers)
+    v.setdefault("consumers", ",".join(consumers))
     # A ride on a synthesized road: the same samples as the library's road_for_run().
     if settings.get("road_for_run", False):
         from pitch_sim_pkg.nodes.ros_params import vehicle_from_values

@@ -90,8 +90,9 @@ def node_param_specs() -> list[Param]:
               hi=1000, runtime=False),
         Param("clock_every_steps", 10, "publish /clock every this many steps", kind="int", lo=1,
               hi=1000, runtime=False),
-        Param("consumers", [], "lockstep: names of the consumers (ConsumerProgress.consumer) the "
-              "vehicle waits for; also drained at the end of a run", kind="str_array", runtime=False),
+        Param("consumers", "", "lockstep: comma-separated names of the consumers "
+              "(ConsumerProgress.consumer) the vehicle waits for; also drained at the end of a run",
+              kind="str", runtime=False),
         Param("max_lead_steps", 2000, "lockstep: most steps the vehicle may run ahead of its "
               "slowest consumer", kind="int", lo=1, hi=1_000_000, runtime=False),
         Param("drain_timeout_s", 5.0, "at the end of a run, wait this long (wall) for the "
@@ -171,7 +172,7 @@ class VehicleNode(Node):
         self.clock_every = v["clock_every_steps"]
         rate = v["state_rate_hz"]
         self.state_every = int(round(1.0 / (rate * cv.STEP_S))) if rate > 0 else 0
-        self.consumers = tuple(v["consumers"])
+        self.consumers = tuple(c.strip() for c in v["consumers"].split(",") if c.strip())
         self.max_lead = v["max_lead_steps"]
         self.road_from_topic = v["road_input"] == "topic"
         self.brake_from_topic = v["brake_input"] == "topic"
