@@ -135,47 +135,45 @@ def test_realtime_graph_30s_published_equals_recorded(ros_env, tmp_path):
 def test_sigkill_ten_times_repair_loses_at_most_last_second(ros_env, tmp_path):
     rng = random.Random(12345)
     transport_gaps = 0  # steps DDS did not deliver (not the recorder's doing): reported only
-    pub = RosProcess(PUB + ["--steps", "0", "--wait-subs", "0"], env=ros_env)
-    try:
-        t0_ns = int(pub.wait_for(r"matched t0_ns=(\d+)", 30).group(1))
-        for i in range(10):
-            bag = tmp_path / f"killed{i}"
-            rec = RosProcess(["pitch-record", "-o", str(bag), "--topics", *TOPICS], env=ros_env)
-            try:
-                rec.wait_for(r"first message on /sprung/pitch", 20)
-                # The random moment (not a synchronization), after the first message arrived, so
-                # the bound tests the flush policy, not a recording shorter than the bound.
-                time.sleep(rng.uniform(0.5, 2.0))
-                killed_ns = time.time_ns()
-                rec.kill()
-            finally:
-                rec.kill()
-            assert not (bag / "metadata.yaml").exists()
-            done = subprocess.run(["pitch-record", "--repair", str(bag)], env=ros_env,
-                                  capture_output=True, text=True, timeout=60)
-            if done.returncode != 0 and "nothing to recover" in done.stderr:
-                pytest.fail(f"kill {i}: nothing recovered: {done.stderr}")
-            assert done.returncode == 0, done.stderr
-            info = bags.validate(bag)
-            assert (bag / "metadata.yaml").exists()
-            table = bags.read_topics(bag, ["/sprung/pitch"]).get("/sprung/pitch")
-            assert table is not None and table.rows > 0, f"kill {i}: no /sprung/pitch recovered"
-            steps = table["step"].astype(np.int64)
-            # Crash + repair leave a prefix of what the recorder wrote: its per-topic receive
-            # index (the MCAP sequence) runs 0..n-1 without a hole on every topic.
-            with open(bags.mcap_file_of(bag), "rb") as fh:
-                seqs: dict[str, list[int]] = {}
-                for _, channel, message in make_reader(fh).iter_messages(log_time_order=False):
-                    seqs.setdefault(channel.topic, []).append(message.sequence)
-            for topic, seq in seqs.items():
-                assert sorted(seq) == list(range(len(seq))), f"kill {i}: hole in {topic}"
-            transport_gaps += bags.step_gaps(table)
-            # Loss measured from the publisher's side: step k was published at t0 + k ms (paced
-            # 1 kHz), so this also counts what was received but still queued when killed.
-            published_ns = t0_ns + int(steps[-1]) * 1_000_000
-            lost_s = (killed_ns - published_ns) * 1e-9
-            assert lost_s <= 1.0, f"kill {i}: lost the last {lost_s:.3f} s"
-            assert (killed_ns - info.end_ns) * 1e-9 <= 1.0  # and by the recorder's clock
-    finally:
-        pub.stop()
+    for i in range(10):
+        bag = tmp_path / f"killed{i}"
+        # A fresh publisher per kill: a SIGKILLed reader stays matched (and its shared-memory
+        # port stays open) until its lease expires, which would stall a long-lived writer.
+        rec = RosProcess(["pitch-record", "-o", str(bag), "--topics", *TOPICS], env=ros_env)
+        pub = RosProcess(PUB + ["--steps", "0"], env=ros_env)
+        try:
+            t0_ns = int(pub.wait_for(r"matched t0_ns=(\d+)", 30).group(1))
+            rec.wait_for(r"first message on /sprung/pitch", 20)
+            # The random moment (not a synchronization), after the first message arrived, so
+            # the bound tests the flush policy, not a recording shorter than the bound.
+            time.sleep(rng.uniform(0.5, 2.0))
+            killed_ns = time.time_ns()
+            rec.kill()
+        finally:
+            rec.kill()
+            pub.stop()
+        assert not (bag / "metadata.yaml").exists()
+        done = subprocess.run(["pitch-record", "--repair", str(bag)], env=ros_env,
+                              capture_output=True, text=True, timeout=60)
+        assert done.returncode == 0, f"kill {i}: {done.stderr}"
+        info = bags.validate(bag)
+        assert (bag / "metadata.yaml").exists()
+        table = bags.read_topics(bag, ["/sprung/pitch"]).get("/sprung/pitch")
+        assert table is not None and table.rows > 0, f"kill {i}: no /sprung/pitch recovered"
+        steps = table["step"].astype(np.int64)
+        # Crash + repair leave a prefix of what the recorder wrote: its per-topic receive index
+        # (the MCAP sequence) runs 0..n-1 without a hole on every topic.
+        with open(bags.mcap_file_of(bag), "rb") as fh:
+            seqs: dict[str, list[int]] = {}
+            for _, channel, message in make_reader(fh).iter_messages(log_time_order=False):
+                seqs.setdefault(channel.topic, []).append(message.sequence)
+        for topic, seq in seqs.items():
+            assert sorted(seq) == list(range(len(seq))), f"kill {i}: hole in {topic}"
+        transport_gaps += bags.step_gaps(table)
+        # Loss measured from the publisher's side: step k was published at t0 + k ms (paced
+        # 1 kHz), so this also counts what was received but still queued when killed.
+        published_ns = t0_ns + int(steps[-1]) * 1_000_000
+        lost_s = (killed_ns - published_ns) * 1e-9
+        assert lost_s <= 1.0, f"kill {i}: lost the last {lost_s:.3f} s"
+        assert (killed_ns - info.end_ns) * 1e-9 <= 1.0  # and by the recorder's clock
     print(f"steps missing inside the recovered ranges (DDS delivery, all kills): {transport_gaps}")

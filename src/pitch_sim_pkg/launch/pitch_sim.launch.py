@@ -1,0 +1,51 @@
+"""ros2 launch pitch_sim_pkg pitch_sim.launch.py [scenario:=braking|ride] [params_file:=FILE]
+
+For Docker users with a full ROS 2 install: the same nodes and the same scenario YAMLs as the
+local launcher ``pitch-graph`` (which is what runs here: launch/launch_ros are not installable
+from the wheels). Differences: no recorder (start ``pitch-record`` beside it) and no automatic
+end-of-run handling beyond the vehicle's own ``end`` parameter (the other nodes are stopped when
+the vehicle exits).
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, EmitEvent, RegisterEventHandler
+from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown
+from launch.substitutions import LaunchConfiguration, PythonExpression
+from launch_ros.actions import Node
+
+PACKAGE = "pitch_sim_pkg"
+#: (executable, node name) in start order; the vehicle last. Same as pitch-graph's NODE_ORDER.
+NODES = (
+    ("road_profile_node", "road_profile_node"),
+    ("brake_node", "brake_node"),
+    ("metrics_node", "metrics_node"),
+    ("vehicle_node", "vehicle_node"),
+)
+
+
+def generate_launch_description():
+    config = os.path.join(get_package_share_directory(PACKAGE), "config")
+    scenario = LaunchConfiguration("scenario")
+    params_file = LaunchConfiguration("params_file")
+    default_file = PythonExpression(["'", config, "/' + '", scenario, "' + '.yaml'"])
+    actions = [
+        DeclareLaunchArgument("scenario", default_value="braking",
+                              description="scenario YAML of the package: braking or ride"),
+        DeclareLaunchArgument("params_file", default_value=default_file,
+                              description="a params file instead of the scenario's"),
+    ]
+    # As pitch-graph does: the metrics node reports progress, the vehicle drains it at the end.
+    extra = {"vehicle_node": {"consumers": "metrics_node"},
+             "metrics_node": {"consumer_name": "metrics_node"}}
+    nodes = [Node(package=PACKAGE, executable=executable, name=name, output="screen",
+                  parameters=[params_file, extra.get(name, {})])
+             for executable, name in NODES]
+    actions += nodes
+    # The run ends with the vehicle (at a stop or after its duration): shut the rest down.
+    actions.append(RegisterEventHandler(OnProcessExit(target_action=nodes[-1],
+                                                      on_exit=[EmitEvent(event=Shutdown())])))
+    return LaunchDescription(actions)

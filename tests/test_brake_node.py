@@ -1,0 +1,53 @@
+"""brake_node: the actuation program as BrakeCommand, a renewed lease, demand on request."""
+
+import math
+
+import pytest
+
+from graph_helpers import InProcessNode
+from procs import RosProcess
+
+pytestmark = pytest.mark.ros
+
+
+def test_program_lease_and_demand_now(ros_env):
+    from pitch_msgs_pkg.msg import BrakeCommand, VehicleState
+    from std_srvs.srv import Trigger
+
+    from pitch_sim_pkg.core.brake_actuation import BrakeActuation, pressure_kpa
+    from pitch_sim_pkg.nodes import conversions as cv
+
+    got = []
+    args = ["brake_node", "--ros-args", "-p", "demand_time_s:=.inf", "-p", "lease_s:=0.5",
+            "-p", "rise_time_s:=0.3"]
+    with InProcessNode("brake_test") as t, RosProcess(args, env=ros_env) as brake:
+        t.node.create_subscription(BrakeCommand, cv.BRAKE_TOPIC, got.append, cv.latched_qos(1))
+        t.wait_until(lambda: got, 30, "a brake command")
+        first = got[-1]
+        assert math.isnan(first.demand_time) and first.phase == BrakeCommand.PHASE_IDLE
+        assert first.valid_until == pytest.approx(0.5)
+        assert cv.actuation_from_command(first) == BrakeActuation(demand_time_s=None, rise_time_s=0.3)
+        # the vehicle's time advances: the lease is renewed ahead of it
+        pub = t.node.create_publisher(VehicleState, cv.STATE_TOPIC, cv.latched_qos(10))
+        t.wait_until(lambda: pub.get_subscription_count() > 0, 30, "the brake node to match")
+        s = VehicleState()
+        s.header.stamp.sec = 2
+        s.tire_load_static_front, s.tire_load_static_rear = 1.0, 3.0
+        pub.publish(s)
+        t.wait_until(lambda: got[-1].valid_until >= 2.5 - 1e-9, 30, "a renewed lease")
+        # demand now (Trigger): at the latest simulation time seen
+        res = t.call(Trigger, cv.BRAKE_DEMAND_SERVICE, Trigger.Request())
+        assert res.success, res.message
+        t.wait_until(lambda: got[-1].demand_time == 2.0, 30, "the demand in the command")
+        res = t.call(Trigger, cv.BRAKE_DEMAND_SERVICE, Trigger.Request())
+        assert not res.success and "already braking" in res.message
+        s.header.stamp.sec = 3  # 1 s after the demand: 0.75 s lag, then 0.25 of 0.3 s rise
+        pub.publish(s)
+        t.wait_until(lambda: cv.stamp_to_s(got[-1].header.stamp) == 3.0, 30, "a command at t = 3 s")
+        c = got[-1]
+        act = cv.actuation_from_command(c)
+        assert c.pressure == pytest.approx(pressure_kpa(3.0, act)) and c.phase == BrakeCommand.PHASE_RISE
+        # torques reported with the vehicle's static split (1 : 3)
+        assert c.torque_front == pytest.approx(0.25 * c.pressure * 98.2)
+        assert c.torque_rear == pytest.approx(0.75 * c.pressure * 98.2)
+        assert brake.proc.poll() is None
