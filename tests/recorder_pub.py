@@ -29,6 +29,7 @@ def main() -> int:
     p.add_argument("--steps", type=int, default=1000)
     p.add_argument("--batch", type=int, default=10)
     p.add_argument("--wait-subs", type=int, default=1)
+    p.add_argument("--rate-hz", type=float, default=1000.0, help="steps per second")
     args = p.parse_args()
     stop = {"flag": False}
     with rclpy.init():
@@ -59,11 +60,11 @@ def main() -> int:
         state.header.frame_id = pitch.header.frame_id = "sprung_cg"
         batch: list[VehicleState] = []
         t0 = time.monotonic()
-        # Step k is due at wall time t0_ns + k ms: a test can tell when a step was published.
+        # Step k is due at wall time t0_ns + k / rate: a test can tell when a step was published.
         print(f"matched t0_ns={time.time_ns()}", flush=True)
         k = 0
         while not stop["flag"] and (args.steps == 0 or k < args.steps):
-            due = t0 + k * 1e-3
+            due = t0 + k / args.rate_hz
             wait = due - time.monotonic()
             if wait > 0.0015:
                 time.sleep(wait - 0.001)

@@ -28,7 +28,7 @@ def _cell(value: Any) -> str:
             return "0"
         mag = abs(value)
         if 1e-3 <= mag < 1e6:
-            return f"{value:.4g}" if mag < 1 else f"{value:.5g}"
+            return f"{value:.4g}" if mag < 1 else f"{value:.6g}"
         return f"{value:.4e}"
     if isinstance(value, bool):
         return "yes" if value else ""

@@ -1,0 +1,158 @@
+"""Benchmark of the node graph as users run it (pitch-graph: road, brake, metrics, vehicle and
+the recorder), over DDS between real processes. Prints ONE Markdown section.
+
+- realtime (ride scenario, 1 kHz, recording on) for --duration-s (default 60 s): RTF, % of the
+  steps published within 1 ms of their deadline, lateness and publish-interval p50/p99/max
+  (measured in the vehicle process), /sprung/pitch latency from the step's deadline (its stamp on
+  the wall clock) to receipt in another process, CPU per node;
+- lockstep (braking scenario, recording on, flow control): throughput as a multiple of real time,
+  with the loss check (every sample reached the metrics node and the bag), side by side with the
+  same run recording every topic but /sprung/pitch and with no recorder.
+
+    python bench/bench_graph.py [--duration-s 60] [--lockstep-runs 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+LISTENER = os.path.join(ROOT, "tests", "graph_helpers.py")
+
+
+def _env(domain: int) -> dict:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               PYTHONUNBUFFERED="1")
+    return env
+
+
+def run_graph(args: list[str], env: dict, timeout_s: float) -> tuple[dict, str]:
+    d = tempfile.mkdtemp(prefix="bench_graph_")
+    summary = os.path.join(d, "summary.json")
+    cmd = ["pitch-graph", *args, "--quiet", "--summary-json", summary, "--run-dir", d,
+           "--bag-dir", os.path.join(d, "bags")]
+    p = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout_s)
+    if p.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} exited {p.returncode}:\n{p.stdout[-3000:]}\n{p.stderr[-3000:]}")
+    with open(summary, encoding="utf-8") as fh:
+        return json.load(fh), p.stdout
+
+
+def recorded_counts(stdout: str) -> dict[str, int]:
+    """Per-topic message counts the recorder printed ("wrote BAG (N messages: /t n, ...)")."""
+    m = re.search(r"wrote .*\((\d+) messages: (.*)\)", stdout)
+    if not m:
+        return {}
+    return {k: int(v) for k, v in re.findall(r"(/[\w/]+) (\d+)", m.group(2))}
+
+
+def pct(a, q):
+    return float(np.percentile(a, q)) if len(a) else float("nan")
+
+
+def realtime(duration_s: float, env: dict) -> dict:
+    d = tempfile.mkdtemp(prefix="bench_listen_")
+    out = os.path.join(d, "pitch.json")
+    listener = subprocess.Popen([sys.executable, LISTENER, "listen", "--out", out, "--qos", "default",
+                                 "--duration-s", str(duration_s + 30)], env=env,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        res, stdout = run_graph(["ride", "--mode", "realtime", "--duration-s", str(duration_s)], env,
+                                timeout_s=duration_s + 120)
+    finally:
+        listener.send_signal(2)
+        listener.wait(timeout=30)
+    vt = res["vehicle_timing"]
+    with open(out, encoding="utf-8") as fh:
+        r = json.load(fh)
+    stamp = np.array(r["stamp_ns"], dtype=np.int64)
+    recv = np.array(r["recv_ns"], dtype=np.int64)
+    lat_us = (recv - (vt["t0_wall_ns"] + stamp)) / 1000.0
+    counts = recorded_counts(stdout)
+    return {"res": res, "vt": vt, "lat_us": lat_us, "received": len(stamp), "counts": counts}
+
+
+def lockstep(extra: list[str], env: dict) -> dict:
+    res, stdout = run_graph(["braking", "--mode", "lockstep", *extra], env, timeout_s=300)
+    return {"res": res, "vt": res["vehicle_timing"], "counts": recorded_counts(stdout)}
+
+
+def fmt(v, spec=".3g"):
+    return "n/a" if v is None or (isinstance(v, float) and not np.isfinite(v)) else format(v, spec)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--duration-s", type=float, default=60.0, help="realtime run length (s)")
+    ap.add_argument("--lockstep-runs", type=int, default=2)
+    a = ap.parse_args()
+    env = _env(90 + os.getpid() % 10)
+    lines = ["## Node graph (bench/bench_graph.py)", ""]
+    lines.append("The graph as `pitch-graph` runs it: road_profile_node, brake_node, metrics_node, "
+                 "vehicle_node and pitch-record, one process each, Fast DDS on localhost; vehicle "
+                 "realtime with SCHED_FIFO 10 (scenario default). Shared 2-core machine: numbers "
+                 "vary with the load of other jobs.")
+    lines.append("")
+    # --- realtime ---
+    rt = realtime(a.duration_s, env)
+    vt = rt["vt"]
+    lat = rt["lat_us"]
+    steps = vt["steps"]
+    pub_pitch = rt["counts"].get("/sprung/pitch")
+    lines += [f"### Realtime, ride scenario (Eq. 1, class B road, 70 km/h), {a.duration_s:g} s, recording on", "",
+              "| measure | value | goal |", "|---|---|---|",
+              f"| RTF (sim time / wall time) | {fmt(vt['rtf'], '.6f')} | 1 |",
+              f"| steps published within 1 ms of their deadline | {fmt(vt['within_deadline_pct'], '.3f')} % "
+              f"({vt['missed']} of {vt['published']} late) | >= 99.9 % |",
+              f"| publish lateness p50 / p99 / max | {fmt(vt['lateness_p50_us'], '.0f')} / "
+              f"{fmt(vt['lateness_p99_us'], '.0f')} / {fmt(vt['lateness_max_us'], '.0f')} us | |",
+              f"| publish interval p50 / p99 / max | {fmt(vt['interval_p50_us'], '.0f')} / "
+              f"{fmt(vt['interval_p99_us'], '.0f')} / {fmt(vt['interval_max_us'], '.0f')} us | p99 jitter <= 200 us |",
+              f"| /sprung/pitch latency deadline -> receipt in another process p50 / p99 / max | "
+              f"{fmt(pct(lat, 50), '.0f')} / {fmt(pct(lat, 99), '.0f')} / {fmt(float(np.max(lat)) if lat.size else float('nan'), '.0f')} us "
+              f"({rt['received']} messages) | p99 < 1000 us |",
+              f"| /sprung/pitch recorded / steps | {pub_pitch} / {steps + 1} | |",
+              f"| metrics: samples missed | {rt['res']['metrics'].get('samples_missed')} | 0 |", ""]
+    cpu = rt["res"]["cpu_percent"]
+    lines.append("CPU per node (% of one core, over each process's lifetime): "
+                 + ", ".join(f"{k} {fmt(v, '.1f')}" for k, v in cpu.items()) + ".")
+    lines.append("")
+    # --- lockstep ---
+    variants = [
+        ("recording all topics (default)", []),
+        ("recording all but /sprung/pitch", ["--record-topics", "/vehicle/state_batch", "/vehicle/state",
+                                             "/brake/command", "/road/profile", "/metrics/ride", "/clock"]),
+        ("no recorder", ["--no-record"]),
+    ]
+    lines += ["### Lockstep, braking scenario (Eq. 20, 100 km/h to V < 1 m/s), flow control", "",
+              "| variant | throughput (x real time), runs | samples missed (metrics) | /sprung/pitch in bag / steps | CPU % vehicle / metrics / recorder |",
+              "|---|---|---|---|---|"]
+    for name, extra in variants:
+        rtfs, missed, cnt, cpus = [], [], "", ""
+        for _ in range(a.lockstep_runs):
+            ls = lockstep(extra, env)
+            rtfs.append(ls["vt"]["rtf"])
+            missed.append(ls["res"]["metrics"].get("samples_missed"))
+            c = ls["counts"]
+            cnt = (f"{c.get('/sprung/pitch', 'not recorded')} / {ls['vt']['steps'] + 1}" if c else "no bag")
+            cp = ls["res"]["cpu_percent"]
+            cpus = " / ".join(fmt(cp.get(k), ".0f") for k in ("vehicle_node", "metrics_node", "recorder"))
+        lines.append(f"| {name} | {', '.join(fmt(r, '.2f') for r in rtfs)} | {missed} | {cnt} | {cpus} |")
+    lines.append("")
+    lines.append("Throughput is sim time / wall time of the vehicle's stepping loop (start-up excluded). "
+                 "Zero loss: every step reached the metrics node (samples missed = 0) and the bag.")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,110 @@
+"""Vehicle parameters: the paper's values, validation with one-line errors, YAML round trip."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import given, strategies as st
+
+from pitch_sim_pkg.core import params as vp
+from pitch_sim_pkg.core.params import ParameterError, VehicleParams, vehicle
+
+
+def test_paper_configurations_and_geometry():
+    p = vehicle("I", "S1")
+    assert (p.ms, p.Is, p.kb) == (15753.0, 175034.0, pytest.approx(900e3))
+    assert p.Lf / p.Lr == pytest.approx(1.88, abs=0.005)  # the paper's Lf/Lr of configuration I
+    assert p.Lf + p.Lr == pytest.approx(p.wheelbase)
+    assert (p.Lf - p.Lr) / p.wheelbase == pytest.approx(p.D)
+    assert vehicle("III", "S1").Lf / vehicle("III", "S1").Lr == pytest.approx(0.67, abs=0.005)
+    for c in vp.CONFIG_NAMES:
+        for t in vp.TUNING_NAMES:
+            q = vehicle(c, t)
+            assert q.kb == pytest.approx(vp.CONFIGURATIONS[c].kb, rel=1e-9)  # kb held per config
+
+
+def test_damping_ratio_defines_damping_per_axle_share():
+    p = vehicle("II", "S3")
+    zeta_f = p.damping_front / (2 * math.sqrt(p.ksf * p.ms * p.Lr / p.wheelbase))
+    assert zeta_f == pytest.approx(0.2)
+    assert p.replace(csf=1234.0).damping_front == 1234.0
+    # a derived value never goes stale after a change of spring rate
+    assert p.replace(ksf=2 * p.ksf).damping_front == pytest.approx(p.damping_front * math.sqrt(2))
+
+
+def test_static_loads_balance_the_weight():
+    p = vehicle("I", "S2")
+    assert p.static_tire_front + p.static_tire_rear == pytest.approx(p.total_mass * p.g)
+    # moment balance about the c.g.: front share × Lf = rear share × Lr
+    assert p.static_suspension_front * p.Lf == pytest.approx(p.static_suspension_rear * p.Lr)
+
+
+@pytest.mark.parametrize("change, words", [
+    (dict(ms=-1.0), "ms = -1 kg is out of range: must be > 0"),
+    (dict(Is=0.0), "Is = 0 kg m^2 is out of range"),
+    (dict(wheelbase=float("nan")), "wheelbase = nan m is out of range"),
+    (dict(ksr=float("inf")), "ksr = inf N/m is out of range"),
+    (dict(D=1.0), "D = 1 - is out of range: must be in (-1, 1)"),
+    (dict(D=-1.5), "D = -1.5"),
+    (dict(damping_ratio=-0.1), "damping_ratio = -0.1"),
+    (dict(tire_mu="lots"), "tire_mu = 'lots' is not a number"),
+    (dict(colour=1.0), "unknown vehicle parameter 'colour'"),
+])
+def test_impossible_values_are_rejected_in_one_line(change, words):
+    with pytest.raises(ParameterError) as err:
+        vehicle("I", "S1", **change)
+    assert words in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_unknown_configuration_and_tuning():
+    with pytest.raises(ParameterError, match="unknown configuration 'IV'; allowed: I, II, III"):
+        vehicle("IV")
+    with pytest.raises(ParameterError, match="unknown tuning 'S9'"):
+        vehicle("I", "S9")
+    custom = vehicle("I", "S9", ksf=3e5, ksr=6e5)  # explicit rates make any label acceptable
+    assert (custom.ksf, custom.ksr) == (3e5, 6e5)
+    assert vehicle("I", "S1", ksf=3e5, ksr=6e5).tuning == "custom"
+
+
+def test_yaml_round_trip(tmp_path):
+    p = vehicle("III", "S4", wheelbase=6.1, csr=9000.0)
+    path = tmp_path / "v.yaml"
+    vp.save_yaml(p, str(path))
+    assert vp.load_yaml(str(path)) == p
+
+
+def test_yaml_errors_are_one_line(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("vehicle:\n  config: I\n  spring: 3\n")
+    with pytest.raises(ParameterError, match="unknown vehicle parameter 'spring'"):
+        vp.load_yaml(str(bad))
+    bad.write_text("[1, 2")
+    with pytest.raises(ParameterError, match="is not valid YAML"):
+        vp.load_yaml(str(bad))
+    with pytest.raises(ParameterError, match="cannot read vehicle file"):
+        vp.load_yaml(str(tmp_path / "missing.yaml"))
+    bad.write_text("- 1\n- 2\n")
+    with pytest.raises(ParameterError, match="must hold a mapping"):
+        vp.load_yaml(str(bad))
+
+
+def test_from_dict_partial_override_keeps_paper_values():
+    p = VehicleParams.from_dict({"config": "II", "tuning": "S2", "h": 1.2})
+    assert p.h == 1.2 and p.ksf == vp.TUNINGS["II"]["S2"][0] and p.ms == 10932.6
+
+
+@given(name=st.sampled_from([n for n in vp.FIELD_NAMES if n not in ("config", "tuning", "csf", "csr")]),
+       value=st.floats(allow_nan=True, allow_infinity=True))
+def test_check_value_agrees_with_the_published_ranges(name, value):
+    lo, hi, _ = vp.FIELD_RANGES[name]
+    try:
+        vp.check_value(name, value)
+        accepted = True
+    except ParameterError:
+        accepted = False
+    if not math.isfinite(value) or value < lo or value > hi:
+        assert not accepted
+    elif lo < value < hi:
+        assert accepted
