@@ -47,12 +47,16 @@ def run_graph(args: list[str], env: dict, timeout_s: float) -> tuple[dict, str]:
         return json.load(fh), p.stdout
 
 
-def recorded_counts(stdout: str) -> dict[str, int]:
-    """Per-topic message counts the recorder printed ("wrote BAG (N messages: /t n, ...)")."""
-    m = re.search(r"wrote .*\((\d+) messages: (.*)\)", stdout)
-    if not m:
+def recorded_counts(res: dict) -> dict[str, int]:
+    """Per-topic message counts in the run's bag (rosbag2 metadata.yaml); {} without a bag."""
+    import yaml
+
+    bag = res.get("bag")
+    if not bag or not os.path.isfile(os.path.join(bag, "metadata.yaml")):
         return {}
-    return {k: int(v) for k, v in re.findall(r"(/[\w/]+) (\d+)", m.group(2))}
+    with open(os.path.join(bag, "metadata.yaml"), encoding="utf-8") as fh:
+        info = yaml.safe_load(fh)["rosbag2_bagfile_information"]
+    return {t["topic_metadata"]["name"]: int(t["message_count"]) for t in info["topics_with_message_count"]}
 
 
 def pct(a, q):
@@ -77,13 +81,13 @@ def realtime(duration_s: float, env: dict) -> dict:
     stamp = np.array(r["stamp_ns"], dtype=np.int64)
     recv = np.array(r["recv_ns"], dtype=np.int64)
     lat_us = (recv - (vt["t0_wall_ns"] + stamp)) / 1000.0
-    counts = recorded_counts(stdout)
+    counts = recorded_counts(res)
     return {"res": res, "vt": vt, "lat_us": lat_us, "received": len(stamp), "counts": counts}
 
 
 def lockstep(extra: list[str], env: dict) -> dict:
     res, stdout = run_graph(["braking", "--mode", "lockstep", *extra], env, timeout_s=300)
-    return {"res": res, "vt": res["vehicle_timing"], "counts": recorded_counts(stdout)}
+    return {"res": res, "vt": res["vehicle_timing"], "counts": recorded_counts(res)}
 
 
 def fmt(v, spec=".3g"):
@@ -128,13 +132,12 @@ def main() -> int:
     lines.append("")
     # --- lockstep ---
     variants = [
-        ("recording all topics (default)", []),
-        ("recording all but /sprung/pitch", ["--record-topics", "/vehicle/state_batch", "/vehicle/state",
-                                             "/brake/command", "/road/profile", "/metrics/ride", "/clock"]),
+        ("recording (default: every topic but /sprung/pitch, whose samples are in the batches)", []),
+        ("recording every topic, /sprung/pitch too (--record-pitch)", ["--record-pitch"]),
         ("no recorder", ["--no-record"]),
     ]
     lines += ["### Lockstep, braking scenario (Eq. 20, 100 km/h to V < 1 m/s), flow control", "",
-              "| variant | throughput (x real time), runs | samples missed (metrics) | /sprung/pitch in bag / steps | CPU % vehicle / metrics / recorder |",
+              "| variant | throughput (x real time), runs | samples missed (metrics) | in the bag / steps | CPU % vehicle / metrics / recorder |",
               "|---|---|---|---|---|"]
     for name, extra in variants:
         rtfs, missed, cnt, cpus = [], [], "", ""
@@ -143,7 +146,9 @@ def main() -> int:
             rtfs.append(ls["vt"]["rtf"])
             missed.append(ls["res"]["metrics"].get("samples_missed"))
             c = ls["counts"]
-            cnt = (f"{c.get('/sprung/pitch', 'not recorded')} / {ls['vt']['steps'] + 1}" if c else "no bag")
+            n_steps = ls["vt"]["steps"] + 1
+            cnt = (f"/sprung/pitch {c.get('/sprung/pitch', 'not recorded')}; state batches "
+                   f"{c.get('/vehicle/state_batch')} of {-(-n_steps // 50)} ({n_steps} samples)" if c else "no bag")
             cp = ls["res"]["cpu_percent"]
             cpus = " / ".join(fmt(cp.get(k), ".0f") for k in ("vehicle_node", "metrics_node", "recorder"))
         lines.append(f"| {name} | {', '.join(fmt(r, '.2f') for r in rtfs)} | {missed} | {cnt} | {cpus} |")

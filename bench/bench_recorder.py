@@ -79,9 +79,10 @@ def record_once(rate_hz: float, duration_s: float) -> dict:
         raw_bytes += len(data)
     disk = bags.mcap_file_of(bag).stat().st_size
     lost = sum(published.values()) - total
-    return {"rate_hz": rate_hz, "msgs": total, "msg_per_s": total / t_pub,
-            "mb_per_s": raw_bytes / t_pub / 1e6, "disk_mb_per_s": disk / t_pub / 1e6,
-            "cpu_pct": (cpu1 - cpu0) / (t1 - t0) * 100.0, "lost": lost,
+    span = max(info.duration_s, 1e-3)  # first to last receive: the active window
+    return {"rate_hz": rate_hz, "msgs": total, "msg_per_s": total / span,
+            "mb_per_s": raw_bytes / span / 1e6, "disk_mb_per_s": disk / span / 1e6,
+            "cpu_pct": (cpu1 - cpu0) / span * 100.0, "lost": lost,
             "published": sum(published.values()), "meta_count": meta["message_count"]}
 
 
@@ -154,7 +155,8 @@ def main() -> int:
     print("## Recording (pitch-record) and tables from bags (pitch-tables)\n")
     print(f"pitch-record against tests/recorder_pub.py (4 topics: 3 messages every step + a "
           f"10-sample batch every 10 steps), {a.runs} run(s) of {a.duration_s:g} s per rate; "
-          f"zstd chunks of 256 KiB, flushed every 0.5 s. CPU: % of one core, recorder process.\n")
+          f"zstd chunks of 256 KiB, flushed every 0.5 s. CPU: % of one core, recorder process, its CPU time over the receive window (first to "
+          f"last message); msg/s and MB/s over the same window.\n")
     print("| steps/s | msg/s p50 (max) | MB/s received p50 | MB/s on disk p50 | CPU % p50 / max "
           "| lost (all runs) |")
     print("|---|---|---|---|---|---|")

@@ -50,3 +50,12 @@ def ros_env(ros_domain: int) -> dict[str, str]:
     env["PYTHONUNBUFFERED"] = "1"
     env["RCUTILS_COLORIZED_OUTPUT"] = "0"
     return env
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """Keep each phase's report on the test item (``item.rep_setup/rep_call/rep_teardown``), so
+    a fixture can see whether its test passed (the fault suite's JSON report)."""
+    outcome = yield
+    rep = outcome.get_result()
+    setattr(item, f"rep_{rep.when}", rep)

@@ -21,6 +21,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 def listen(argv: list[str] | None = None) -> int:
     import rclpy
+    import rclpy.executors
     from rclpy.executors import ExternalShutdownException
     from rclpy.qos import qos_profile_sensor_data
 
@@ -70,9 +71,13 @@ def listen(argv: list[str] | None = None) -> int:
         sub = node.create_subscription(SprungPitch, cv.PITCH_TOPIC, on_msg, qos)
         node.create_timer(cv.PROGRESS_RESEND_S, resend)
         matched_at = None
+        # One persistent executor: rclpy.spin_once(node) adds and removes the node on every
+        # call, which costs more than a message and makes a 1 kHz reader fall behind.
+        executor = rclpy.executors.SingleThreadedExecutor()
+        executor.add_node(node)
         try:
             while rclpy.ok():
-                rclpy.spin_once(node, timeout_sec=0.05)
+                executor.spin_once(timeout_sec=0.05)
                 if matched_at is None and sub.get_publisher_count() > 0:
                     matched_at = time.monotonic()
                     print("listener: matched", flush=True)

@@ -47,6 +47,38 @@ def test_lockstep_braking_equals_the_library(ros_env):
     print(f"lockstep braking: {n} steps, {vt['rtf']:.2f}x real time")
 
 
+def test_lockstep_ride_equals_the_library_ride_stepper(ros_env):
+    import yaml
+
+    from pitch_sim_pkg.core.params import vehicle
+    from pitch_sim_pkg.core.ride_measures import ride_metrics_from_samples
+    from pitch_sim_pkg.core.ride_sim import RideStepper
+    from pitch_sim_pkg.core.road import road_spec, synthesize
+
+    d = temp_dir()
+    summary = os.path.join(d, "summary.json")
+    with RosProcess(["pitch-graph", "ride", "--mode", "lockstep", "--duration-s", "3", "--no-record",
+                     "--quiet", "--summary-json", summary, "--run-dir", d], env=ros_env) as graph:
+        assert graph.wait(timeout_s=120) == 0, graph.output[-3000:]
+    res = json.load(open(summary))
+    length = yaml.safe_load(open(os.path.join(d, "params.yaml")))["road_profile_node"]["ros__parameters"]["length_m"]
+    p = vehicle("I", "S1")
+    s = RideStepper(p, 1e-3, synthesize(road_spec("B"), length, 0.05, 0), 70 / 3.6)
+    names = ("bounce_accel", "pitch_accel", "tire_load_front", "tire_load_rear",
+             "deflection_front", "deflection_rear")
+    rows = [[getattr(s, n) for n in names]]
+    for _ in range(3000):
+        s.step()
+        rows.append([getattr(s, n) for n in names])
+    want = ride_metrics_from_samples(*np.array(rows).T, p)
+    got = res["metrics"]["ride"]
+    assert res["metrics"]["samples"] == 3001
+    for mine, theirs in (("rms_vertical_accel", "rms_vertical"), ("rms_pitch_accel", "rms_pitch_accel"),
+                         ("dlc_front", "dlc_front"), ("dlc_rear", "dlc_rear"),
+                         ("rms_travel_front", "travel_front"), ("rms_travel_rear", "travel_rear")):
+        assert got[mine] == pytest.approx(want[theirs], rel=1e-9), mine
+
+
 def test_realtime_20s_tracks_wall_time(ros_env):
     d = temp_dir()
     out, summary = os.path.join(d, "pitch.json"), os.path.join(d, "summary.json")
@@ -59,11 +91,14 @@ def test_realtime_20s_tracks_wall_time(ros_env):
     r = load(out)
     stamps = np.array(r["stamp_ns"]) * 1e-9
     recv = np.array(r["recv_ns"]) * 1e-9
-    # from the first message received after 1 s (start-up) to the last
-    print(f"received {stamps.size} messages, stamps {stamps[0]:.3f}..{stamps[-1]:.3f} s")
+    # Drift of simulated against wall time, seen from another process: the smallest
+    # receipt - stamp offset (queueing delays filtered out) over the first and the last second.
     sel = stamps >= 1.0
-    sim_span = stamps[sel][-1] - stamps[sel][0]
-    wall_span = recv[sel][-1] - recv[sel][0]
+    stamps, recv = stamps[sel], recv[sel]
+    first, last = stamps < stamps[0] + 1.0, stamps > stamps[-1] - 1.0
+    sim_span = stamps[-1] - stamps[0]
+    drift = np.min(recv[last] - stamps[last]) - np.min(recv[first] - stamps[first])
+    wall_span = sim_span + drift
     vt = json.load(open(summary))["vehicle_timing"]
     print(f"realtime 20 s: sim {sim_span:.4f} s over wall {wall_span:.4f} s "
           f"(ratio {sim_span / wall_span:.5f}); vehicle: RTF {vt['rtf']:.5f}, "

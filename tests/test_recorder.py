@@ -115,8 +115,9 @@ def test_realtime_graph_30s_published_equals_recorded(ros_env, tmp_path):
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     run = json.loads(summary_json.read_text())
     bag = Path(run["bag"])
-    steps = run["vehicle_timing"]["steps"]
-    assert steps >= 30_000
+    # Samples the vehicle published: steps 0 .. sim_time / 1 ms (step 0 is the initial state).
+    steps = int(round(run["vehicle_timing"]["sim_time_s"] / 1e-3)) + 1
+    assert steps >= 30_001
     counts = bags.validate(bag).counts
     meta = bags.read_metadata_yaml(bag)
     summary = json.loads(meta["custom_data"]["pitch_sim.record_summary"])

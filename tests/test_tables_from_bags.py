@@ -68,8 +68,9 @@ def test_braking_bag_gives_pitch_study_braking(ros_env, tmp_path):
     _assert_rows_equal(got, expected, expected.keys())
     # nothing lost on the way: counts received = published on the flow-controlled topics
     summary = json.loads(bags.read_metadata_yaml(bag)["custom_data"]["pitch_sim.record_summary"])
-    for topic in (cv.PITCH_TOPIC, cv.STATE_BATCH_TOPIC):
-        assert summary[topic]["lost"] == 0, summary
+    assert summary[cv.STATE_BATCH_TOPIC]["lost"] == 0, summary
+    for topic, s in summary.items():  # /sprung/pitch only with pitch-graph --record-pitch
+        assert s["lost"] == 0, (topic, s)
 
 
 def test_short_ride_bag_gives_the_library_ride_row(ros_env, tmp_path):

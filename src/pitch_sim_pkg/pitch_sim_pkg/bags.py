@@ -639,13 +639,15 @@ class Table(dict):
         return len(next(iter(self.values()))) if self else 0
 
 
+@functools.lru_cache(maxsize=None)
+def _field_names(cls: type) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls) if not f.name.startswith("__"))
+
+
 def _flatten(msg: Any, prefix: str, out: dict[str, list]) -> None:
     """Append the fields of one message to column lists: numbers as numbers, header as
     stamp (s), stamp_ns and frame_id, nested messages with a dotted prefix."""
-    for f in dataclasses.fields(msg):
-        name = f.name
-        if name.startswith("__"):
-            continue
+    for name in _field_names(type(msg)):
         value = getattr(msg, name)
         key = prefix + name
         if name == "header" and hasattr(value, "stamp"):
@@ -659,6 +661,22 @@ def _flatten(msg: Any, prefix: str, out: dict[str, list]) -> None:
             _flatten(value, key + ".", out)
         else:
             out.setdefault(key, []).append(value)
+
+
+def _flatten_states(samples: Sequence[Any], out: dict[str, list]) -> None:
+    """_flatten for VehicleState samples (flat numbers + header), the hot path of reading."""
+    if not samples:
+        return
+    names = tuple(n for n in _field_names(type(samples[0])) if n != "header")
+    cols = [out.setdefault(n, []) for n in names]
+    stamp, stamp_ns, frame = (out.setdefault(k, []) for k in ("stamp", "stamp_ns", "frame_id"))
+    for m in samples:
+        st = m.header.stamp
+        stamp.append(st.sec + st.nanosec * 1e-9)
+        stamp_ns.append(st.sec * 1_000_000_000 + st.nanosec)
+        frame.append(m.header.frame_id)
+        for col, n in zip(cols, names):
+            col.append(getattr(m, n))
 
 
 def _to_table(columns: Mapping[str, list]) -> Table:
@@ -684,9 +702,8 @@ def read_topics(bag: str | os.PathLike, topics: Iterable[str] | None = None) -> 
         msg = store.deserialize_cdr(data, msgtype)
         cols = columns.setdefault(topic, {})
         if msgtype == "pitch_msgs_pkg/msg/VehicleStateBatch":
-            for sample in msg.samples:
-                _flatten(sample, "", cols)
-                cols.setdefault("log_time_ns", []).append(log_ns)
+            _flatten_states(msg.samples, cols)
+            cols.setdefault("log_time_ns", []).extend([log_ns] * len(msg.samples))
         else:
             _flatten(msg, "", cols)
             cols.setdefault("log_time_ns", []).append(log_ns)

@@ -146,7 +146,12 @@ def validate(params: dict[str, dict[str, Any]]) -> None:
     full = {n: {k: p.default for k, p in specs[n].items()} for n in specs}
     for n in full:
         full[n].update({k: v for k, v in params.get(n, {}).items() if k in full[n]})
-    vehicle_from_values(full["vehicle_node"])
+    params_v = vehicle_from_values(full["vehicle_node"])
+    pm = params.get("vehicle_node", {}).get("pitch_margin")
+    if pm is not None:
+        from pitch_sim_pkg.nodes.vehicle_node import _apply_pitch_margin
+
+        _apply_pitch_margin(params_v, pm)  # the core's sentence for a PM out of bounds
     brake_node.actuation_from_values(full["brake_node"])
     road_profile_node._check_values(full["road_profile_node"])  # noqa: SLF001 - same package
 
@@ -296,6 +301,16 @@ def _vehicle_field_names() -> tuple[str, ...]:
     return FIELD_NAMES
 
 
+def lockstep_record_topics() -> list[str]:
+    """What a lockstep run records by default: every graph topic but /sprung/pitch (its samples
+    are in /vehicle/state_batch, step for step) and the flow-control chatter. One message per
+    step is what limits a Python recorder (~100 us of CPU each): without it lockstep reaches
+    >= 10x real time with zero loss (docs/NODES.md)."""
+    from pitch_sim_pkg.nodes import conversions as cv
+
+    return [t for t in cv.GRAPH_TOPICS if t not in (cv.PITCH_TOPIC, cv.PROGRESS_TOPIC)]
+
+
 def write_params_file(params: dict[str, dict[str, Any]], path: Path) -> None:
     body = {node: {"ros__parameters": values} for node, values in params.items()}
     path.write_text(yaml.safe_dump(body, sort_keys=False), encoding="utf-8")
@@ -388,6 +403,8 @@ def run(args: argparse.Namespace) -> int:
                 cmd += ["--lockstep", "--consumer", RECORDER_CONSUMER]
             if args.record_topics:
                 cmd += ["--topics", *args.record_topics]
+            elif mode == "lockstep" and not args.record_pitch:
+                cmd += ["--topics", *lockstep_record_topics()]
             children.append(Child("recorder", cmd, env, args.quiet))
         for n in nodes:
             children.append(Child(n, _executable(n) + ["--ros-args", "--params-file", str(params_file)],
@@ -475,6 +492,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-record", action="store_true", help="do not start pitch-record")
     p.add_argument("--bag-dir", help="directory of the bag (default bags/ of the project)")
     p.add_argument("--record-topics", nargs="+", metavar="TOPIC", help="record only these topics")
+    p.add_argument("--record-pitch", action="store_true",
+                   help="lockstep: record /sprung/pitch too (slower; its samples are in the state batches)")
     p.add_argument("--duration-s", type=float, help="simulated duration (ride) / longest stop (braking)")
     p.add_argument("--summary-json", help="write the run's summary (metrics, timing, CPU) here")
     p.add_argument("--run-dir", help="directory for the merged params file and summaries")

@@ -102,7 +102,7 @@ def test_directory_of_bags_and_missing_tables_are_reported(tmp_path, capsys):
     assert row["dlc_rear"] == pytest.approx(m["dlc_rear"], rel=1e-12)
     assert (row["config"], row["tuning"], row["road"], row["speed_kmh"]) == ("I", "S2", "medium", 70.0)
     assert "configuration I tuning S2: missing 14 of 15 cases" in out.err
-    assert "configuration I tuning S1: missing 15 of 15 cases" in out.err
+    assert "configuration I tuning S1: missing all 15 cases" in out.err
 
 
 def test_tables_need_complete_cases():
@@ -180,3 +180,15 @@ def test_bad_format_is_a_usage_error(braking_bag):
     bag, _ = braking_bag
     done = _run_cli(str(bag), "--format", "xml")
     assert done.returncode == 2 and "invalid choice" in done.stderr
+
+
+# ------------------------------ the fixtures in bags/fixtures ------------------------------
+FIXTURES = Path(__file__).resolve().parents[3] / "bags" / "fixtures"
+
+
+@pytest.mark.skipif(not FIXTURES.is_dir(), reason="bags/fixtures not in this tree")
+def test_fixture_bags():
+    info = bags.validate(FIXTURES / "braking_short")
+    assert info.params["note"] == "fixture" and info.counts["/vehicle/state_batch"] == 2
+    _assert_one_line_exit_2(_run_cli(str(FIXTURES / "foreign")), "not a pitch_sim bag")
+    _assert_one_line_exit_2(_run_cli(str(FIXTURES / "truncated")), "truncated")

@@ -1,4 +1,4 @@
-"""``pitch-study run --through-graph {ride,braking}``: the study's cases through the real node graph.
+"""Run the study's cases through the real node graph (lockstep), one bag per case.
 
     pitch-study run --through-graph braking [--config I ...] [--tuning S1 ...] [--speed-kmh 100]
                     [--road flat] [--duration-s S] [--bag-dir DIR] [--jobs N] [--format ...]
@@ -195,7 +195,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"pitch-study run: case {line}", file=sys.stderr)
     new = sorted(p for p in bag_dir.iterdir() if p not in before and p.is_dir())
     if new:
-        results = tables.rows_from_bags(new)
+        try:
+            results = tables.rows_from_bags(new)
+        except bags.BagError as exc:  # pitch-study's main reports UsageError in one line
+            raise UsageError(str(exc)) from None
         rows = results.braking if scenario == "braking" else results.ride
         emit(rows, args.format, title=f"{scenario} through the graph ({len(new)} bags)"
              if args.format in ("table", "markdown") else None)

@@ -228,7 +228,10 @@ def tables_from_rows(ride_rows: Sequence[dict]) -> tuple[list[dict], list[str]]:
         for tuning in TUNING_NAMES:
             cases = have.get((config, tuning), set())
             lack = sorted(needed - cases)
-            if lack:
+            if lack and not cases:
+                missing.append(f"pitch-tables: configuration {config} tuning {tuning}: missing "
+                               f"all {len(needed)} cases")
+            elif lack:
                 what = ", ".join(f"{r} {v:g} km/h" for r, v in lack)
                 missing.append(f"pitch-tables: configuration {config} tuning {tuning}: missing "
                                f"{len(lack)} of {len(needed)} cases ({what})")

@@ -44,6 +44,9 @@ def param_specs() -> list[Param]:
               lo=0.0, hi=1000.0, lo_open=True),
         Param("stop_speed_mps", 1.0, "a stop ends when V falls below this", unit="m/s", lo=0.0,
               hi=100.0, lo_open=True, runtime=False),
+        Param("warmup_s", 0.0, "ride measures ignore the samples before this simulation time "
+              "(the study's time-domain warm-up); braking measures do not", unit="s", lo=0.0,
+              hi=1e6, runtime=False),
         Param("pitch_source", "batch", "where pitch samples come from: batch (/vehicle/state_batch) "
               "or topic (/sprung/pitch, 1 message per step)", kind="str",
               choices=("batch", "topic"), runtime=False),
@@ -65,6 +68,7 @@ class MetricsNode(Node):
         self.prm.check_all()
         v = self.prm.values
         self.window_s = v["window_s"]
+        self.warmup_steps = int(round(v["warmup_s"] / cv.STEP_S))
         self.ride: OnlineRideStats | None = None  # built at the first sample (geometry, loads)
         self.brake = OnlineBrakingStats(v["stop_speed_mps"])
         self.pitch_from_topic = v["pitch_source"] == "topic"
@@ -119,8 +123,9 @@ class MetricsNode(Node):
                     self.pitch_late += 1  # not (yet) received on /sprung/pitch: the batch's copy
                 else:
                     pitch, pitch_accel = got
-            ride.update(s.bounce_accel, pitch_accel, s.tire_load_front, s.tire_load_rear,
-                        s.deflection_front, s.deflection_rear, pitch)
+            if step >= self.warmup_steps:
+                ride.update(s.bounce_accel, pitch_accel, s.tire_load_front, s.tire_load_rear,
+                            s.deflection_front, s.deflection_rear, pitch)
             d = s.brake_demand_time
             if d == d and d != brake.demand_time:
                 brake.set_demand(d)

@@ -51,6 +51,9 @@ def param_specs() -> list[Param]:
               lo_open=True, runtime=False),
         Param("length_m", 5000.0, "length of the synthesized road from road distance 0",
               unit="m", lo=0.0, hi=1e6, lo_open=True, runtime=False),
+        Param("period_m", 0.0, "period of the synthesized profile (0: the FFT length); the "
+              "study's time-domain roads use V*record_s (core.study.study_roads)", unit="m",
+              lo=0.0, hi=1e6, runtime=False),
         Param("profile_file", "", "CSV file of distance,elevation rows (road = file)", kind="str",
               runtime=False),
         Param("look_ahead_m", 100.0, "road published ahead of the rear axle (must exceed the "
@@ -76,13 +79,15 @@ def road_from_values(v: dict[str, Any]) -> tuple[rd.SampledRoad, str, float, flo
     else:
         spec = rd.road_spec(name)
     label = rd.ROAD_ALIASES.get(name, name)
-    return rd.synthesize(spec, length, dx, seed), label, spec.gd_n0, spec.waviness
+    period = v.get("period_m", 0.0) or None
+    return (rd.synthesize(spec, length, dx, seed, 0.0, period_m=period), label, spec.gd_n0,
+            spec.waviness)
 
 
 def _check_values(v: dict[str, Any]) -> None:
     """Group check without synthesizing a long road: the core's checks on a short one."""
     short = dict(v)
-    if v["road"] != "file":
+    if v["road"] != "file" and not v.get("period_m"):
         short["length_m"] = min(v["length_m"], 100 * v["spacing_m"])
     road, *_ = road_from_values(short)
     n = int(round(v["segment_length_m"] / road.spacing))

@@ -25,6 +25,7 @@ callbacks only swap in new input objects (one attribute assignment, atomic under
 
 from __future__ import annotations
 
+import gc
 import json
 import math
 import sys
@@ -319,6 +320,13 @@ class VehicleNode(Node):
         realtime = self.mode == "realtime"
         if realtime:
             self._raise_priority()
+            # A cyclic-GC pass can stall a step by milliseconds; the loop allocates (almost)
+            # nothing, so collect now and freeze. A shorter GIL switch interval bounds how long
+            # the stepping thread waits for the executor thread after waking up.
+            gc.collect()
+            gc.freeze()
+            gc.disable()
+            sys.setswitchinterval(0.0002)
         if not realtime:
             # Lockstep: start exactly as the library does, on the road as it is at t = 0.
             if not self._wait_inputs(0, self.params.wheelbase, self.stepper.front_start):

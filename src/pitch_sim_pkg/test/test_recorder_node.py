@@ -1,0 +1,80 @@
+"""pitch-record's helpers and command line, without starting DDS."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from pitch_sim_pkg import bags
+from pitch_sim_pkg.nodes import recorder_node as rn
+
+
+def test_output_paths(monkeypatch, tmp_path):
+    monkeypatch.setenv("PITCH_SIM_ROOT", str(tmp_path))
+    assert rn.resolve_output("run1") == tmp_path / "bags" / "run1"
+    assert rn.resolve_output("some/dir/run1") == Path("some/dir/run1")
+    assert rn.resolve_output("/abs/run1") == Path("/abs/run1")
+    assert rn.resolve_output(None).parent == tmp_path / "bags"
+
+
+def test_params_json(tmp_path):
+    good = tmp_path / "p.json"
+    good.write_text(json.dumps({"scenario": "braking"}))
+    assert rn.load_params_json(str(good)) == {"scenario": "braking"}
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    with pytest.raises(bags.BagError, match="not JSON"):
+        rn.load_params_json(str(bad))
+    (tmp_path / "list.json").write_text("[1, 2]")
+    with pytest.raises(bags.BagError, match="expected a JSON object"):
+        rn.load_params_json(str(tmp_path / "list.json"))
+    with pytest.raises(bags.BagError, match="No such file"):
+        rn.load_params_json(str(tmp_path / "missing.json"))
+
+
+def test_topic_stats_from_sequence_numbers():
+    st = rn.TopicStats()
+    gid_a, gid_b = {"data": [1] * 16}, {"data": [2] * 16}
+    for seq in (3, 4, 6, 7):  # publisher A: 5 missing, 1..2 sent before we matched
+        st.note({"publication_sequence_number": seq, "publisher_gid": gid_a})
+    for seq in (1, 2):
+        st.note({"publication_sequence_number": seq, "publisher_gid": gid_b})
+    assert st.received == 6
+    assert st.published() == 5 + 2
+    assert st.published_before_first() == 2
+    unknown = rn.TopicStats()
+    unknown.note({"publication_sequence_number": None, "publisher_gid": None})
+    assert unknown.received == 1 and unknown.published() is None
+
+
+def test_message_class():
+    from pitch_msgs_pkg.msg import VehicleStateBatch
+
+    assert rn.message_class("pitch_msgs_pkg/msg/VehicleStateBatch") is VehicleStateBatch
+    assert rn.message_class("pitch_msgs_pkg/VehicleStateBatch") is VehicleStateBatch
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--params-json", "/nonexistent/p.json", "-o", "/tmp/x_never"], "--params-json"),
+    (["--duration-s", "0"], "--duration-s 0"),
+    (["--chunk-size", "0"], "--chunk-size 0"),
+    (["--repair", "/nonexistent/bag"], "no such file"),
+])
+def test_bad_arguments_exit_2_with_one_line(argv, words, capsys):
+    assert rn.main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+
+
+def test_repair_command_on_a_truncated_copy(tmp_path, capsys):
+    fixture = Path(__file__).resolve().parents[3] / "bags" / "fixtures" / "truncated"
+    if not fixture.is_dir():
+        pytest.skip("bags/fixtures not in this tree")
+    bag = tmp_path / "truncated"
+    bag.mkdir()
+    (bag / "truncated_0.mcap").write_bytes((fixture / "truncated_0.mcap").read_bytes())
+    assert rn.main(["--repair", str(bag)]) == 0
+    assert "messages recovered" in capsys.readouterr().out
+    assert bags.validate(bag).params["note"] == "fixture"

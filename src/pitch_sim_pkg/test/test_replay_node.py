@@ -1,0 +1,46 @@
+"""pitch-replay's argument and bag checks (before any publisher is created)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from rclpy.qos import DurabilityPolicy
+
+from pitch_sim_pkg.nodes import replay_node as rp
+
+FIXTURES = Path(__file__).resolve().parents[3] / "bags" / "fixtures"
+
+
+def test_durability_follows_the_recorded_qos():
+    assert rp._qos_for([{"durability": "transient_local"}]).durability == DurabilityPolicy.TRANSIENT_LOCAL
+    assert rp._qos_for([{"durability": "volatile"}]).durability == DurabilityPolicy.VOLATILE
+    assert rp._qos_for(None).durability == DurabilityPolicy.VOLATILE
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["x", "--rate", "0"], "--rate 0"),
+    (["x", "--start", "-1"], "--start -1"),
+    (["/nonexistent/bag"], "no such file"),
+])
+def test_bad_arguments(argv, words, capsys):
+    assert rp.main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+
+
+@pytest.mark.skipif(not FIXTURES.is_dir(), reason="bags/fixtures not in this tree")
+@pytest.mark.parametrize("name, words", [("foreign", "not a pitch_sim bag"),
+                                         ("truncated", "truncated MCAP file")])
+def test_bad_bags(name, words, capsys):
+    assert rp.main([str(FIXTURES / name)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+
+
+@pytest.mark.skipif(not FIXTURES.is_dir(), reason="bags/fixtures not in this tree")
+def test_unknown_topic_and_start_past_the_end(capsys):
+    assert rp.main([str(FIXTURES / "braking_short"), "--topics", "/nope"]) == 2
+    assert "no topic /nope" in capsys.readouterr().err
+    assert rp.main([str(FIXTURES / "braking_short"), "--start", "100"]) == 2
+    assert "past the end" in capsys.readouterr().err

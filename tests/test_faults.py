@@ -1,0 +1,645 @@
+"""The fault suite: a table of faults, each with what is done, the expected clear message and
+the checks (docs/RELIABILITY.md).
+
+Three groups, all with real processes:
+- CLI faults (bad arguments of every tool, bad parameter sets given to pitch-graph, truncated and
+  foreign bags): exit status 2, exactly one line on stderr naming the value (and the allowed
+  range), no traceback, nothing started.
+- Malformed messages on every input topic of every node, published from this process into ONE
+  shared realtime graph (road, brake, metrics, vehicle, recorder as separate processes): the node
+  says what it rejected in one line, keeps its last good input, and the graph keeps running; every
+  value this process receives on /sprung/pitch, /vehicle/state and /metrics/ride is finite.
+- kill -9 and restart of each node in turn during that run: the others keep running, the
+  restarted node rejoins, the crashed bag is repaired and every bag opens with rosbags AnyReader.
+
+With PITCH_SIM_FAULT_REPORT=path.json each case's id, description, expected message, observed
+outcome and pass/fail are written there (scripts/reliability_report.py makes the doc's table).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import subprocess
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import pytest
+
+import fault_helpers as fh
+
+pytestmark = pytest.mark.ros
+
+REPORT_ENV = "PITCH_SIM_FAULT_REPORT"
+_REPORT: dict[str, dict[str, Any]] = {}
+
+
+# ================================================================================================
+# The report: one entry per case, outcome from pytest's report (conftest hook rep_call)
+# ================================================================================================
+def _note(case_id: str, group: str, description: str, expected: str, observed: str) -> None:
+    _REPORT[case_id] = {"id": case_id, "group": group, "description": description,
+                        "expected": expected, "observed": observed}
+
+
+@pytest.fixture(autouse=True)
+def _case_outcome(request):
+    yield
+    rep = getattr(request.node, "rep_call", None)
+    cid = request.node.callspec.id if hasattr(request.node, "callspec") else request.node.name
+    entry = _REPORT.setdefault(cid, {"id": cid, "group": "", "description": request.node.name,
+                                     "expected": "", "observed": ""})
+    if rep is None:
+        entry["outcome"] = "error"
+    else:
+        entry["outcome"] = rep.outcome
+        if rep.failed:
+            text = str(rep.longrepr.reprcrash.message) if hasattr(rep.longrepr, "reprcrash") else str(rep.longrepr)
+            entry["failure"] = text.splitlines()[0][:300] if text else "failed"
+    entry["wall_s"] = round(getattr(rep, "duration", math.nan), 2) if rep else None
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _write_report():
+    t0 = time.time()
+    yield
+    path = os.environ.get(REPORT_ENV)
+    if path:
+        Path(path).write_text(json.dumps({"cases": list(_REPORT.values()),
+                                          "wall_s": round(time.time() - t0, 1)}, indent=1))
+
+
+# ================================================================================================
+# 1. CLI faults
+# ================================================================================================
+@dataclass(frozen=True)
+class Cli:
+    id: str
+    description: str
+    argv: tuple[str, ...]
+    expected: str  # regex the single stderr line must match
+    nothing_started: bool = False  # pitch-graph: no banner, no bag, no run directory
+
+
+YAML_FILES = {
+    "wrong_field.yaml": "vehicle_node:\n  ros__parameters: {tunning: S3}\n",
+    "out_of_range.yaml": "vehicle_node:\n  ros__parameters: {initial_speed_kmh: 900.0}\n",
+    "unknown_node.yaml": "vehicle_nod:\n  ros__parameters: {tuning: S3}\n",
+    "not_mapping.yaml": "- vehicle_node\n- brake_node\n",
+    "broken.yaml": "vehicle_node: [\n",
+    "nan_value.yaml": "brake_node:\n  ros__parameters: {target_pressure_kpa: .nan}\n",
+    "vehicle_bad.yaml": "ms: -1.0\n",
+}
+
+CLI_CASES = [
+    # pitch-study
+    Cli("study_unknown_command", "pitch-study with an unknown command", ("pitch-study", "nosuch"),
+        r"invalid choice: 'nosuch'"),
+    Cli("study_bad_config", "pitch-study ride --config IV", ("pitch-study", "ride", "--config", "IV"),
+        r"--config: invalid choice: 'IV'"),
+    Cli("study_speed_out_of_range", "pitch-study ride --speed-kmh -5",
+        ("pitch-study", "ride", "--speed-kmh", "-5"), r"speed = -5 km/h is out of range: must be in \(0, 300\]"),
+    Cli("study_bad_format", "pitch-study tables --format xml", ("pitch-study", "tables", "--format", "xml"),
+        r"--format: invalid choice: 'xml'"),
+    Cli("study_bad_vehicle_yaml", "pitch-study ride --vehicle FILE with ms = -1",
+        ("pitch-study", "ride", "--vehicle", "{d}/vehicle_bad.yaml"), r"ms = -1 kg is out of range: must be > 0"),
+    # pitch-graph: bad parameter sets (nothing may start)
+    Cli("graph_unknown_scenario", "pitch-graph nosuch (unknown scenario)", ("pitch-graph", "nosuch"),
+        r"scenario 'nosuch': no such scenario or YAML file \(scenarios: braking, ride\)", True),
+    Cli("graph_yaml_wrong_field", "pitch-graph FILE: vehicle_node.tunning (a wrong field)",
+        ("pitch-graph", "{d}/wrong_field.yaml"), r"vehicle_node has no parameter 'tunning'; allowed: ", True),
+    Cli("graph_yaml_out_of_range", "pitch-graph FILE: initial_speed_kmh = 900",
+        ("pitch-graph", "{d}/out_of_range.yaml"),
+        r"initial_speed_kmh = 900 km/h is out of range: must be in \(0, 300\]", True),
+    Cli("graph_yaml_nan_value", "pitch-graph FILE: brake_node.target_pressure_kpa = .nan",
+        ("pitch-graph", "{d}/nan_value.yaml"), r"target_pressure_kpa = nan .*not a number", True),
+    Cli("graph_yaml_unknown_node", "pitch-graph FILE with a section for an unknown node (vehicle_nod)",
+        ("pitch-graph", "{d}/unknown_node.yaml"), r"unknown node 'vehicle_nod'", True),
+    Cli("graph_yaml_not_mapping", "pitch-graph FILE that is a YAML list",
+        ("pitch-graph", "{d}/not_mapping.yaml"), r"expected a mapping of node: \{ros__parameters", True),
+    Cli("graph_yaml_broken", "pitch-graph FILE that is not YAML", ("pitch-graph", "{d}/broken.yaml"),
+        r"cannot read .*broken.yaml", True),
+    Cli("graph_set_out_of_range", "pitch-graph --set vehicle_node.ksf=-1",
+        ("pitch-graph", "--set", "vehicle_node.ksf=-1"), r"ksf = -1 N/m is out of range: must be > 0", True),
+    Cli("graph_set_unknown_tuning", "pitch-graph --set vehicle_node.tuning=S9",
+        ("pitch-graph", "--set", "vehicle_node.tuning=S9"), r"unknown tuning 'S9'; allowed: S1, S2, S3, S4, S5", True),
+    Cli("graph_set_zero_spacing", "pitch-graph --set road_profile_node.spacing_m=0",
+        ("pitch-graph", "--set", "road_profile_node.spacing_m=0"), r"spacing_m = 0 m is out of range: must be in \(0, 10\]", True),
+    Cli("graph_set_syntax", "pitch-graph --set foo (no node.param=value)", ("pitch-graph", "--set", "foo"),
+        r"--set 'foo': expected node.param=value", True),
+    Cli("graph_bad_duration", "pitch-graph --duration-s -3", ("pitch-graph", "--duration-s", "-3"),
+        r"--duration-s -3 must be > 0", True),
+    Cli("graph_bad_mode", "pitch-graph --mode fast", ("pitch-graph", "--mode", "fast"),
+        r"--mode: invalid choice: 'fast'", True),
+    # pitch-record
+    Cli("record_bad_chunk_size", "pitch-record --chunk-size -5", ("pitch-record", "--chunk-size", "-5"),
+        r"--chunk-size -5 must be > 0 bytes"),
+    Cli("record_bad_flush", "pitch-record --flush-interval-s 0", ("pitch-record", "--flush-interval-s", "0"),
+        r"flush.interval.s 0(\.0)? must be > 0"),
+    Cli("record_bad_compression", "pitch-record --compression foo", ("pitch-record", "--compression", "foo"),
+        r"--compression: invalid choice: 'foo'"),
+    Cli("record_existing_output", "pitch-record -o an existing bag", ("pitch-record", "-o", "{good}"),
+        r"already exists; choose another bag name"),
+    Cli("record_repair_missing", "pitch-record --repair a missing path", ("pitch-record", "--repair", "{d}/nosuch"),
+        r"nosuch: no such file or directory"),
+    Cli("record_repair_garbage", "pitch-record --repair a file that is not MCAP",
+        ("pitch-record", "--repair", "{d}/garbage.mcap"), r"not an MCAP file"),
+    # pitch-tables
+    Cli("tables_no_bag", "pitch-tables without a BAG argument", ("pitch-tables",),
+        r"the following arguments are required: BAG_OR_DIR"),
+    Cli("tables_missing", "pitch-tables on a missing path", ("pitch-tables", "{d}/nosuch"),
+        r"nosuch: no such file or directory"),
+    Cli("tables_garbage", "pitch-tables on a file that is not MCAP", ("pitch-tables", "{d}/garbage.mcap"),
+        r"not an MCAP file \(bad magic bytes\)"),
+    Cli("tables_truncated", "pitch-tables on a bag cut in half (no metadata.yaml)", ("pitch-tables", "{trunc}"),
+        r"truncated MCAP file .*pitch-record --repair"),
+    Cli("tables_truncated_with_metadata", "pitch-tables on a bag cut in half (metadata.yaml kept)",
+        ("pitch-tables", "{truncm}"), r"truncated MCAP file .*pitch-record --repair"),
+    Cli("tables_foreign", "pitch-tables on a valid MCAP bag of std_msgs/String only",
+        ("pitch-tables", "{foreign}"), r"not a pitch_sim bag \(no pitch_msgs_pkg topics"),
+    Cli("tables_empty_dir", "pitch-tables on an empty directory", ("pitch-tables", "{d}/empty"),
+        r"no bag in this directory"),
+    Cli("tables_bad_format", "pitch-tables --format xml", ("pitch-tables", "--format", "xml", "{good}"),
+        r"--format: invalid choice: 'xml'"),
+    # pitch-replay
+    Cli("replay_no_bag", "pitch-replay without its BAG argument", ("pitch-replay",),
+        r"the following arguments are required: bag"),
+    Cli("replay_missing", "pitch-replay on a missing path", ("pitch-replay", "{d}/nosuch"),
+        r"nosuch: no such file or directory"),
+    Cli("replay_garbage", "pitch-replay on a file that is not MCAP", ("pitch-replay", "{d}/garbage.mcap"),
+        r"not an MCAP file \(bad magic bytes\)"),
+    Cli("replay_truncated", "pitch-replay on a bag cut in half", ("pitch-replay", "{trunc}"),
+        r"truncated MCAP file .*pitch-record --repair"),
+    Cli("replay_foreign", "pitch-replay on a valid MCAP bag of std_msgs/String only",
+        ("pitch-replay", "{foreign}"), r"not a pitch_sim bag \(no pitch_msgs_pkg topics"),
+    Cli("replay_bad_rate", "pitch-replay --rate -1", ("pitch-replay", "--rate", "-1", "{good}"),
+        r"--rate -1(\.0)? must be > 0"),
+    Cli("replay_nan_rate", "pitch-replay --rate nan", ("pitch-replay", "--rate", "nan", "{good}"),
+        r"--rate nan must be > 0"),
+    Cli("replay_bad_start", "pitch-replay --start -1", ("pitch-replay", "--start", "-1", "{good}"),
+        r"--start -1(\.0)? must be >= 0 s"),
+]
+
+
+@pytest.fixture(scope="module")
+def cli_results(tmp_path_factory, ros_domain):
+    d = tmp_path_factory.mktemp("faults_cli")
+    for name, text in YAML_FILES.items():
+        (d / name).write_text(text)
+    (d / "garbage.mcap").write_bytes(b"this is not an mcap file\n" * 10)
+    (d / "empty").mkdir()
+    good = fh.make_bag(d / "good")
+    subs = {"d": str(d), "good": str(good),
+            "trunc": str(fh.truncate_bag(good, d / "trunc", keep_metadata=False)),
+            "truncm": str(fh.truncate_bag(good, d / "truncm", keep_metadata=True)),
+            "foreign": str(fh.foreign_bag(d / "foreign"))}
+    env = fh.env_for_cli(dict(os.environ, ROS_DOMAIN_ID=str(ros_domain), PYTHONUNBUFFERED="1"))
+    argvs = {}
+    for c in CLI_CASES:
+        argv = [a.format(**subs) for a in c.argv]
+        if argv[0] == "pitch-graph":
+            # a private bag and run directory: "nothing started" is checked on them
+            argv += ["--bag-dir", str(d / f"bags_{c.id}"), "--run-dir", str(d / f"run_{c.id}")]
+        argvs[c.id] = argv
+    return d, fh.run_clis(argvs, env, started=r"^pitch-graph: scenario ")
+
+
+@pytest.mark.parametrize("case", CLI_CASES, ids=[c.id for c in CLI_CASES])
+def test_cli_fault(case: Cli, cli_results):
+    d, results = cli_results
+    r = results[case.id]
+    err = fh.nonempty_lines(r.stderr)
+    observed = f"exit {r.returncode}; stderr ({len(err)} line{'s' if len(err) != 1 else ''}): " + \
+        (err[-1] if err else "(none)")
+    started = []
+    if case.nothing_started:
+        if "pitch-graph: scenario" in r.stdout:
+            started.append("the graph banner was printed")
+        for sub in (f"bags_{case.id}", f"run_{case.id}"):
+            p = d / sub
+            if p.exists() and any(p.iterdir()):
+                started.append(f"{sub} is not empty")
+        if started:
+            observed += "; STARTED: " + ", ".join(started)
+    _note(case.id, "cli", case.description, case.expected.replace("\\", ""), observed)
+    assert not started, "; ".join(started) + f" (exit {r.returncode}; stderr: {err[-1:] or 'none'})"
+    assert not fh.traceback_in(r.stderr + r.stdout), r.stderr[-2000:]
+    assert r.returncode == 2, f"exit {r.returncode}\n{r.stdout[-1500:]}\n{r.stderr[-1500:]}"
+    assert len(err) == 1, f"expected one line on stderr, got {len(err)}:\n" + "\n".join(err[:12])
+    assert re.search(case.expected, err[0]), err[0]
+
+
+# ================================================================================================
+# 2 and 3. The live realtime graph: malformed inputs, then kill -9 / restart of every node
+# ================================================================================================
+@dataclass
+class Ctx:
+    graph: fh.LiveGraph
+    mon: fh.Monitor
+    env: dict[str, str]
+    notes: list[str] = field(default_factory=list)
+
+
+@pytest.fixture(scope="module")
+def live(tmp_path_factory, ros_domain):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain), PYTHONUNBUFFERED="1",
+               RCUTILS_COLORIZED_OUTPUT="0")
+    env.pop(REPORT_ENV, None)
+    d = tmp_path_factory.mktemp("faults_graph")
+    g = fh.LiveGraph(env, d)
+    with fh.Monitor("fault_monitor") as mon:
+        try:
+            g.start("recorder", 30)
+            for n in fh.NODES:
+                g.start(n, 60)
+            mon.wait_until(lambda: mon.pitch.count > 500 and mon.last_road is not None
+                           and mon.last_brake is not None and mon.last_metrics is not None, 60,
+                           "the graph running (pitch, road, brake command, metrics)")
+            yield Ctx(g, mon, env)
+        finally:
+            g.stop_all()
+            for p in list(g.procs.values()):
+                p.kill()
+
+
+@dataclass(frozen=True)
+class Fault:
+    id: str
+    description: str
+    expected: str  # what the node should say (regex), or "" when the input is harmless
+    target: str  # the process whose output carries the message
+    action: Callable[[Ctx], Any]
+    check: Callable[[Ctx], str] | None = None  # extra check after the fault; returns a note
+
+
+# --- injections -----------------------------------------------------------------------------
+def _road_variant(**changes):
+    """The latest real road segment with some fields changed, re-published under its own index
+    (so a node that stored it unchecked would replace a good segment)."""
+    def act(ctx: Ctx):
+        from pitch_msgs_pkg.msg import RoadProfile
+
+        m = fh.copy_msg(ctx.mon.last_road)
+        for k, v in changes.items():
+            if k == "elevation_at":
+                i, val = v
+                elev = list(m.elevation)
+                elev[i] = val
+                m.elevation = elev
+            elif k == "start_shift":
+                m.start_distance = m.start_distance + v
+            elif k == "stamp_back":
+                m.header.stamp.sec = max(0, m.header.stamp.sec - v)
+            else:
+                setattr(m, k, v)
+        return ctx.mon.publish(RoadProfile, ctx.mon.cv.ROAD_TOPIC, ctx.mon.cv.latched_qos(1), [m],
+                               min_subscribers=1)
+    return act
+
+
+def _brake_variant(**changes):
+    """The brake node's current command with some fields changed."""
+    def act(ctx: Ctx):
+        from pitch_msgs_pkg.msg import BrakeCommand
+
+        m = fh.copy_msg(ctx.mon.last_brake)
+        for k, v in changes.items():
+            if k == "stamp_back":
+                t = max(0.0, ctx.mon.sim_time() - v)
+                m.header.stamp.sec, m.header.stamp.nanosec = int(t), int((t % 1) * 1e9)
+                m.valid_until = t + 0.1
+            else:
+                setattr(m, k, v)
+        return ctx.mon.publish(BrakeCommand, ctx.mon.cv.BRAKE_TOPIC, ctx.mon.cv.latched_qos(1), [m],
+                               min_subscribers=1)
+    return act
+
+
+def _state_variant(**changes):
+    """The vehicle's latest /vehicle/state with some fields changed (inputs of road and brake nodes)."""
+    def act(ctx: Ctx):
+        from pitch_msgs_pkg.msg import VehicleState
+
+        m = fh.copy_msg(ctx.mon.last_state)
+        for k, v in changes.items():
+            setattr(m, k, v)
+        return ctx.mon.publish(VehicleState, ctx.mon.cv.STATE_TOPIC, ctx.mon.cv.stream_qos(10), [m],
+                               min_subscribers=2)
+    return act
+
+
+def _batch_variant(step_ahead: int, **changes):
+    """A VehicleStateBatch of one sample (the latest state, a few steps ahead, changed) for the
+    metrics node."""
+    def act(ctx: Ctx):
+        from pitch_msgs_pkg.msg import VehicleStateBatch
+
+        s = fh.copy_msg(ctx.mon.last_state)
+        s.step = s.step + step_ahead
+        s.header.stamp.sec, s.header.stamp.nanosec = ctx.mon.cv.stamp_from_step(min(s.step, 2**40))
+        for k, v in changes.items():
+            setattr(s, k, v)
+        b = VehicleStateBatch()
+        b.header.stamp = s.header.stamp
+        b.samples = [s]
+        return ctx.mon.publish(VehicleStateBatch, ctx.mon.cv.STATE_BATCH_TOPIC,
+                               ctx.mon.cv.latched_qos(10), [b], min_subscribers=1)
+    return act
+
+
+def _progress_garbage(ctx: Ctx):
+    from pitch_msgs_pkg.msg import ConsumerProgress
+
+    msgs = []
+    for name, step in (("", 2**64 - 1), ("metrics_node", 0), ("\u00e9\u0000x" * 50, 12345)):
+        m = ConsumerProgress()
+        m.consumer, m.last_step = name, step
+        msgs.append(m)
+    return ctx.mon.publish(ConsumerProgress, ctx.mon.cv.PROGRESS_TOPIC, ctx.mon.cv.control_qos(10),
+                           msgs, min_subscribers=1)
+
+
+def _brake_demand_flood(ctx: Ctx):
+    from std_msgs.msg import Empty
+
+    return ctx.mon.publish(Empty, "/brake/demand", 10, [Empty() for _ in range(20)], min_subscribers=1)
+
+
+# --- checks after a fault -------------------------------------------------------------------
+def _stale_delta(ctx: Ctx, attr: str, settle_s: float = 0.5, window_s: float = 1.5) -> int:
+    mon = ctx.mon
+    assert mon.wait_sim(settle_s, 10), "simulation time stopped advancing"
+    before = getattr(mon.last_state, attr)
+    assert mon.wait_sim(window_s, 10), "simulation time stopped advancing"
+    return getattr(mon.last_state, attr) - before
+
+
+def road_stays_fresh(ctx: Ctx) -> str:
+    d = _stale_delta(ctx, "stale_road_steps")
+    assert d == 0, f"the vehicle ran {d} steps on a held (stale) road after the fault: the last good road was not kept"
+    return "road stays fresh"
+
+
+def brake_recovers(ctx: Ctx) -> str:
+    d = _stale_delta(ctx, "stale_brake_steps", settle_s=1.0)
+    assert d == 0, f"brake input still stale {d} steps after the fault"
+    return "brake input fresh again"
+
+
+def metrics_finite(ctx: Ctx) -> str:
+    mon = ctx.mon
+    n0 = mon.metrics.count
+    mon.wait_until(lambda: mon.metrics.count >= n0 + 10, 10, "RideMetrics after the fault")
+    m = mon.last_metrics
+    assert m.samples_missed < 1000, f"samples_missed = {m.samples_missed} after one bogus sample"
+    t0 = mon.cv.stamp_to_s(m.header.stamp)
+    mon.wait_until(lambda: mon.cv.stamp_to_s(mon.last_metrics.header.stamp) > t0 + 0.5, 10,
+                   "RideMetrics stamps advancing (the node still takes the vehicle's samples)")
+    return "metrics finite and advancing"
+
+
+FAULTS = [
+    # /road/profile -> vehicle_node
+    Fault("road_nan_elevation", "RoadProfile (latest segment index) with elevation[3] = NaN",
+          r"ignoring road segment.*(nan|NaN)", "vehicle_node", _road_variant(elevation_at=(3, math.nan)),
+          road_stays_fresh),
+    Fault("road_inf_elevation", "RoadProfile with elevation[0] = +inf",
+          r"ignoring road segment.*inf", "vehicle_node", _road_variant(elevation_at=(0, math.inf)),
+          road_stays_fresh),
+    Fault("road_zero_spacing", "RoadProfile with spacing = 0",
+          r"ignoring road segment.*spacing = 0", "vehicle_node", _road_variant(spacing=0.0), road_stays_fresh),
+    Fault("road_negative_spacing", "RoadProfile with spacing = -0.05 m",
+          r"ignoring road segment.*spacing = -0.05", "vehicle_node", _road_variant(spacing=-0.05),
+          road_stays_fresh),
+    Fault("road_mismatched_spacing", "RoadProfile with spacing 0.1 m among 0.05 m segments",
+          r"ignoring road segment.*spacing = 0.1 m", "vehicle_node", _road_variant(spacing=0.1),
+          road_stays_fresh),
+    Fault("road_out_of_order_start", "RoadProfile (latest index) starting 10 m behind its place",
+          r"ignoring road segment.*(do not join|out of order|start)", "vehicle_node",
+          _road_variant(start_shift=-10.0), road_stays_fresh),
+    Fault("road_nan_start", "RoadProfile with start_distance = NaN",
+          r"ignoring road segment.*start_distance = nan", "vehicle_node",
+          _road_variant(start_distance=math.nan), road_stays_fresh),
+    Fault("road_empty", "RoadProfile with no elevation samples",
+          r"ignoring road segment.*(sample|elevation)", "vehicle_node", _road_variant(elevation=[]),
+          road_stays_fresh),
+    Fault("road_old_stamp", "a copy of the latest segment stamped 10 s in the past (out-of-order stamp, same content)",
+          "", "vehicle_node", _road_variant(stamp_back=10), road_stays_fresh),
+    # /brake/command -> vehicle_node
+    Fault("brake_nan_pressure", "BrakeCommand with pressure = NaN",
+          r"ignoring an invalid brake command: pressure = nan", "vehicle_node", _brake_variant(pressure=math.nan),
+          brake_recovers),
+    Fault("brake_inf_pressure", "BrakeCommand with pressure = +inf",
+          r"ignoring an invalid brake command: pressure = inf", "vehicle_node", _brake_variant(pressure=math.inf),
+          brake_recovers),
+    Fault("brake_negative_pressure", "BrakeCommand with pressure = -5 kPa",
+          r"ignoring an invalid brake command: pressure = -5 kPa", "vehicle_node", _brake_variant(pressure=-5.0),
+          brake_recovers),
+    Fault("brake_negative_target", "BrakeCommand with target_pressure = -172 kPa",
+          r"ignoring an invalid brake command: target_pressure_kpa = -172 kPa is out of range", "vehicle_node",
+          _brake_variant(target_pressure=-172.0), brake_recovers),
+    Fault("brake_nan_target", "BrakeCommand with target_pressure = NaN",
+          r"ignoring an invalid brake command: target_pressure_kpa = nan", "vehicle_node",
+          _brake_variant(target_pressure=math.nan), brake_recovers),
+    Fault("brake_negative_torque", "BrakeCommand with torque_front = -100 N m",
+          r"ignoring an invalid brake command: torque_front = -100 N m", "vehicle_node",
+          _brake_variant(torque_front=-100.0), brake_recovers),
+    Fault("brake_inf_torque", "BrakeCommand with torque_rear = +inf",
+          r"ignoring an invalid brake command: torque_rear = inf", "vehicle_node",
+          _brake_variant(torque_rear=math.inf), brake_recovers),
+    Fault("brake_nan_gain", "BrakeCommand with torque_gain = NaN",
+          r"ignoring an invalid brake command: torque_gain_nm_per_kpa = nan", "vehicle_node",
+          _brake_variant(torque_gain=math.nan), brake_recovers),
+    Fault("brake_nan_valid_until", "BrakeCommand with valid_until = NaN",
+          r"ignoring an invalid brake command: valid_until = nan", "vehicle_node",
+          _brake_variant(valid_until=math.nan), brake_recovers),
+    Fault("brake_old_stamp", "BrakeCommand stamped 5 s in the past with an expired lease (out-of-order stamp)",
+          r"brake command stale since t = ", "vehicle_node", _brake_variant(stamp_back=5.0), brake_recovers),
+    # /flow/progress -> vehicle_node (realtime: no declared consumers)
+    Fault("progress_garbage", "ConsumerProgress with an empty, a huge and a non-ASCII consumer name",
+          "", "vehicle_node", _progress_garbage),
+    # /vehicle/state -> road_profile_node, brake_node
+    Fault("state_nan_distance", "VehicleState with distance = NaN (input of the road node)",
+          r"ignoring a vehicle state.*distance = nan", "road_profile_node", _state_variant(distance=math.nan),
+          road_stays_fresh),
+    Fault("state_nan_static_load", "VehicleState with tire_load_static_front = NaN (input of the brake node)",
+          r"ignoring a vehicle state.*tire_load_static_front = nan", "brake_node",
+          _state_variant(tire_load_static_front=math.nan), brake_recovers),
+    # /brake/demand -> brake_node
+    Fault("brake_demand_flood", "20 'brake now' demands on /brake/demand while already braking",
+          "", "brake_node", _brake_demand_flood, brake_recovers),
+    # /vehicle/state_batch -> metrics_node
+    Fault("batch_nan_pitch", "VehicleStateBatch with one sample whose pitch is NaN (input of the metrics node)",
+          r"ignoring a vehicle sample.*pitch = nan", "metrics_node", _batch_variant(3, pitch=math.nan),
+          metrics_finite),
+    Fault("batch_far_step", "VehicleStateBatch with one sample 10^9 steps ahead (out-of-order step)",
+          r"ignoring a vehicle sample at step \d+", "metrics_node", _batch_variant(10**9), metrics_finite),
+]
+
+
+def _common_checks(ctx: Ctx, case_id: str) -> list[str]:
+    """The graph keeps running: every process alive, the vehicle still publishing, all finite."""
+    mon, g = ctx.mon, ctx.graph
+    got = mon.wait_pitch(300, 15)
+    assert got >= 300, f"the vehicle published {got} /sprung/pitch messages in 15 s after the fault"
+    alive = g.alive()
+    dead = [n for n, a in alive.items() if not a]
+    assert not dead, f"processes died: {dead}: " + "; ".join(
+        fh.lines_after(g.procs[n], max(0, fh.mark(g.procs[n]) - 5))[-1] for n in dead)
+    bad = mon.nonfinite()
+    assert not bad, f"non-finite values published: {bad[:5]}"
+    return [f"vehicle published {got}+ samples after", "all processes alive", "all values finite"]
+
+
+@pytest.mark.parametrize("fault", FAULTS, ids=[f.id for f in FAULTS])
+def test_malformed_input(fault: Fault, live: Ctx):
+    g, mon = live.graph, live.mon
+    target = g.procs[fault.target]
+    start = fh.mark(target)
+    observed: list[str] = []
+    _note(fault.id, "input", fault.description, fault.expected.replace("\\", "") or
+          "(harmless: accepted or ignored without effect)", "")
+    try:
+        fault.action(live)
+        if fault.expected:
+            line = fh.wait_after(target, start, fault.expected, 8.0)
+            if line is None:
+                said = [ln for ln in fh.lines_after(target, start) if "WARN" in ln or "ERROR" in ln]
+                observed.append(f"{fault.target} said nothing matching; its warnings: "
+                                + (" | ".join(s[-160:] for s in said[:2]) or "none"))
+            else:
+                observed.append(f"{fault.target}: " + line.split("]: ", 1)[-1][:200])
+        if fault.check is not None:
+            observed.append(fault.check(live))
+        observed += _common_checks(live, fault.id)
+        assert not fault.expected or line is not None, observed[0]
+    except AssertionError as exc:
+        observed.append(f"FAILED: {str(exc).splitlines()[0][:240]}")
+        raise
+    finally:
+        _REPORT[fault.id]["observed"] = "; ".join(observed)
+        mon.drop_publishers()
+
+
+# --- kill -9 and restart -----------------------------------------------------------------------
+def _restart_check(name: str):
+    def check(ctx: Ctx) -> str:
+        mon = ctx.mon
+        if name == "road_profile_node":
+            return road_stays_fresh(ctx)
+        if name == "brake_node":
+            return brake_recovers(ctx)
+        if name == "metrics_node":
+            return metrics_finite(ctx)
+        if name == "recorder":
+            rec = ctx.graph.procs["recorder"]
+            rec.wait_for(r"first message on /sprung/pitch", 20)
+            return "new recorder writing"
+        if name == "vehicle_node":
+            # a new run from t = 0: its consumers must follow it (the road from its start)
+            mon.wait_until(lambda: mon.last_state is not None and mon.last_state.step < 3000, 20,
+                           "the new vehicle's states")
+            mon.wait_until(lambda: mon.last_state.road_front != 0.0, 10,
+                           "the restarted vehicle on the class B road (road_front != 0), not a flat one")
+            metrics_finite(ctx)
+            return road_stays_fresh(ctx) + "; road under the new run; metrics follow"
+        raise AssertionError(name)
+    return check
+
+
+KILLS = ("road_profile_node", "brake_node", "metrics_node", "recorder", "vehicle_node")
+
+
+@pytest.mark.parametrize("name", KILLS, ids=[f"kill_restart_{n}" for n in KILLS])
+def test_kill_and_restart(name: str, live: Ctx):
+    g, mon = live.graph, live.mon
+    cid = f"kill_restart_{name}"
+    expected = {"road_profile_node": "vehicle: 'road stale ... holding its end' while it is down; fresh road again after",
+                "brake_node": "vehicle: 'brake command stale since t = ...' while it is down; fresh after",
+                "metrics_node": "metrics resume (late join counted in samples_missed), finite",
+                "recorder": "crashed bag repairable by pitch-record --repair; the new recorder writes a new bag",
+                "vehicle_node": "a new run from t = 0; road, brake and metrics follow it"}[name]
+    _note(cid, "kill", f"kill -9 {name} during the realtime run, then start it again", expected, "")
+    observed: list[str] = []
+    try:
+        vmark = fh.mark(g.procs["vehicle_node"]) if name != "vehicle_node" else 0
+        g.kill(name)
+        if name != "vehicle_node":
+            got = mon.wait_pitch(500, 15)
+            assert got >= 500, f"the vehicle stalled while {name} was down ({got} samples in 15 s)"
+            observed.append(f"vehicle kept publishing while {name} was down")
+            if name in ("road_profile_node", "brake_node"):
+                what = {"road_profile_node": r"road stale: front axle", "brake_node": r"brake command stale since"}[name]
+                line = fh.wait_after(g.procs["vehicle_node"], vmark, what, 10)
+                assert line is not None, f"the vehicle did not flag the missing {name}"
+                observed.append("vehicle: " + line.split("]: ", 1)[-1][:120])
+        g.start(name, 60)
+        observed.append(_restart_check(name)(live))
+        observed += _common_checks(live, cid)
+    except AssertionError as exc:
+        observed.append(f"FAILED: {str(exc).splitlines()[0][:240]}")
+        raise
+    finally:
+        _REPORT[cid]["observed"] = "; ".join(observed)
+
+
+def test_bad_runtime_parameter(live: Ctx):
+    """set_parameters on the live vehicle with an out-of-range value: rejected with the core's
+    sentence, old value kept, the run goes on."""
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import GetParameters, SetParameters
+
+    cid = "runtime_bad_parameter"
+    _note(cid, "params", "set_parameters vehicle_node duration_s = -1 during the run",
+          "rejected: duration_s = -1 s is out of range: must be in (0, 1e+06]; old value kept", "")
+    req = SetParameters.Request()
+    req.parameters = [Parameter(name="duration_s", value=ParameterValue(
+        type=ParameterType.PARAMETER_DOUBLE, double_value=-1.0))]
+    res = live.mon.call(SetParameters, "/vehicle_node/set_parameters", req, 15).results[0]
+    get = GetParameters.Request(names=["duration_s"])
+    kept = live.mon.call(GetParameters, "/vehicle_node/get_parameters", get, 15).values[0].double_value
+    _REPORT[cid]["observed"] = f"successful={res.successful}; reason: {res.reason}; duration_s now {kept:g}"
+    assert not res.successful
+    assert re.search(r"duration_s = -1 s is out of range", res.reason), res.reason
+    assert kept == 60.0
+    _common_checks(live, cid)
+
+
+def test_clean_stop_and_no_bag_lost(live: Ctx):
+    """SIGINT to every node (vehicle first, recorder last): exit 0, no traceback; the crashed
+    bag is repaired by pitch-record --repair; every bag of the run opens with AnyReader."""
+    g = live.graph
+    cid = "clean_stop_no_bag_lost"
+    _note(cid, "bags", "SIGINT the graph at the end; repair the bag of the killed recorder; open every bag",
+          "exit 0 and no traceback for every node; every bag opens with rosbags AnyReader", "")
+    codes = g.stop_all()
+    observed = [f"exit codes {codes}"]
+    tracebacks = [" ".join(p.cmd[:1]) for p in g.dead if fh.traceback_in(p.output)]
+    repaired = []
+    for bag in g.crashed_bags:
+        r = fh.run_cli(["pitch-record", "--repair", str(bag)], live.env, 60)
+        repaired.append((bag.name, r.returncode, (r.stdout + r.stderr).strip().splitlines()[-1:]))
+    counts = {}
+    errors = {}
+    for bag in g.bags:
+        try:
+            counts[bag.name] = fh.open_bag_count(bag)
+        except Exception as exc:  # noqa: BLE001 - reported below
+            errors[bag.name] = f"{type(exc).__name__}: {exc}"
+    observed.append(f"repaired {repaired}")
+    observed.append("bags: " + ", ".join(f"{b} {c.get('/sprung/pitch', 0)} pitch msgs" for b, c in counts.items()))
+    if errors:
+        observed.append(f"unreadable: {errors}")
+    if tracebacks:
+        observed.append(f"tracebacks in: {tracebacks}")
+    _REPORT[cid]["observed"] = "; ".join(observed)
+    assert all(c == 0 for c in codes.values()), codes
+    assert not tracebacks, tracebacks
+    assert all(rc == 0 for _, rc, _ in repaired), repaired
+    assert not errors, errors
+    assert len(counts) == len(g.bags) >= 2
+    assert all(c.get("/sprung/pitch", 0) > 0 for c in counts.values()), counts
