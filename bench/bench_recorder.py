@@ -158,8 +158,8 @@ def main() -> int:
           f"zstd chunks of 256 KiB, flushed every 0.5 s. CPU: % of one core, recorder process, its CPU time over the receive window (first to "
           f"last message); msg/s and MB/s over the same window.\n")
     print("| steps/s | msg/s p50 (max) | MB/s received p50 | MB/s on disk p50 | CPU % p50 / max "
-          "| lost (all runs) |")
-    print("|---|---|---|---|---|---|")
+          "| CPU µs per msg p50 | lost (all runs) |")
+    print("|---|---|---|---|---|---|---|")
     for rate in (1000.0, 2000.0, 3000.0):
         runs = [record_once(rate, a.duration_s) for _ in range(a.runs)]
         m = np.array([r["msg_per_s"] for r in runs])
@@ -169,7 +169,9 @@ def main() -> int:
         print(f"| {rate:.0f} | {np.median(m):.0f} ({m.max():.0f}) | "
               f"{np.median([r['mb_per_s'] for r in runs]):.2f} | "
               f"{np.median([r['disk_mb_per_s'] for r in runs]):.3f} | "
-              f"{np.median(cpu):.0f} / {cpu.max():.0f} | {lost} of {pub} |")
+              f"{np.median(cpu):.0f} / {cpu.max():.0f} | "
+              f"{np.median([r['cpu_pct'] * 1e4 / r['msg_per_s'] for r in runs]):.0f} | "
+              f"{lost} of {pub} |")
     print()
     for line in tables_timing(a.quick):
         print(line)

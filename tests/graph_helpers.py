@@ -34,7 +34,13 @@ def listen(argv: list[str] | None = None) -> int:
     p.add_argument("--duration-s", type=float, default=0.0, help="stop after this wall time once matched")
     p.add_argument("--consumer", default="", help="report progress under this name")
     p.add_argument("--out", required=True)
+    p.add_argument("--nice", type=int, default=0, help="scheduling niceness (needs privileges < 0)")
     a = p.parse_args(argv)
+    if a.nice:
+        try:
+            os.setpriority(os.PRIO_PROCESS, 0, a.nice)
+        except OSError as exc:
+            print(f"listener: cannot set niceness {a.nice}: {exc}", flush=True)
 
     steps, pitch, rate, accel, stamp_ns, recv_ns = [], [], [], [], [], []
     with rclpy.init():

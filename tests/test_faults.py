@@ -50,7 +50,7 @@ def _note(case_id: str, group: str, description: str, expected: str, observed: s
 def _case_outcome(request):
     yield
     rep = getattr(request.node, "rep_call", None)
-    cid = request.node.callspec.id if hasattr(request.node, "callspec") else request.node.name
+    cid = request.node.callspec.id if hasattr(request.node, "callspec") else request.node.name[len("test_"):]
     entry = _REPORT.setdefault(cid, {"id": cid, "group": "", "description": request.node.name,
                                      "expected": "", "observed": ""})
     if rep is None:
@@ -327,7 +327,7 @@ def _state_variant(**changes):
         m = fh.copy_msg(ctx.mon.last_state)
         for k, v in changes.items():
             setattr(m, k, v)
-        return ctx.mon.publish(VehicleState, ctx.mon.cv.STATE_TOPIC, ctx.mon.cv.stream_qos(10), [m],
+        return ctx.mon.publish(VehicleState, ctx.mon.cv.STATE_TOPIC, ctx.mon.cv.latched_qos(1), [m],
                                min_subscribers=2)
     return act
 
@@ -346,6 +346,7 @@ def _batch_variant(step_ahead: int, **changes):
         b = VehicleStateBatch()
         b.header.stamp = s.header.stamp
         b.samples = [s]
+        ctx.notes.append(ctx.mon.last_metrics.samples_missed)
         return ctx.mon.publish(VehicleStateBatch, ctx.mon.cv.STATE_BATCH_TOPIC,
                                ctx.mon.cv.latched_qos(10), [b], min_subscribers=1)
     return act
@@ -390,12 +391,14 @@ def brake_recovers(ctx: Ctx) -> str:
     return "brake input fresh again"
 
 
-def metrics_finite(ctx: Ctx) -> str:
+def metrics_finite(ctx: Ctx, missed_before: int | None = None) -> str:
     mon = ctx.mon
     n0 = mon.metrics.count
     mon.wait_until(lambda: mon.metrics.count >= n0 + 10, 10, "RideMetrics after the fault")
     m = mon.last_metrics
-    assert m.samples_missed < 1000, f"samples_missed = {m.samples_missed} after one bogus sample"
+    if missed_before is not None:
+        jump = m.samples_missed - missed_before
+        assert jump < 1000, f"samples_missed jumped by {jump} after one bogus sample"
     t0 = mon.cv.stamp_to_s(m.header.stamp)
     mon.wait_until(lambda: mon.cv.stamp_to_s(mon.last_metrics.header.stamp) > t0 + 0.5, 10,
                    "RideMetrics stamps advancing (the node still takes the vehicle's samples)")
@@ -475,9 +478,10 @@ FAULTS = [
     # /vehicle/state_batch -> metrics_node
     Fault("batch_nan_pitch", "VehicleStateBatch with one sample whose pitch is NaN (input of the metrics node)",
           r"ignoring a vehicle sample.*pitch = nan", "metrics_node", _batch_variant(3, pitch=math.nan),
-          metrics_finite),
+          lambda ctx: metrics_finite(ctx, ctx.notes.pop())),
     Fault("batch_far_step", "VehicleStateBatch with one sample 10^9 steps ahead (out-of-order step)",
-          r"ignoring a vehicle sample at step \d+", "metrics_node", _batch_variant(10**9), metrics_finite),
+          r"ignoring a vehicle sample at step \d+", "metrics_node", _batch_variant(10**9),
+          lambda ctx: metrics_finite(ctx, ctx.notes.pop())),
 ]
 
 
@@ -593,9 +597,9 @@ def test_bad_runtime_parameter(live: Ctx):
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import GetParameters, SetParameters
 
-    cid = "runtime_bad_parameter"
+    cid = "bad_runtime_parameter"
     _note(cid, "params", "set_parameters vehicle_node duration_s = -1 during the run",
-          "rejected: duration_s = -1 s is out of range: must be in (0, 1e+06]; old value kept", "")
+          "rejected, naming the value and the range (duration_s ... out of range); old value kept", "")
     req = SetParameters.Request()
     req.parameters = [Parameter(name="duration_s", value=ParameterValue(
         type=ParameterType.PARAMETER_DOUBLE, double_value=-1.0))]
@@ -604,7 +608,8 @@ def test_bad_runtime_parameter(live: Ctx):
     kept = live.mon.call(GetParameters, "/vehicle_node/get_parameters", get, 15).values[0].double_value
     _REPORT[cid]["observed"] = f"successful={res.successful}; reason: {res.reason}; duration_s now {kept:g}"
     assert not res.successful
-    assert re.search(r"duration_s = -1 s is out of range", res.reason), res.reason
+    # the core's sentence, or rclpy's own range check of the declared descriptor (it runs first)
+    assert re.search(r"duration_s.*out of range.*(must be|value: -1)", res.reason), res.reason
     assert kept == 60.0
     _common_checks(live, cid)
 
@@ -613,7 +618,7 @@ def test_clean_stop_and_no_bag_lost(live: Ctx):
     """SIGINT to every node (vehicle first, recorder last): exit 0, no traceback; the crashed
     bag is repaired by pitch-record --repair; every bag of the run opens with AnyReader."""
     g = live.graph
-    cid = "clean_stop_no_bag_lost"
+    cid = "clean_stop_and_no_bag_lost"
     _note(cid, "bags", "SIGINT the graph at the end; repair the bag of the killed recorder; open every bag",
           "exit 0 and no traceback for every node; every bag opens with rosbags AnyReader", "")
     codes = g.stop_all()

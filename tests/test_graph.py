@@ -195,3 +195,18 @@ def test_launcher_fails_fast_naming_the_dead_node(ros_env):
     # the others were stopped, not orphaned
     for name, pid in kids.items():
         assert not os.path.exists(f"/proc/{pid}") or open(f"/proc/{pid}/stat").read().split()[2] == "Z", name
+
+
+def test_launcher_forwards_ctrl_c_and_stops_the_nodes(ros_env):
+    with RosProcess(["pitch-graph", "braking", "--no-record"], env=ros_env) as graph:
+        graph.wait_for(r"\[vehicle_node\].*vehicle I S1", timeout_s=60)
+        kids = _children(graph.proc.pid)
+        assert set(kids) >= {"vehicle_node", "brake_node", "road_profile_node", "metrics_node"}, kids
+        graph.interrupt()  # SIGINT to the launcher only: the nodes run in their own sessions
+        rc = graph.wait(timeout_s=40)
+    assert rc == 130
+    assert "interrupted; stopping the graph" in graph.output
+    assert "run summary" in graph.output  # the metrics node ended cleanly and summarized
+    assert "Traceback" not in graph.output
+    for name, pid in kids.items():
+        assert not os.path.exists(f"/proc/{pid}") or open(f"/proc/{pid}/stat").read().split()[2] == "Z", name

@@ -296,6 +296,8 @@ def road_from_segments(segments: Sequence[Any]):
 # --- QoS --------------------------------------------------------------------------------------------
 #: Depth of the per-step streams in realtime mode (0.1 s of /sprung/pitch).
 STREAM_DEPTH = 100
+#: History of /vehicle/state_batch kept by the writer in realtime mode (s of simulation).
+BATCH_HISTORY_S = 5.0
 
 
 def stream_qos(depth: int = STREAM_DEPTH):

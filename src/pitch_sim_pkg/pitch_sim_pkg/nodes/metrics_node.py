@@ -82,6 +82,7 @@ class MetricsNode(Node):
         self.stale_flags_seen = 0
         self.pitch_buf: dict[int, tuple[float, float]] = {}
         self.pitch_late = 0
+        self.last_pitch_step = -1
         self.next_publish_step = 0
         self.msg = RideMetrics()
         self.pub = self.create_publisher(RideMetrics, cv.METRICS_TOPIC, cv.latched_qos(10))
@@ -99,6 +100,7 @@ class MetricsNode(Node):
     # --- samples ------------------------------------------------------------------------------
     def _on_pitch(self, msg: SprungPitch) -> None:
         self.pitch_buf[msg.step] = (msg.pitch, msg.pitch_accel)
+        self.last_pitch_step = msg.step
 
     def _on_batch(self, msg: VehicleStateBatch) -> None:
         ride = self.ride
@@ -140,16 +142,23 @@ class MetricsNode(Node):
         if self.consumer and self.last_step - self.last_acked >= self.prm.values["ack_every_steps"]:
             self._ack()
 
+    def _processed(self) -> int:
+        """Last step fully received: with pitch_source = topic, also on /sprung/pitch (the
+        vehicle's flow control must bound that stream too)."""
+        if self.pitch_from_topic:
+            return min(self.last_step, self.last_pitch_step)
+        return self.last_step
+
     def _ack(self) -> None:
-        self.progress.last_step = self.last_step
-        self.progress.header.stamp.sec, self.progress.header.stamp.nanosec = cv.stamp_from_step(self.last_step)
+        self.progress.last_step = max(self._processed(), 0)
+        self.progress.header.stamp.sec, self.progress.header.stamp.nanosec = cv.stamp_from_step(self.progress.last_step)
         self.pub_progress.publish(self.progress)
         self.last_acked = self.last_step
 
     def _ack_timer(self) -> None:
         # Re-sent every period even without news: an ack published before the vehicle's
         # subscription matched is lost, and a waiting vehicle would wait forever.
-        self.progress.last_step = max(self.last_step, 0)
+        self.progress.last_step = max(self._processed(), 0)
         self.pub_progress.publish(self.progress)
         self.last_acked = self.last_step
 

@@ -7,10 +7,11 @@ Messages are published in receive-time (log time) order, spaced as they were rec
 ``--rate``, starting ``--start`` seconds into the bag. The serialized bytes are published as they
 were recorded (``publish(bytes)``), so nothing is converted on the way.
 
-``/clock``: if the bag holds ``/clock`` (the graph publishes simulation time), those messages are
-replayed like any other, so ``use_sim_time`` consumers see the recorded simulation time. If not,
-``/clock`` is published from the message stamps: the header stamp of every replayed message that
-has one (the simulation time of the sample), once per change.
+``/clock``: if ``/clock`` is among the replayed topics (the graph records the simulation time),
+those messages are replayed like any other, so ``use_sim_time`` consumers see the recorded
+simulation time. If not (not in the bag, or left out by ``--topics``), ``/clock`` is published
+from the message stamps: the header stamp of every replayed message that has one (the
+simulation time of the sample), whenever it advances (never backwards); ``--no-clock`` turns that off.
 
 The bag is validated first: a path that is not a bag, an empty or truncated file, a bag of another
 project (no pitch_msgs_pkg topics) or a graph topic of the wrong type give a one-line error and
@@ -77,7 +78,7 @@ def replay(args: argparse.Namespace) -> int:
                 pubs[t] = node.create_publisher(message_class(info.topics[t]), t,
                                                 _qos_for(qos_of.get(t)))
             clock_pub = None
-            own_clock = not args.no_clock and conversions.CLOCK_TOPIC not in info.topics
+            own_clock = not args.no_clock and conversions.CLOCK_TOPIC not in topics
             if own_clock:
                 from rosgraph_msgs.msg import Clock
 
@@ -117,7 +118,7 @@ def replay(args: argparse.Namespace) -> int:
                     if clock_pub is not None and has_stamp[topic]:
                         stamp = store.deserialize_cdr(data, msgtype).header.stamp
                         key = (stamp.sec, stamp.nanosec)
-                        if key != last_clock:
+                        if last_clock is None or key > last_clock:  # never backwards
                             clock_msg.clock.sec, clock_msg.clock.nanosec = key
                             clock_pub.publish(clock_msg)
                             last_clock = key

@@ -34,6 +34,7 @@ import time
 from typing import Any
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -193,10 +194,15 @@ class VehicleNode(Node):
         # sample the flow control let through (depth >= the largest lead) ---
         if self.mode == "lockstep":
             depth = self.max_lead + 2 * self.batch_size + 10
+            batch_depth = depth // self.batch_size + 2
         else:
+            # realtime cannot wait for a slow reader: /sprung/pitch keeps a small history (0.1 s),
+            # the batches that metrics and the recorder read keep BATCH_HISTORY_S, so a reader
+            # starved that long by the OS still loses nothing
             depth = cv.STREAM_DEPTH
+            batch_depth = int(cv.BATCH_HISTORY_S / (self.batch_size * cv.STEP_S)) + 2
         stream = cv.latched_qos(depth)
-        batch_q = cv.latched_qos(max(10, depth // self.batch_size + 2))
+        batch_q = cv.latched_qos(max(10, batch_depth))
         self.pub_pitch = self.create_publisher(SprungPitch, cv.PITCH_TOPIC, stream)
         self.pub_batch = self.create_publisher(VehicleStateBatch, cv.STATE_BATCH_TOPIC, batch_q)
         self.pub_state = self.create_publisher(VehicleState, cv.STATE_TOPIC, cv.latched_qos(10))
@@ -216,6 +222,7 @@ class VehicleNode(Node):
 
         self.stale_road_steps = 0
         self.stale_brake_steps = 0
+        self.publish_failures = 0
         self.timing = TimingStats()
         self.ended = ""
         p = self.params
@@ -351,7 +358,7 @@ class VehicleNode(Node):
         timing = self.timing
         mono = time.monotonic_ns
         log = self.get_logger()
-        last_warn = {"road": 0.0, "brake": 0.0, "wait": 0.0}
+        last_warn = {"road": 0.0, "brake": 0.0, "wait": 0.0, "publish": 0.0}
         said_no_road = not self.road_from_topic
         said_no_brake = not (self.brake_from_topic and self.has_brakes)
         t_start = time.monotonic()
@@ -374,16 +381,29 @@ class VehicleNode(Node):
                 last_warn[kind] = now
                 log.warning(text)
 
+        def publish_failed(topic: str, exc: Exception) -> None:
+            # Fast DDS gives up on a write after blocking (a reliable reader that stopped
+            # acknowledging with the writer's history full): count it, never end the run.
+            self.publish_failures += 1
+            warn("publish", f"publishing {topic} failed ({self.publish_failures} so far): "
+                 f"{str(exc).splitlines()[0]}")
+
         def publish_sample(k: int) -> None:
             nonlocal nb
             fill_pitch(msg_pitch, k)
-            pub_pitch(msg_pitch)
+            try:
+                pub_pitch(msg_pitch)
+            except RCLError as exc:
+                publish_failed(cv.PITCH_TOPIC, exc)
             m = samples[nb]
             fill_state(m, k, stale_mask, self.stale_road_steps, self.stale_brake_steps, pressure, demand)
             nb += 1
             if nb == B:
                 batch.header.stamp = m.header.stamp
-                pub_batch(batch)
+                try:
+                    pub_batch(batch)
+                except RCLError as exc:
+                    publish_failed(cv.STATE_BATCH_TOPIC, exc)
                 nb = 0
             if state_every and k % state_every == 0:
                 fill_state(msg_state, k, stale_mask, self.stale_road_steps, self.stale_brake_steps,
@@ -512,6 +532,7 @@ class VehicleNode(Node):
                    "rtf": (k * dt) / wall if wall > 0 else math.nan,
                    "stale_road_steps": self.stale_road_steps,
                    "stale_brake_steps": self.stale_brake_steps,
+                   "publish_failures": self.publish_failures,
                    "t0_wall_ns": pacer.t0_wall_ns, "ended": self.ended or "interrupted"}
         if realtime:
             summary.update(timing.summary())

@@ -1,0 +1,393 @@
+#!/usr/bin/env python3
+"""Soak test of the realtime graph (not part of `make test`).
+
+    python scripts/soak.py [--minutes 30] [--scenario ride] [--sample-s 60] [--no-doc]
+
+Runs ``pitch-graph SCENARIO --mode realtime`` with recording for the given (wall = simulated)
+time, and every ``--sample-s`` seconds (one minute by default) samples
+
+- the resident memory (VmRSS, /proc/PID/status) of every process of the graph,
+- the simulation time (from /clock, subscribed by this script) against the wall clock: the drift.
+
+At the end it reads the vehicle's timing statistics and the launcher's summary JSON (deadline
+misses, lateness, real-time factor, CPU per node) and the bag's metadata (messages published by
+the vehicle vs received and written by the recorder, per topic), then rewrites the soak section of
+docs/RELIABILITY.md (between the soak markers) with a table per sample and a summary; machine,
+date and git revision included. Needs `source setup.sh`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import re
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+DOC = ROOT / "docs" / "RELIABILITY.md"
+BEGIN, END = "<!-- soak:begin -->", "<!-- soak:end -->"
+sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT / "scripts"))
+
+
+# --- the process tree -----------------------------------------------------------------------
+def children(pid: int) -> list[int]:
+    out = []
+    try:
+        for tid in os.listdir(f"/proc/{pid}/task"):
+            try:
+                out += [int(c) for c in open(f"/proc/{pid}/task/{tid}/children").read().split()]
+            except OSError:
+                pass
+    except OSError:
+        pass
+    return out
+
+
+def tree(pid: int) -> list[int]:
+    todo, seen = [pid], []
+    while todo:
+        p = todo.pop()
+        seen.append(p)
+        todo += children(p)
+    return seen
+
+
+def proc_name(pid: int) -> str:
+    try:
+        argv = open(f"/proc/{pid}/cmdline", "rb").read().split(b"\0")
+    except OSError:
+        return "?"
+    names = [os.path.basename(a.decode(errors="replace")) for a in argv if a]
+    for n in names:
+        if n.endswith("_node"):
+            return n
+        if n == "pitch-record":
+            return "recorder"
+        if n == "pitch-graph":
+            return "launcher"
+    return names[0] if names else "?"
+
+
+def rss_kib(pid: int) -> int | None:
+    try:
+        for line in open(f"/proc/{pid}/status"):
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    except OSError:
+        return None
+    return None
+
+
+def rss_by_name(root_pid: int) -> dict[str, float]:
+    """MiB per process name (summed over processes of the same name) of the graph's tree."""
+    out: dict[str, float] = {}
+    for p in tree(root_pid):
+        r = rss_kib(p)
+        if r is None:
+            continue
+        n = proc_name(p)
+        out[n] = out.get(n, 0.0) + r / 1024.0
+    return out
+
+
+# --- the simulation clock ----------------------------------------------------------------------
+class ClockWatch:
+    """/clock subscriber in a background thread: the latest simulation time and when it came."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rosgraph_msgs.msg import Clock
+
+        from pitch_sim_pkg.nodes import conversions as cv
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node("soak_clock", context=self.context)
+        self.latest: tuple[float, float] | None = None  # (sim s, wall monotonic s)
+        self.first: tuple[float, float] | None = None
+        self.count = 0
+
+        def on_clock(m) -> None:
+            sample = (m.clock.sec + m.clock.nanosec * 1e-9, time.monotonic())
+            if self.first is None or sample[0] < self.first[0]:
+                self.first = sample  # (re)start of the vehicle's clock
+            self.latest = sample
+            self.count += 1
+
+        self.node.create_subscription(Clock, cv.CLOCK_TOPIC, on_clock, cv.stream_qos(100))
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self.executor.spin()
+        except Exception:  # noqa: BLE001 - shutdown
+            pass
+
+    def drift_ms(self) -> float:
+        """(sim elapsed) - (wall elapsed) since the first /clock message, ms; NaN before."""
+        if self.first is None or self.latest is None:
+            return math.nan
+        (s0, w0), (s1, w1) = self.first, self.latest
+        return ((s1 - s0) - (w1 - w0)) * 1e3
+
+    def sim_s(self) -> float:
+        return math.nan if self.latest is None else self.latest[0]
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=2.0)
+        self.node.destroy_node()
+        self.context.try_shutdown()
+        self.thread.join(timeout=5.0)
+
+
+# --- the run -------------------------------------------------------------------------------------
+def claim_domain() -> tuple[int, object]:
+    """A ROS domain no concurrent test run uses (the lock files of tests/conftest.py)."""
+    from conftest import _claim_domain  # noqa: PLC2701 - one implementation of the lock
+
+    return _claim_domain()
+
+
+def run_soak(minutes: float, scenario: str, sample_s: float, workdir: Path) -> dict:
+    domain, lock = claim_domain()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               PYTHONUNBUFFERED="1", RCUTILS_COLORIZED_OUTPUT="0")
+    os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    duration = minutes * 60.0
+    summary_json = workdir / "summary.json"
+    cmd = ["pitch-graph", scenario, "--mode", "realtime", "--duration-s", f"{duration:g}",
+           "--summary-json", str(summary_json), "--run-dir", str(workdir / "run"),
+           "--bag-dir", str(workdir / "bags"), "--quiet"]
+    if scenario == "braking":
+        cmd += ["--set", "vehicle_node.end=duration"]  # a soak runs for its time, not to a stop
+    print("soak: " + " ".join(cmd), file=sys.stderr, flush=True)
+    clock = ClockWatch()
+    log = open(workdir / "pitch-graph.log", "w")
+    t0 = time.monotonic()
+    proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+    samples = []
+    next_t = t0 + sample_s
+    limit = t0 + duration + 120.0  # start-up, end of run, stop of the nodes
+    interrupted = False
+    try:
+        while proc.poll() is None:
+            now = time.monotonic()
+            if now >= next_t:
+                rss = rss_by_name(proc.pid)
+                samples.append({"t_wall_s": round(now - t0, 1), "sim_s": clock.sim_s(),
+                                "drift_ms": clock.drift_ms(), "rss_mib": rss})
+                print(f"soak: {now - t0:7.1f} s  sim {clock.sim_s():9.3f} s  drift "
+                      f"{clock.drift_ms():8.2f} ms  rss " + ", ".join(
+                          f"{k} {v:.0f}" for k, v in sorted(rss.items())) + " MiB",
+                      file=sys.stderr, flush=True)
+                next_t += sample_s
+            if now > limit:
+                print("soak: the graph did not end by itself; interrupting it", file=sys.stderr)
+                os.killpg(proc.pid, signal.SIGINT)
+                proc.wait(timeout=60)
+                break
+            time.sleep(0.2)
+    except KeyboardInterrupt:
+        interrupted = True
+        os.killpg(proc.pid, signal.SIGINT)
+        proc.wait(timeout=60)
+    finally:
+        final_drift = clock.drift_ms()
+        clock_count = clock.count
+        clock.close()
+        log.close()
+        lock.close()
+    wall = time.monotonic() - t0
+    out = (workdir / "pitch-graph.log").read_text()
+    try:
+        summary = json.loads(summary_json.read_text())
+    except (OSError, ValueError):
+        summary = {}
+    return {"cmd": cmd, "minutes": minutes, "scenario": scenario, "returncode": proc.returncode,
+            "interrupted": interrupted, "wall_s": wall, "samples": samples,
+            "final_drift_ms": final_drift, "clock_messages": clock_count, "summary": summary,
+            "log_tail": out.splitlines()[-15:], "traceback": "Traceback (most recent" in out,
+            "recording": recording_stats(summary.get("bag"))}
+
+
+def recording_stats(bag: str | None) -> dict:
+    """Per topic: messages the publishers sent while the recorder listened, received, written."""
+    if not bag:
+        return {"error": "no bag in the summary"}
+    from pitch_sim_pkg import bags
+
+    try:
+        meta = bags.read_metadata_yaml(bag)
+    except bags.BagError as exc:
+        return {"error": str(exc)}
+    written = {t["topic_metadata"]["name"]: t["message_count"] for t in meta.get("topics_with_message_count", [])}
+    custom = meta.get("custom_data") or {}
+    rec = {}
+    key = next((k for k in custom if k.endswith("record_summary")), None)
+    try:
+        rec = json.loads(custom[key]) if key else {}
+    except ValueError:
+        pass
+    topics = {}
+    for name in sorted(set(written) | set(rec)):
+        r = rec.get(name, {})
+        topics[name] = {"published": r.get("published"), "received": r.get("received"),
+                        "written": written.get(name), "lost": r.get("lost"),
+                        "published_before_first": r.get("published_before_first")}
+    return {"bag": bag, "topics": topics}
+
+
+# --- the doc -------------------------------------------------------------------------------------
+def machine() -> str:
+    try:
+        model = next(ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name"))
+    except (OSError, StopIteration):
+        model = platform.processor() or "?"
+    mem = next((int(ln.split()[1]) / 1048576 for ln in open("/proc/meminfo") if ln.startswith("MemTotal")), math.nan)
+    return f"{os.cpu_count()} cores, {mem:.1f} GiB, {model}, {platform.system()} {platform.release()}"
+
+
+def git_rev() -> str:
+    try:
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
+                             text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "diff", "--quiet"], cwd=ROOT, timeout=10).returncode != 0
+        return rev + (" (with uncommitted changes)" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def fmt(v, nd: int = 1) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "–"
+    if isinstance(v, float):
+        return f"{v:.{nd}f}"
+    return str(v)
+
+
+def section(r: dict) -> str:
+    s = r["summary"]
+    vt = s.get("vehicle_timing") or {}
+    m = s.get("metrics") or {}
+    names = sorted({n for smp in r["samples"] for n in smp["rss_mib"]})
+    L = [BEGIN, "## Soak run", "",
+         "Written by `scripts/soak.py`; do not edit by hand.", "",
+         f"- run: `python scripts/soak.py --minutes {r['minutes']:g} --scenario {r['scenario']}` "
+         f"(**{r['minutes']:g} min** of realtime graph with recording; wall time of the whole run "
+         f"{r['wall_s']:.0f} s incl. start-up and stop)",
+         f"- date: {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
+         f"- machine: {machine()} (shared with other work: numbers are of a loaded machine)",
+         f"- git: {git_rev()}",
+         f"- pitch-graph exit status {r['returncode']}"
+         + ("; interrupted by Ctrl-C" if r["interrupted"] else "")
+         + ("; **a traceback was printed**" if r["traceback"] else "; no traceback"), ""]
+    if r["minutes"] < 30:
+        L += [f"This is a SHORT run ({r['minutes']:g} min), made to check the script. The 30-minute "
+              "soak (`python scripts/soak.py --minutes 30`) has not been run yet.", ""]
+    L += ["### Per sample", "",
+          "| wall (s) | sim time (s) | drift sim − wall (ms) | "
+          + " | ".join(f"RSS {n} (MiB)" for n in names) + " |",
+          "|---:|---:|---:|" + "---:|" * len(names)]
+    for smp in r["samples"]:
+        L.append(f"| {smp['t_wall_s']:.0f} | {fmt(smp['sim_s'], 3)} | {fmt(smp['drift_ms'], 2)} | "
+                 + " | ".join(fmt(smp["rss_mib"].get(n)) for n in names) + " |")
+    if not r["samples"]:
+        L.append("| (no sample: the run was shorter than one sampling period) |")
+    L += ["", "### Summary", ""]
+    growth = []
+    if len(r["samples"]) >= 2:
+        a, b = r["samples"][0]["rss_mib"], r["samples"][-1]["rss_mib"]
+        span_min = (r["samples"][-1]["t_wall_s"] - r["samples"][0]["t_wall_s"]) / 60.0
+        for n in names:
+            if n in a and n in b and span_min > 0:
+                growth.append(f"{n} {b[n] - a[n]:+.1f} MiB ({(b[n] - a[n]) / span_min:+.2f} MiB/min)")
+    rows = [
+        ("simulated time", fmt(vt.get("sim_time_s"), 3) + " s"),
+        ("wall time of the vehicle loop", fmt(vt.get("wall_time_s"), 3) + " s"),
+        ("real-time factor (vehicle)", fmt(vt.get("rtf"), 6)),
+        ("clock drift at the end (sim − wall, from /clock)", fmt(r["final_drift_ms"], 2) + " ms"),
+        ("steps published", fmt(vt.get("published"))),
+        ("deadline misses (published > 1 ms after the deadline)",
+         f"{fmt(vt.get('missed'))} ({fmt(vt.get('within_deadline_pct'), 3)} % within)"),
+        ("lateness p50 / p99 / max", f"{fmt(vt.get('lateness_p50_us'), 0)} / {fmt(vt.get('lateness_p99_us'), 0)} / "
+                                      f"{fmt(vt.get('lateness_max_us'), 0)} µs"),
+        ("samples missed by the metrics node", fmt(m.get("samples_missed"))),
+        ("stale road / brake steps", f"{fmt(m.get('stale_road_steps'))} / {fmt(m.get('stale_brake_steps'))}"),
+        ("RSS change first → last sample", ", ".join(growth) or "–"),
+        ("CPU (% of a core)", ", ".join(f"{k} {fmt(v, 0)}" for k, v in (s.get("cpu_percent") or {}).items()) or "–"),
+    ]
+    L += ["| measure | value |", "|---|---|"] + [f"| {a} | {b} |" for a, b in rows]
+    rec = r["recording"]
+    L += ["", "### Messages published vs recorded", ""]
+    if "error" in rec:
+        L.append(f"Not available: {rec['error']}")
+    else:
+        L += [f"Bag `{Path(rec['bag']).name}`. *published*: the publishers' sequence numbers from the "
+              "first to the last message the recorder received (rmw message info); *lost* = published "
+              "− received; *before first*: published before the recorder's subscription matched.", "",
+              "| topic | published | received | written | lost | before first |",
+              "|---|---:|---:|---:|---:|---:|"]
+        for t, v in rec["topics"].items():
+            L.append(f"| {t} | {fmt(v['published'])} | {fmt(v['received'])} | {fmt(v['written'])} | "
+                     f"{fmt(v['lost'])} | {fmt(v['published_before_first'])} |")
+    L += ["", END]
+    return "\n".join(L)
+
+
+def replace_section(text: str, begin: str, end: str, new: str) -> str:
+    """``text`` with the block from ``begin`` to ``end`` replaced by ``new`` (appended if absent)."""
+    rx = re.compile(re.escape(begin) + r".*?" + re.escape(end), re.S)
+    if rx.search(text):
+        return rx.sub(lambda _m: new, text)
+    return text.rstrip("\n") + "\n\n" + new + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="soak.py", description=__doc__.split("\n\n")[0])
+    p.add_argument("--minutes", type=float, default=30.0, help="length of the run (default 30)")
+    p.add_argument("--scenario", default="ride", choices=("ride", "braking"), help="default ride")
+    p.add_argument("--sample-s", type=float, default=60.0, help="sampling period (default 60 s)")
+    p.add_argument("--workdir", help="keep the run here (default: a new temporary directory)")
+    p.add_argument("--json", help="also write the raw results here")
+    p.add_argument("--no-doc", action="store_true", help="do not rewrite docs/RELIABILITY.md")
+    a = p.parse_args(argv)
+    if not (a.minutes > 0 and math.isfinite(a.minutes)):
+        print(f"soak.py: --minutes {a.minutes:g} must be > 0", file=sys.stderr)
+        return 2
+    if not (a.sample_s > 0 and math.isfinite(a.sample_s)):
+        print(f"soak.py: --sample-s {a.sample_s:g} must be > 0", file=sys.stderr)
+        return 2
+    workdir = Path(a.workdir) if a.workdir else Path(tempfile.mkdtemp(prefix="pitch_soak_"))
+    workdir.mkdir(parents=True, exist_ok=True)
+    r = run_soak(a.minutes, a.scenario, a.sample_s, workdir)
+    if a.json:
+        Path(a.json).write_text(json.dumps(r, indent=1, default=str))
+    text = section(r)
+    print(text)
+    if not a.no_doc:
+        from reliability_report import ensure_doc
+
+        DOC.write_text(replace_section(ensure_doc(), BEGIN, END, text))
+        print(f"soak: wrote the soak section of {DOC}", file=sys.stderr)
+    print(f"soak: run directory {workdir}", file=sys.stderr)
+    return 0 if r["returncode"] == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
