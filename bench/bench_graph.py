@@ -99,7 +99,11 @@ def main() -> int:
     ap.add_argument("--duration-s", type=float, default=60.0, help="realtime run length (s)")
     ap.add_argument("--lockstep-runs", type=int, default=2)
     a = ap.parse_args()
-    env = _env(90 + os.getpid() % 10)
+    sys.path.insert(0, os.path.join(ROOT, "tests"))
+    from conftest import _claim_domain  # the tests' lock files: no other run shares the domain
+
+    domain, _lock = _claim_domain()
+    env = _env(domain)
     lines = ["## Node graph (bench/bench_graph.py)", ""]
     lines.append("The graph as `pitch-graph` runs it: road_profile_node, brake_node, metrics_node, "
                  "vehicle_node and pitch-record, one process each, Fast DDS on localhost; vehicle "

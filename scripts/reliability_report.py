@@ -122,7 +122,7 @@ def fault_section(report: dict, returncode: int | None) -> str:
         for c in rows:
             outcome = "pass" if c.get("outcome") == "passed" else f"**{c.get('outcome', '?').upper()}**"
             obs = c.get("observed", "")
-            if c.get("outcome") != "passed" and c.get("failure") and c["failure"] not in obs:
+            if c.get("outcome") != "passed" and c.get("failure") and "FAILED" not in obs:
                 obs = (obs + "; " if obs else "") + c["failure"]
             L.append(f"| `{c['id']}` | {_cell(c.get('description', ''))} | {_cell(c.get('expected', ''))} | "
                      f"{_cell(obs)} | {outcome} |")

@@ -22,6 +22,10 @@ from typing import Any, Callable, Sequence
 from graph_helpers import InProcessNode
 from procs import RosProcess
 
+#: header.frame_id of the VehicleState messages this process injects (the vehicle's is "sprung_cg"),
+#: so the monitor can tell them from the graph's own.
+INJECTED_FRAME = "fault_injection"
+
 #: VehicleState fields documented as NaN when meaningful nothing exists (MODEL/VehicleState.msg).
 STATE_NAN_ALLOWED = ("brake_demand_time",)
 
@@ -155,7 +159,6 @@ class Monitor(InProcessNode):
         self.last_metrics: Any = None
         self.last_road: Any = None
         self.last_brake: Any = None
-        self.injected: set[int] = set()  # ids of messages this process published (not checked)
         self.state_fields = tuple(f for f in cv.vehicle_state_fields() if f not in STATE_NAN_ALLOWED)
         n = self.node
         n.create_subscription(SprungPitch, cv.PITCH_TOPIC, self._on_pitch, cv.stream_qos(1000))
@@ -176,6 +179,8 @@ class Monitor(InProcessNode):
         self.last_pitch = m
 
     def _on_state(self, m: Any) -> None:
+        if m.header.frame_id == INJECTED_FRAME:
+            return  # this process's own malformed message, not the graph's
         self.state.count += 1
         for f in self.state_fields:
             v = getattr(m, f)
@@ -195,13 +200,14 @@ class Monitor(InProcessNode):
         self.last_metrics = m
 
     def _on_road(self, m: Any) -> None:
-        if id(m) in self.injected:
-            return
+        if self.publishers:
+            return  # while this process injects, its own segments must not count as the road's
         if self.last_road is None or m.segment_index >= self.last_road.segment_index:
             self.last_road = m
 
     def _on_brake(self, m: Any) -> None:
-        self.last_brake = m
+        if not self.publishers:  # not while this process injects its own commands
+            self.last_brake = m
 
     # queries
     def sim_time(self) -> float:
@@ -246,7 +252,6 @@ class Monitor(InProcessNode):
             min_subscribers + own, self.node.count_subscribers(topic)), timeout_s,
             f"subscribers of {topic}")
         for m in msgs:
-            self.injected.add(id(m))
             pub.publish(m)
         return pub
 

@@ -35,12 +35,15 @@ def listen(argv: list[str] | None = None) -> int:
     p.add_argument("--consumer", default="", help="report progress under this name")
     p.add_argument("--out", required=True)
     p.add_argument("--nice", type=int, default=0, help="scheduling niceness (needs privileges < 0)")
+    p.add_argument("--fifo", type=int, default=0, help="SCHED_FIFO priority (needs privileges)")
     a = p.parse_args(argv)
-    if a.nice:
-        try:
+    try:
+        if a.nice:
             os.setpriority(os.PRIO_PROCESS, 0, a.nice)
-        except OSError as exc:
-            print(f"listener: cannot set niceness {a.nice}: {exc}", flush=True)
+        if a.fifo:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(a.fifo))
+    except OSError as exc:
+        print(f"listener: cannot raise the priority: {exc}", flush=True)
 
     steps, pitch, rate, accel, stamp_ns, recv_ns = [], [], [], [], [], []
     with rclpy.init():

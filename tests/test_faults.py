@@ -41,6 +41,14 @@ _REPORT: dict[str, dict[str, Any]] = {}
 # ================================================================================================
 # The report: one entry per case, outcome from pytest's report (conftest hook rep_call)
 # ================================================================================================
+def pretty(regex: str) -> str:
+    """An expected-message regex as readable text for the report ('…' for any text)."""
+    text = regex.replace(r"\d+", "N").replace(".*", " … ").replace("\\", "")
+    text = re.sub(r"\(([^()]*)\)\?", r"[\1]", text)
+    text = re.sub(r"\(([^()|]*(\|[^()|]*)+)\)", lambda m: " or ".join(m.group(1).split("|")), text)
+    return re.sub(r"\s+", " ", text).strip()
+
+
 def _note(case_id: str, group: str, description: str, expected: str, observed: str) -> None:
     _REPORT[case_id] = {"id": case_id, "group": group, "description": description,
                         "expected": expected, "observed": observed}
@@ -225,7 +233,7 @@ def test_cli_fault(case: Cli, cli_results):
                 started.append(f"{sub} is not empty")
         if started:
             observed += "; STARTED: " + ", ".join(started)
-    _note(case.id, "cli", case.description, case.expected.replace("\\", ""), observed)
+    _note(case.id, "cli", case.description, pretty(case.expected), observed)
     assert not started, "; ".join(started) + f" (exit {r.returncode}; stderr: {err[-1:] or 'none'})"
     assert not fh.traceback_in(r.stderr + r.stdout), r.stderr[-2000:]
     assert r.returncode == 2, f"exit {r.returncode}\n{r.stdout[-1500:]}\n{r.stderr[-1500:]}"
@@ -256,9 +264,12 @@ def live(tmp_path_factory, ros_domain):
             g.start("recorder", 30)
             for n in fh.NODES:
                 g.start(n, 60)
+            # up and following each other: the road node publishes ahead of the vehicle's
+            # position (beyond its first window of segments 0..6)
             mon.wait_until(lambda: mon.pitch.count > 500 and mon.last_road is not None
-                           and mon.last_brake is not None and mon.last_metrics is not None, 60,
-                           "the graph running (pitch, road, brake command, metrics)")
+                           and mon.last_road.segment_index > 10 and mon.last_brake is not None
+                           and mon.last_metrics is not None, 60,
+                           "the graph running (pitch, road ahead of the vehicle, brake command, metrics)")
             yield Ctx(g, mon, env)
         finally:
             g.stop_all()
@@ -283,6 +294,9 @@ def _road_variant(**changes):
     def act(ctx: Ctx):
         from pitch_msgs_pkg.msg import RoadProfile
 
+        # the frontmost segment, fresh: wait for the next one the road node publishes
+        i0 = ctx.mon.last_road.segment_index
+        ctx.mon.wait_until(lambda: ctx.mon.last_road.segment_index > i0, 10, "a new road segment")
         m = fh.copy_msg(ctx.mon.last_road)
         for k, v in changes.items():
             if k == "elevation_at":
@@ -325,6 +339,7 @@ def _state_variant(**changes):
         from pitch_msgs_pkg.msg import VehicleState
 
         m = fh.copy_msg(ctx.mon.last_state)
+        m.header.frame_id = fh.INJECTED_FRAME
         for k, v in changes.items():
             setattr(m, k, v)
         return ctx.mon.publish(VehicleState, ctx.mon.cv.STATE_TOPIC, ctx.mon.cv.latched_qos(1), [m],
@@ -333,12 +348,13 @@ def _state_variant(**changes):
 
 
 def _batch_variant(step_ahead: int, **changes):
-    """A VehicleStateBatch of one sample (the latest state, a few steps ahead, changed) for the
-    metrics node."""
+    """A VehicleStateBatch of one sample (the latest state, ``step_ahead`` steps ahead, changed) for
+    the metrics node (/vehicle/state comes every 20 steps: ahead by 100 is ahead of the batches)."""
     def act(ctx: Ctx):
         from pitch_msgs_pkg.msg import VehicleStateBatch
 
         s = fh.copy_msg(ctx.mon.last_state)
+        s.header.frame_id = fh.INJECTED_FRAME
         s.step = s.step + step_ahead
         s.header.stamp.sec, s.header.stamp.nanosec = ctx.mon.cv.stamp_from_step(min(s.step, 2**40))
         for k, v in changes.items():
@@ -408,39 +424,39 @@ def metrics_finite(ctx: Ctx, missed_before: int | None = None) -> str:
 FAULTS = [
     # /road/profile -> vehicle_node
     Fault("road_nan_elevation", "RoadProfile (latest segment index) with elevation[3] = NaN",
-          r"ignoring road segment.*(nan|NaN)", "vehicle_node", _road_variant(elevation_at=(3, math.nan)),
+          r"ignoring .*road segment \d+: .*(elevation\[3\] = nan|elevation holds NaN)", "vehicle_node", _road_variant(elevation_at=(3, math.nan)),
           road_stays_fresh),
     Fault("road_inf_elevation", "RoadProfile with elevation[0] = +inf",
-          r"ignoring road segment.*inf", "vehicle_node", _road_variant(elevation_at=(0, math.inf)),
+          r"ignoring .*road segment \d+: .*(elevation\[0\] = inf|elevation holds NaN or inf)", "vehicle_node", _road_variant(elevation_at=(0, math.inf)),
           road_stays_fresh),
     Fault("road_zero_spacing", "RoadProfile with spacing = 0",
-          r"ignoring road segment.*spacing = 0", "vehicle_node", _road_variant(spacing=0.0), road_stays_fresh),
+          r"ignoring .*road segment \d+: .*spacing = 0(\.0)? m (is out of range: )?must be (finite and )?> 0", "vehicle_node", _road_variant(spacing=0.0), road_stays_fresh),
     Fault("road_negative_spacing", "RoadProfile with spacing = -0.05 m",
-          r"ignoring road segment.*spacing = -0.05", "vehicle_node", _road_variant(spacing=-0.05),
+          r"ignoring .*road segment \d+: .*spacing = -0.05 m (is out of range: )?must be (finite and )?> 0", "vehicle_node", _road_variant(spacing=-0.05),
           road_stays_fresh),
     Fault("road_mismatched_spacing", "RoadProfile with spacing 0.1 m among 0.05 m segments",
-          r"ignoring road segment.*spacing = 0.1 m", "vehicle_node", _road_variant(spacing=0.1),
+          r"ignoring .*road segment \d+: .*spacing (= )?0.1 m differs from the road's 0.05 m", "vehicle_node", _road_variant(spacing=0.1),
           road_stays_fresh),
     Fault("road_out_of_order_start", "RoadProfile (latest index) starting 10 m behind its place",
-          r"ignoring road segment.*(do not join|out of order|start)", "vehicle_node",
+          r"ignoring .*road segment \d+: .*(does not join segment \d+|do not join: .* m vs .* m)", "vehicle_node",
           _road_variant(start_shift=-10.0), road_stays_fresh),
     Fault("road_nan_start", "RoadProfile with start_distance = NaN",
-          r"ignoring road segment.*start_distance = nan", "vehicle_node",
+          r"ignoring .*road segment \d+: .*start_distance = nan m", "vehicle_node",
           _road_variant(start_distance=math.nan), road_stays_fresh),
     Fault("road_empty", "RoadProfile with no elevation samples",
-          r"ignoring road segment.*(sample|elevation)", "vehicle_node", _road_variant(elevation=[]),
+          r"ignoring .*road segment \d+: .*0 (elevation )?samples.*(at least|need >=) 2", "vehicle_node", _road_variant(elevation=[]),
           road_stays_fresh),
     Fault("road_old_stamp", "a copy of the latest segment stamped 10 s in the past (out-of-order stamp, same content)",
           "", "vehicle_node", _road_variant(stamp_back=10), road_stays_fresh),
     # /brake/command -> vehicle_node
     Fault("brake_nan_pressure", "BrakeCommand with pressure = NaN",
-          r"ignoring an invalid brake command: pressure = nan", "vehicle_node", _brake_variant(pressure=math.nan),
+          r"ignoring an invalid brake command: pressure = nan kPa is out of range: must be finite and >= 0", "vehicle_node", _brake_variant(pressure=math.nan),
           brake_recovers),
     Fault("brake_inf_pressure", "BrakeCommand with pressure = +inf",
-          r"ignoring an invalid brake command: pressure = inf", "vehicle_node", _brake_variant(pressure=math.inf),
+          r"ignoring an invalid brake command: pressure = inf kPa is out of range", "vehicle_node", _brake_variant(pressure=math.inf),
           brake_recovers),
     Fault("brake_negative_pressure", "BrakeCommand with pressure = -5 kPa",
-          r"ignoring an invalid brake command: pressure = -5 kPa", "vehicle_node", _brake_variant(pressure=-5.0),
+          r"ignoring an invalid brake command: pressure = -5 kPa is out of range", "vehicle_node", _brake_variant(pressure=-5.0),
           brake_recovers),
     Fault("brake_negative_target", "BrakeCommand with target_pressure = -172 kPa",
           r"ignoring an invalid brake command: target_pressure_kpa = -172 kPa is out of range", "vehicle_node",
@@ -449,16 +465,16 @@ FAULTS = [
           r"ignoring an invalid brake command: target_pressure_kpa = nan", "vehicle_node",
           _brake_variant(target_pressure=math.nan), brake_recovers),
     Fault("brake_negative_torque", "BrakeCommand with torque_front = -100 N m",
-          r"ignoring an invalid brake command: torque_front = -100 N m", "vehicle_node",
+          r"ignoring an invalid brake command: torque_front = -100 N m is out of range: must be finite and >= 0", "vehicle_node",
           _brake_variant(torque_front=-100.0), brake_recovers),
     Fault("brake_inf_torque", "BrakeCommand with torque_rear = +inf",
-          r"ignoring an invalid brake command: torque_rear = inf", "vehicle_node",
+          r"ignoring an invalid brake command: torque_rear = inf N m is out of range", "vehicle_node",
           _brake_variant(torque_rear=math.inf), brake_recovers),
     Fault("brake_nan_gain", "BrakeCommand with torque_gain = NaN",
           r"ignoring an invalid brake command: torque_gain_nm_per_kpa = nan", "vehicle_node",
           _brake_variant(torque_gain=math.nan), brake_recovers),
     Fault("brake_nan_valid_until", "BrakeCommand with valid_until = NaN",
-          r"ignoring an invalid brake command: valid_until = nan", "vehicle_node",
+          r"ignoring an invalid brake command: valid_until = nan s is not a number", "vehicle_node",
           _brake_variant(valid_until=math.nan), brake_recovers),
     Fault("brake_old_stamp", "BrakeCommand stamped 5 s in the past with an expired lease (out-of-order stamp)",
           r"brake command stale since t = ", "vehicle_node", _brake_variant(stamp_back=5.0), brake_recovers),
@@ -467,20 +483,20 @@ FAULTS = [
           "", "vehicle_node", _progress_garbage),
     # /vehicle/state -> road_profile_node, brake_node
     Fault("state_nan_distance", "VehicleState with distance = NaN (input of the road node)",
-          r"ignoring a vehicle state.*distance = nan", "road_profile_node", _state_variant(distance=math.nan),
+          r"ignoring a vehicle state with distance = nan m", "road_profile_node", _state_variant(distance=math.nan),
           road_stays_fresh),
     Fault("state_nan_static_load", "VehicleState with tire_load_static_front = NaN (input of the brake node)",
-          r"ignoring a vehicle state.*tire_load_static_front = nan", "brake_node",
+          r"ignoring a vehicle state with tire_load_static_front = nan N", "brake_node",
           _state_variant(tire_load_static_front=math.nan), brake_recovers),
     # /brake/demand -> brake_node
     Fault("brake_demand_flood", "20 'brake now' demands on /brake/demand while already braking",
           "", "brake_node", _brake_demand_flood, brake_recovers),
     # /vehicle/state_batch -> metrics_node
     Fault("batch_nan_pitch", "VehicleStateBatch with one sample whose pitch is NaN (input of the metrics node)",
-          r"ignoring a vehicle sample.*pitch = nan", "metrics_node", _batch_variant(3, pitch=math.nan),
+          r"ignoring (a vehicle )?sample (at step )?\d+: .*pitch = nan", "metrics_node", _batch_variant(100, pitch=math.nan),
           lambda ctx: metrics_finite(ctx, ctx.notes.pop())),
     Fault("batch_far_step", "VehicleStateBatch with one sample 10^9 steps ahead (out-of-order step)",
-          r"ignoring a vehicle sample at step \d+", "metrics_node", _batch_variant(10**9),
+          r"ignoring (a vehicle )?sample (at step )?\d+: \d+ steps after the last one", "metrics_node", _batch_variant(10**9),
           lambda ctx: metrics_finite(ctx, ctx.notes.pop())),
 ]
 
@@ -505,7 +521,7 @@ def test_malformed_input(fault: Fault, live: Ctx):
     target = g.procs[fault.target]
     start = fh.mark(target)
     observed: list[str] = []
-    _note(fault.id, "input", fault.description, fault.expected.replace("\\", "") or
+    _note(fault.id, "input", fault.description, pretty(fault.expected) or
           "(harmless: accepted or ignored without effect)", "")
     try:
         fault.action(live)
@@ -521,8 +537,8 @@ def test_malformed_input(fault: Fault, live: Ctx):
             observed.append(fault.check(live))
         observed += _common_checks(live, fault.id)
         assert not fault.expected or line is not None, observed[0]
-    except AssertionError as exc:
-        observed.append(f"FAILED: {str(exc).splitlines()[0][:240]}")
+    except Exception as exc:  # noqa: BLE001 - recorded, then re-raised
+        observed.append(f"FAILED: {type(exc).__name__}: {str(exc).splitlines()[0][:240]}")
         raise
     finally:
         _REPORT[fault.id]["observed"] = "; ".join(observed)
@@ -584,8 +600,8 @@ def test_kill_and_restart(name: str, live: Ctx):
         g.start(name, 60)
         observed.append(_restart_check(name)(live))
         observed += _common_checks(live, cid)
-    except AssertionError as exc:
-        observed.append(f"FAILED: {str(exc).splitlines()[0][:240]}")
+    except Exception as exc:  # noqa: BLE001 - recorded, then re-raised
+        observed.append(f"FAILED: {type(exc).__name__}: {str(exc).splitlines()[0][:240]}")
         raise
     finally:
         _REPORT[cid]["observed"] = "; ".join(observed)

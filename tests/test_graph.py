@@ -207,6 +207,7 @@ def test_launcher_forwards_ctrl_c_and_stops_the_nodes(ros_env):
     assert rc == 130
     assert "interrupted; stopping the graph" in graph.output
     assert "run summary" in graph.output  # the metrics node ended cleanly and summarized
-    assert "Traceback" not in graph.output
+    out = graph.output
+    assert "Traceback" not in out, out[max(0, out.find("Traceback") - 300):][:4000]
     for name, pid in kids.items():
         assert not os.path.exists(f"/proc/{pid}") or open(f"/proc/{pid}/stat").read().split()[2] == "Z", name

@@ -14,8 +14,8 @@ pytestmark = pytest.mark.ros
 def test_alone_publishes_1khz_to_default_and_sensor_qos_subscribers(ros_env):
     d = temp_dir()
     out_default, out_sensor = os.path.join(d, "default.json"), os.path.join(d, "sensor.json")
-    with RosProcess(listener_cmd(out_default, "--qos", "default", "--count", "3000", "--nice", "-10"), env=ros_env) as ld, \
-         RosProcess(listener_cmd(out_sensor, "--qos", "sensor", "--count", "1000", "--nice", "-10"), env=ros_env) as ls, \
+    with RosProcess(listener_cmd(out_default, "--qos", "default", "--count", "3000", "--fifo", "20"), env=ros_env) as ld, \
+         RosProcess(listener_cmd(out_sensor, "--qos", "sensor", "--count", "1000", "--fifo", "20"), env=ros_env) as ls, \
          RosProcess(["vehicle_node"], env=ros_env) as vehicle:
         vehicle.wait_for(r"no road publisher on /road/profile: running on a flat road", timeout_s=30)
         vehicle.wait_for(r"no brake publisher on /brake/command: no brake", timeout_s=5)
@@ -33,7 +33,7 @@ def test_alone_publishes_1khz_to_default_and_sensor_qos_subscribers(ros_env):
         if out == out_default:
             # reliable writer, but a default reader keeps only 10 messages: a Python reader
             # stalled > 10 ms by the loaded machine drops the oldest (TOOLCHAIN.md); the
-            # listeners run at niceness -10 like the vehicle, so other jobs starve them less
+            # listeners run SCHED_FIFO (as the vehicle may), so other jobs starve them less
             assert got > 0.95
         # stamped with simulation time: step k at exactly k ms
         assert np.all(np.array(r["stamp_ns"]) == steps * 1_000_000)

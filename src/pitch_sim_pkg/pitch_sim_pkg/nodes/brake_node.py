@@ -119,11 +119,15 @@ class BrakeNode(Node):
         self.publish()
 
     def _on_state(self, msg: VehicleState) -> None:
+        f, r = msg.tire_load_static_front, msg.tire_load_static_rear
+        if not (math.isfinite(f) and math.isfinite(r)):
+            self.get_logger().error("ignoring a vehicle state with non-finite static loads",
+                                    throttle_duration_sec=1.0)
+            return
         t = cv.stamp_to_s(msg.header.stamp)
         if t < self.sim_time - 1.0:  # the simulation restarted
             self.valid_until = -math.inf
         self.sim_time = t
-        f, r = msg.tire_load_static_front, msg.tire_load_static_rear
         self.static_share = f / (f + r) if f + r > 0 else None
         if t > self.valid_until - 0.5 * self.prm.values["lease_s"]:
             self.publish()

@@ -271,6 +271,25 @@ def fill_road_segment(msg: Any, road: Any, i0: int, i1: int, index: int, road_cl
     return msg
 
 
+def check_road_segment(msg: Any, spacing: float | None = None) -> None:
+    """Raise ValueError (one line) if a RoadProfile segment cannot be part of a road: fewer than
+    2 samples, non-finite values, spacing <= 0 or different from ``spacing``."""
+    import numpy as np
+
+    n = len(msg.elevation)
+    if n < 2:
+        raise ValueError(f"road segment {msg.segment_index}: {n} samples, need >= 2")
+    if not (math.isfinite(msg.spacing) and msg.spacing > 0):
+        raise ValueError(f"road segment {msg.segment_index}: spacing = {msg.spacing!r} m must be > 0")
+    if spacing is not None and abs(msg.spacing - spacing) > 1e-12 * spacing:
+        raise ValueError(f"road segment {msg.segment_index}: spacing {msg.spacing:g} m differs "
+                         f"from the road's {spacing:g} m")
+    if not math.isfinite(msg.start_distance):
+        raise ValueError(f"road segment {msg.segment_index}: start_distance = {msg.start_distance!r} m")
+    if not np.all(np.isfinite(np.asarray(msg.elevation, dtype=float))):
+        raise ValueError(f"road segment {msg.segment_index}: elevation holds NaN or inf")
+
+
 def road_from_segments(segments: Sequence[Any]):
     """One ``SampledRoad`` from consecutive RoadProfile segments (sorted by start distance; each
     segment's last sample is the next one's first). Raises ValueError on a gap."""

@@ -54,6 +54,8 @@ def param_specs() -> list[Param]:
               "('' : don't; lockstep flow control)", kind="str", runtime=False),
         Param("ack_every_steps", 100, "report progress at least every this many steps",
               kind="int", lo=1, hi=1_000_000),
+        Param("log_period_s", 1.0, "log a one-line progress report every this much simulation "
+              "time (0: never)", unit="s", lo=0.0, hi=3600.0),
         Param("summary_json", "", "write the final summary to this file at shutdown ('' : don't)",
               kind="str"),
     ]
@@ -82,8 +84,10 @@ class MetricsNode(Node):
         self.stale_flags_seen = 0
         self.pitch_buf: dict[int, tuple[float, float]] = {}
         self.pitch_late = 0
+        self.rejected = 0
         self.last_pitch_step = -1
         self.next_publish_step = 0
+        self.next_log_step = 0
         self.msg = RideMetrics()
         self.pub = self.create_publisher(RideMetrics, cv.METRICS_TOPIC, cv.latched_qos(10))
         self.pub_progress = self.create_publisher(ConsumerProgress, cv.PROGRESS_TOPIC, cv.control_qos(10))
@@ -114,6 +118,12 @@ class MetricsNode(Node):
             if step > self.next_step:
                 self.samples_missed += step - self.next_step
             self.next_step = step + 1
+            if not _sample_ok(s):
+                self.rejected += 1
+                self.get_logger().error(
+                    f"ignoring sample {step}: non-finite values or non-positive geometry/static "
+                    f"loads ({self.rejected} rejected so far)", throttle_duration_sec=1.0)
+                continue
             if ride is None:
                 window = max(1, int(round(self.window_s / dt)))
                 ride = self.ride = OnlineRideStats(s.cg_to_front, s.cg_to_rear, s.tire_load_static_front,
@@ -139,6 +149,8 @@ class MetricsNode(Node):
             if step >= self.next_publish_step:
                 self.next_publish_step = step + every
                 self.publish(s.header.stamp)
+            if step >= self.next_log_step:
+                self._log_progress(s)
         if self.consumer and self.last_step - self.last_acked >= self.prm.values["ack_every_steps"]:
             self._ack()
 
@@ -161,6 +173,20 @@ class MetricsNode(Node):
         self.progress.last_step = max(self._processed(), 0)
         self.pub_progress.publish(self.progress)
         self.last_acked = self.last_step
+
+    def _log_progress(self, s) -> None:
+        period = self.prm.values["log_period_s"]
+        if period <= 0:
+            self.next_log_step = 1 << 62
+            return
+        self.next_log_step = s.step + max(1, int(round(period / cv.STEP_S)))
+        c = self.ride.cumulative() if self.ride is not None else {}
+        self.get_logger().info(
+            f"t = {s.step * cv.STEP_S:6.2f} s  V = {s.speed:6.2f} m/s  pitch = {s.pitch:+.5f} rad  "
+            f"peak pitch = {c.get('peak_pitch', math.nan):.5f} rad  peak travel f/r = "
+            f"{c.get('peak_travel_front', math.nan):.4f}/{c.get('peak_travel_rear', math.nan):.4f} m"
+            + (f"  stale road/brake = {s.stale_road_steps}/{s.stale_brake_steps}"
+               if s.stale_inputs else ""))
 
     # --- output -------------------------------------------------------------------------------
     def publish(self, stamp: Any) -> None:
@@ -223,6 +249,19 @@ class MetricsNode(Node):
         if path:
             with open(path, "w", encoding="utf-8") as fh:
                 json.dump(_json_safe(s), fh, indent=1)
+
+
+_SAMPLE_FIELDS = ("bounce_accel", "pitch_accel", "tire_load_front", "tire_load_rear",
+                  "deflection_front", "deflection_rear", "pitch", "speed", "distance", "accel_x")
+
+
+def _sample_ok(s: Any) -> bool:
+    """A usable VehicleState sample: finite measures, positive geometry and static loads."""
+    isf = math.isfinite
+    if not all(isf(getattr(s, f)) for f in _SAMPLE_FIELDS):
+        return False
+    return all(isf(v) and v > 0 for v in (s.cg_to_front, s.cg_to_rear, s.tire_load_static_front,
+                                          s.tire_load_static_rear))
 
 
 def _json_safe(obj: Any) -> Any:

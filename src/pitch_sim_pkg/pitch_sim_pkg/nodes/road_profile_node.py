@@ -122,6 +122,10 @@ class RoadProfileNode(Node):
             f"{self.n_segments} segments of {self.seg_n * self.road.spacing:g} m")
 
     def _on_state(self, msg: VehicleState) -> None:
+        if not math.isfinite(msg.distance):
+            self.get_logger().error(f"ignoring a vehicle state with distance = {msg.distance!r} m",
+                                    throttle_duration_sec=1.0)
+            return
         self.rear = msg.distance
         self.publish_ahead()
 

@@ -186,6 +186,7 @@ class VehicleNode(Node):
         self._brake: tuple[Any, float] | None = None  # (BrakeActuation, valid_until s)
         self._road: tuple[Any, float, float] | None = None  # (SampledRoad, start, end) road distance
         self._segments: dict[int, Any] = {}
+        self._reject_logged: dict[str, float] = {}
         self._acks: dict[str, int] = {}
         self._min_ack = -1 if self.consumers else 1 << 62
         self._wake = threading.Event()
@@ -278,17 +279,31 @@ class VehicleNode(Node):
         self.msg_state = cv.prepare_state_msg(VehicleState(), stepper, self.params)
 
     # --- input callbacks (executor thread) ---------------------------------------------------
+    def _reject(self, kind: str, text: str) -> None:
+        """One error line per kind and second for rejected input messages (last good kept)."""
+        now = time.monotonic()
+        if now - self._reject_logged.get(kind, -math.inf) >= 1.0:
+            self._reject_logged[kind] = now
+            self.get_logger().error(text + " (keeping the last good input)")
+
     def _on_brake(self, msg: BrakeCommand) -> None:
         try:
             act = cv.actuation_from_command(msg)
+            if math.isnan(msg.valid_until):
+                raise ParameterError("valid_until = nan s is not a number")
         except ParameterError as exc:
-            self.get_logger().error(f"ignoring an invalid brake command: {exc}")
+            self._reject("brake", f"ignoring an invalid brake command: {exc}")
             return
         self._brake = (act, float(msg.valid_until))
         self._wake.set()
 
     def _on_road(self, msg: RoadProfile) -> None:
         segs = self._segments
+        try:  # a bad segment is rejected alone: it must not poison the road kept so far
+            cv.check_road_segment(msg, next(iter(segs.values())).spacing if segs else None)
+        except ValueError as exc:
+            self._reject("road", f"ignoring a road segment: {exc}")
+            return
         segs[msg.segment_index] = msg
         # Forget segments wholly behind the rear axle (with a margin).
         rear = self.stepper.front_start + self.stepper.distance - self.params.wheelbase - 5.0
@@ -306,7 +321,8 @@ class VehicleNode(Node):
         try:
             road = cv.road_from_segments(run)
         except (ValueError, ParameterError) as exc:
-            self.get_logger().error(f"ignoring road segments: {exc}")
+            del segs[msg.segment_index]
+            self._reject("road", f"ignoring road segment {msg.segment_index}: {exc}")
             return
         self._road = (road, road.start_distance, road.end_distance)
         self._wake.set()
@@ -431,7 +447,12 @@ class VehicleNode(Node):
                 demand = ba.demand_time_or_nan(brake_in[0])
         else:
             pacer.restart(0)
-        publish_sample(0)
+        try:
+            publish_sample(0)
+        except (RCLError, ExternalShutdownException):
+            if ok():
+                raise
+            return 0  # shut down before the first sample
         if realtime:
             timing.record(pacer.deadline_ns(0), mono())
         check_inputs_at = 1000  # realtime: step at which to say once that an input is missing
@@ -518,6 +539,9 @@ class VehicleNode(Node):
                     break
         except KeyboardInterrupt:
             pass  # Ctrl-C: end quietly with the summary
+        except (RCLError, ExternalShutdownException):
+            if ok():
+                raise  # a real failure, not the context shutting down under a publish
         if ok():
             flush_batch()
             if k % clock_every:
