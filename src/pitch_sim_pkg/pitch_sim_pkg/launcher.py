@@ -39,7 +39,7 @@ from typing import Any
 
 import yaml
 
-from pitch_sim_pkg.cli.output import UsageError, render
+from pitch_sim_pkg.cli.output import OneLineArgumentParser, UsageError, json_safe, render
 from pitch_sim_pkg.core.params import ParameterError
 
 SCENARIOS = ("braking", "ride")
@@ -131,7 +131,10 @@ def validate(params: dict[str, dict[str, Any]]) -> None:
     specs = node_specs()
     for node, values in params.items():
         if node not in specs:
-            continue
+            if node == "/**":
+                continue
+            raise ParameterError(f"unknown node {node!r} in the parameters; nodes: "
+                                 + ", ".join(sorted(specs)) + " (and /** for all)")
         for name, value in list(values.items()):
             if name == "use_sim_time":
                 continue
@@ -458,7 +461,7 @@ def run(args: argparse.Namespace) -> int:
     if bag_path:
         print(f"pitch-graph: bag {bag_path}", flush=True)
     if args.summary_json:
-        Path(args.summary_json).write_text(json.dumps(_json_safe(result), indent=1), encoding="utf-8")
+        Path(args.summary_json).write_text(json.dumps(json_safe(result), indent=1), encoding="utf-8")
     if status == 0 and not metrics:
         print("pitch-graph: the metrics node wrote no summary", file=sys.stderr)
         status = 1
@@ -472,18 +475,8 @@ def _read_json(path: Path) -> dict[str, Any]:
         return {}
 
 
-def _json_safe(obj: Any) -> Any:
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json_safe(v) for v in obj]
-    return obj
-
-
 def make_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="pitch-graph", description=__doc__.split("\n\n")[0])
+    p = OneLineArgumentParser(prog="pitch-graph", description=__doc__.split("\n\n")[0])
     p.add_argument("scenario", nargs="?", default="braking",
                    help=f"scenario name ({', '.join(SCENARIOS)}) or params YAML (default braking)")
     p.add_argument("--mode", choices=MODES, help="vehicle mode (default: the scenario's)")

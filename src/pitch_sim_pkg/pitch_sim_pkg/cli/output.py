@@ -6,6 +6,7 @@ Every tool prints a list of flat objects with the same keys in every format, so
 
 from __future__ import annotations
 
+import argparse
 import csv
 import io
 import json
@@ -18,6 +19,14 @@ FORMATS = ("table", "json", "csv", "markdown")
 
 class UsageError(Exception):
     """A bad command-line argument or input file: printed as one line, exit status 2."""
+
+
+class OneLineArgumentParser(argparse.ArgumentParser):
+    """argparse whose errors are ONE line on stderr (no usage dump), exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        sys.exit(2)
 
 
 def _cell(value: Any) -> str:
@@ -46,10 +55,15 @@ def _columns(rows: Sequence[dict[str, Any]]) -> list[str]:
     return cols
 
 
-def _json_value(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None  # JSON has no NaN; null says "not available"
-    return value
+def json_safe(obj: Any) -> Any:
+    """``obj`` with every non-finite float replaced by None (JSON has no NaN: null = n/a)."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    return obj
 
 
 def render(rows: Sequence[dict[str, Any]], fmt: str = "table", title: str | None = None) -> str:
@@ -58,7 +72,7 @@ def render(rows: Sequence[dict[str, Any]], fmt: str = "table", title: str | None
         raise UsageError(f"--format {fmt!r} is not one of {', '.join(FORMATS)}")
     rows = list(rows)
     if fmt == "json":
-        return json.dumps([{k: _json_value(v) for k, v in r.items()} for r in rows], indent=1)
+        return json.dumps(json_safe(rows), indent=1)
     cols = _columns(rows)
     if fmt == "csv":
         buf = io.StringIO()

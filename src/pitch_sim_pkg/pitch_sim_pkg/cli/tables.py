@@ -31,7 +31,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from pitch_sim_pkg import bags
-from pitch_sim_pkg.cli.output import FORMATS, UsageError, emit, render
+from pitch_sim_pkg.cli.output import FORMATS, OneLineArgumentParser, UsageError, emit, render
 from pitch_sim_pkg.core.params import ParameterError, VehicleParams, vehicle
 from pitch_sim_pkg.nodes import conversions
 
@@ -297,7 +297,7 @@ def _plot_ride_basic(rows: Sequence[dict], path: str) -> str:
 
 
 def make_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="pitch-tables", description=__doc__.split("\n\n")[0])
+    p = OneLineArgumentParser(prog="pitch-tables", description=__doc__.split("\n\n")[0])
     p.add_argument("paths", nargs="+", metavar="BAG_OR_DIR",
                    help="bag directories, .mcap files, or directories holding bags")
     p.add_argument("--section", choices=SECTIONS,

@@ -18,12 +18,9 @@ time, if no demand was made yet.
 from __future__ import annotations
 
 import math
-import sys
 from typing import Any
 
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from pitch_msgs_pkg.msg import BrakeCommand, VehicleState
@@ -32,6 +29,7 @@ from std_srvs.srv import Trigger
 
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.nodes.runner import spin_node
 from pitch_sim_pkg.nodes import conversions as cv
 from pitch_sim_pkg.nodes.ros_params import NodeParameters, Param
 
@@ -120,9 +118,10 @@ class BrakeNode(Node):
 
     def _on_state(self, msg: VehicleState) -> None:
         f, r = msg.tire_load_static_front, msg.tire_load_static_rear
-        if not (math.isfinite(f) and math.isfinite(r)):
-            self.get_logger().error("ignoring a vehicle state with non-finite static loads",
-                                    throttle_duration_sec=1.0)
+        bad = cv.first_nonfinite(msg, ("tire_load_static_front", "tire_load_static_rear"))
+        if bad is not None:
+            self.get_logger().error(f"ignoring a vehicle state with {bad[0]} = {bad[1]:g} N "
+                                    "(must be finite)", throttle_duration_sec=1.0)
             return
         t = cv.stamp_to_s(msg.header.stamp)
         if t < self.sim_time - 1.0:  # the simulation restarted
@@ -159,16 +158,7 @@ class BrakeNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``brake_node``."""
-    try:
-        with rclpy.init(args=args):
-            try:
-                node = BrakeNode()
-            except ParameterError as exc:
-                print(f"brake_node: {exc}", file=sys.stderr)
-                sys.exit(2)
-            rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+    spin_node("brake_node", BrakeNode, args)
 
 
 if __name__ == "__main__":

@@ -241,10 +241,31 @@ def fill_brake_command(msg: Any, act: Any, t_s: float, valid_until_s: float,
     return msg
 
 
+def check_brake_command(msg: Any) -> None:
+    """Reject a BrakeCommand whose reported values are impossible (ParameterError naming the
+    first bad value and the allowed range): pressure finite and >= 0, torques finite and >= 0
+    or NaN ("not reported"), valid_until not NaN (+inf: valid for ever). The program fields are
+    checked by the core (BrakeActuation)."""
+    from pitch_sim_pkg.core.params import ParameterError
+
+    p = msg.pressure
+    if not (math.isfinite(p) and p >= 0.0):
+        raise ParameterError(f"pressure = {p:g} kPa is out of range: must be finite and >= 0")
+    for name in ("torque_front", "torque_rear"):
+        v = getattr(msg, name)
+        if not math.isnan(v) and not (math.isfinite(v) and v >= 0.0):
+            raise ParameterError(f"{name} = {v:g} N m is out of range: must be finite and >= 0 "
+                                 "(NaN: not reported)")
+    if math.isnan(msg.valid_until):
+        raise ParameterError("valid_until = nan s is not a number (+inf: valid for ever)")
+
+
 def actuation_from_command(msg: Any):
-    """The ``BrakeActuation`` a BrakeCommand describes (validated by the core)."""
+    """The ``BrakeActuation`` a BrakeCommand describes (checked by :func:`check_brake_command`,
+    validated by the core)."""
     from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 
+    check_brake_command(msg)
     demand = msg.demand_time
     return BrakeActuation(
         demand_time_s=None if math.isnan(demand) else demand,
@@ -286,8 +307,40 @@ def check_road_segment(msg: Any, spacing: float | None = None) -> None:
                          f"from the road's {spacing:g} m")
     if not math.isfinite(msg.start_distance):
         raise ValueError(f"road segment {msg.segment_index}: start_distance = {msg.start_distance!r} m")
-    if not np.all(np.isfinite(np.asarray(msg.elevation, dtype=float))):
-        raise ValueError(f"road segment {msg.segment_index}: elevation holds NaN or inf")
+    elev = np.asarray(msg.elevation, dtype=float)
+    bad = np.flatnonzero(~np.isfinite(elev))
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f"road segment {msg.segment_index}: elevation[{i}] = {elev[i]:g} m is "
+                         f"not finite ({bad.size} such sample{'s' if bad.size > 1 else ''})")
+
+
+def check_road_join(msg: Any, segments: Mapping[int, Any]) -> None:
+    """Raise ValueError (one line) if segment ``msg`` does not join its neighbours by index in
+    ``segments`` (index -> RoadProfile): it must start where segment i-1 ends and end where
+    segment i+1 starts (consecutive segments share one sample)."""
+    i, dx = msg.segment_index, msg.spacing
+    prev = segments.get(i - 1)
+    if prev is not None:
+        end = prev.start_distance + (len(prev.elevation) - 1) * prev.spacing
+        if abs(msg.start_distance - end) > 1e-6 * dx:
+            raise ValueError(f"road segment {i}: start_distance = {msg.start_distance:.6g} m does "
+                             f"not join segment {i - 1}, which ends at {end:.6g} m")
+    nxt = segments.get(i + 1)
+    if nxt is not None:
+        end = msg.start_distance + (len(msg.elevation) - 1) * dx
+        if abs(nxt.start_distance - end) > 1e-6 * dx:
+            raise ValueError(f"road segment {i}: its end at {end:.6g} m does not join segment "
+                             f"{i + 1}, which starts at {nxt.start_distance:.6g} m")
+
+
+def first_nonfinite(msg: Any, fields: Sequence[str]) -> tuple[str, float] | None:
+    """(field, value) of the first non-finite float among ``fields`` of ``msg``, else None."""
+    for f in fields:
+        v = getattr(msg, f)
+        if not math.isfinite(v):
+            return f, v
+    return None
 
 
 def road_from_segments(segments: Sequence[Any]):

@@ -18,19 +18,16 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 from typing import Any
 
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from pitch_msgs_pkg.msg import ConsumerProgress, RideMetrics, SprungPitch, VehicleStateBatch
 
-from pitch_sim_pkg.cli.output import render
+from pitch_sim_pkg.cli.output import json_safe, render
 from pitch_sim_pkg.core.online_stats import OnlineBrakingStats, OnlineRideStats
-from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.nodes.runner import spin_node
 from pitch_sim_pkg.nodes import conversions as cv
 from pitch_sim_pkg.nodes.ros_params import NodeParameters, Param
 
@@ -114,16 +111,26 @@ class MetricsNode(Node):
         for s in msg.samples:
             step = s.step
             if step < self.next_step:
-                continue  # a duplicate (transient-local history after a re-match)
+                if step != 0 or self.last_step <= 0:
+                    continue  # a duplicate (transient-local history after a re-match)
+                self.get_logger().info(f"the vehicle restarted (step 0 after step "
+                                       f"{self.last_step}): new statistics")
+                self._new_run()
+                ride, brake = self.ride, self.brake
+            # A bad sample is rejected before it moves the step counter, so the good samples
+            # around it still count.
+            why = _sample_problem(s)
+            if why is None and self.last_step >= 0 and step - self.next_step > MAX_STEP_GAP:
+                why = (f"{step - self.last_step} steps after the last one (step {self.last_step}); "
+                       f"at most {MAX_STEP_GAP}")
+            if why is not None:
+                self.rejected += 1
+                self.get_logger().error(f"ignoring sample {step}: {why} ({self.rejected} rejected "
+                                        "so far)", throttle_duration_sec=1.0)
+                continue
             if step > self.next_step:
                 self.samples_missed += step - self.next_step
             self.next_step = step + 1
-            if not _sample_ok(s):
-                self.rejected += 1
-                self.get_logger().error(
-                    f"ignoring sample {step}: non-finite values or non-positive geometry/static "
-                    f"loads ({self.rejected} rejected so far)", throttle_duration_sec=1.0)
-                continue
             if ride is None:
                 window = max(1, int(round(self.window_s / dt)))
                 ride = self.ride = OnlineRideStats(s.cg_to_front, s.cg_to_rear, s.tire_load_static_front,
@@ -173,6 +180,16 @@ class MetricsNode(Node):
         self.progress.last_step = max(self._processed(), 0)
         self.pub_progress.publish(self.progress)
         self.last_acked = self.last_step
+
+    def _new_run(self) -> None:
+        """Statistics from scratch (the vehicle restarted); samples_missed keeps counting."""
+        self.ride = None
+        self.brake = OnlineBrakingStats(self.prm.values["stop_speed_mps"])
+        self.next_step = 0
+        self.last_step = -1
+        self.next_publish_step = 0
+        self.next_log_step = 0
+        self.pitch_buf.clear()
 
     def _log_progress(self, s) -> None:
         period = self.prm.values["log_period_s"]
@@ -248,47 +265,38 @@ class MetricsNode(Node):
         path = self.prm.values["summary_json"]
         if path:
             with open(path, "w", encoding="utf-8") as fh:
-                json.dump(_json_safe(s), fh, indent=1)
+                json.dump(json_safe(s), fh, indent=1)
 
 
 _SAMPLE_FIELDS = ("bounce_accel", "pitch_accel", "tire_load_front", "tire_load_rear",
                   "deflection_front", "deflection_rear", "pitch", "speed", "distance", "accel_x")
 
 
+#: A sample more steps than this after the last one is taken as corrupt, not as a gap (60 s).
+MAX_STEP_GAP = 60_000
+
+
+def _sample_problem(s: Any) -> str | None:
+    """Why a VehicleState sample is unusable (one phrase naming the value), else None: finite
+    measures, positive geometry and static loads."""
+    bad = cv.first_nonfinite(s, _SAMPLE_FIELDS)
+    if bad is not None:
+        return f"{bad[0]} = {bad[1]:g} (must be finite)"
+    for f in ("cg_to_front", "cg_to_rear", "tire_load_static_front", "tire_load_static_rear"):
+        v = getattr(s, f)
+        if not (math.isfinite(v) and v > 0):
+            return f"{f} = {v:g} (must be finite and > 0)"
+    return None
+
+
 def _sample_ok(s: Any) -> bool:
     """A usable VehicleState sample: finite measures, positive geometry and static loads."""
-    isf = math.isfinite
-    if not all(isf(getattr(s, f)) for f in _SAMPLE_FIELDS):
-        return False
-    return all(isf(v) and v > 0 for v in (s.cg_to_front, s.cg_to_rear, s.tire_load_static_front,
-                                          s.tire_load_static_rear))
-
-
-def _json_safe(obj: Any) -> Any:
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json_safe(v) for v in obj]
-    return obj
+    return _sample_problem(s) is None
 
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``metrics_node``."""
-    node = None
-    try:
-        with rclpy.init(args=args):
-            try:
-                node = MetricsNode()
-            except ParameterError as exc:
-                print(f"metrics_node: {exc}", file=sys.stderr)
-                sys.exit(2)
-            rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    if node is not None:
-        node.log_summary()
+    spin_node("metrics_node", MetricsNode, args, on_exit=MetricsNode.log_summary)
 
 
 if __name__ == "__main__":

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from pitch_sim_pkg import bags
+from pitch_sim_pkg.cli.output import OneLineArgumentParser
 from pitch_sim_pkg.nodes import conversions
 
 # Flow-control topic of lockstep mode (shared with vehicle_node and metrics_node).
@@ -301,7 +302,7 @@ def repair_cmd(bag: str) -> int:
 
 
 def make_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="pitch-record", description=__doc__.split("\n\n")[0])
+    p = OneLineArgumentParser(prog="pitch-record", description=__doc__.split("\n\n")[0])
     p.add_argument("--output", "-o", help="bag directory, or a bare name created under bags/")
     p.add_argument("--topics", nargs="+", help="record exactly these topics (default: all of "
                    "pitch_sim's, discovered as they appear)")

@@ -26,6 +26,7 @@ import time
 from typing import Any
 
 from pitch_sim_pkg import bags
+from pitch_sim_pkg.cli.output import OneLineArgumentParser
 from pitch_sim_pkg.nodes import conversions
 from pitch_sim_pkg.nodes.recorder_node import message_class
 
@@ -140,7 +141,7 @@ def replay(args: argparse.Namespace) -> int:
 
 
 def make_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="pitch-replay", description=__doc__.split("\n\n")[0])
+    p = OneLineArgumentParser(prog="pitch-replay", description=__doc__.split("\n\n")[0])
     p.add_argument("bag", help="bag directory or .mcap file")
     p.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1: as recorded)")
     p.add_argument("--loop", action="store_true", help="start again at the end, until Ctrl-C")

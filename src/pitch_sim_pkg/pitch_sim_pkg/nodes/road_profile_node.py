@@ -17,20 +17,21 @@ the library, so a lockstep run on a random road equals the library run on that r
 from __future__ import annotations
 
 import math
-import sys
 from typing import Any
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from pitch_msgs_pkg.msg import RoadProfile, VehicleState
 
 from pitch_sim_pkg.core import road as rd
 from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.nodes.runner import spin_node
 from pitch_sim_pkg.nodes import conversions as cv
 from pitch_sim_pkg.nodes.ros_params import NodeParameters, Param
+
+#: A vehicle position this far behind the last one means a new run (m).
+_REWIND_M = 1.0
 
 ROAD_NAMES = ("flat", "custom", "file") + tuple(rd.ROAD_ALIASES) + tuple(rd.ROAD_CLASSES)
 
@@ -126,7 +127,17 @@ class RoadProfileNode(Node):
             self.get_logger().error(f"ignoring a vehicle state with distance = {msg.distance!r} m",
                                     throttle_duration_sec=1.0)
             return
-        self.rear = msg.distance
+        x = msg.distance
+        # The segment under the rear axle (one before, for margin): a vehicle that went back (a
+        # new run) gets its road again; one far ahead (this node restarted) skips what it passed.
+        j = max(0, int((x - self.road.start_distance) // (self.seg_n * self.road.spacing)) - 1)
+        if x < self.rear - _REWIND_M and j < self.next_segment:
+            self.get_logger().info(f"the vehicle went back from {self.rear:.1f} m to {x:.1f} m "
+                                   f"(restarted?): publishing the road again from segment {j}")
+            self.next_segment = j
+        elif j > self.next_segment:
+            self.next_segment = min(j, self.n_segments)
+        self.rear = x
         self.publish_ahead()
 
     def publish_ahead(self) -> None:
@@ -151,16 +162,7 @@ class RoadProfileNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``road_profile_node``."""
-    try:
-        with rclpy.init(args=args):
-            try:
-                node = RoadProfileNode()
-            except ParameterError as exc:
-                print(f"road_profile_node: {exc}", file=sys.stderr)
-                sys.exit(2)
-            rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+    spin_node("road_profile_node", RoadProfileNode, args)
 
 
 if __name__ == "__main__":

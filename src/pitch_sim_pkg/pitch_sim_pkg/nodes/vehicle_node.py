@@ -47,6 +47,7 @@ from pitch_sim_pkg.core import measures
 from pitch_sim_pkg.core import params as vp
 from pitch_sim_pkg.core.params import ParameterError
 from pitch_sim_pkg.core.road import FlatRoad
+from pitch_sim_pkg.nodes.runner import make_node
 from pitch_sim_pkg.nodes import conversions as cv
 from pitch_sim_pkg.nodes.pacing import Pacer, TimingStats
 from pitch_sim_pkg.nodes.ros_params import (NodeParameters, Param, vehicle_from_values,
@@ -301,6 +302,7 @@ class VehicleNode(Node):
         segs = self._segments
         try:  # a bad segment is rejected alone: it must not poison the road kept so far
             cv.check_road_segment(msg, next(iter(segs.values())).spacing if segs else None)
+            cv.check_road_join(msg, segs)  # stored, it would replace a good segment of that index
         except ValueError as exc:
             self._reject("road", f"ignoring a road segment: {exc}")
             return
@@ -651,11 +653,7 @@ def main(args: list[str] | None = None) -> None:
     status = 0
     try:
         with rclpy.init(args=args):
-            try:
-                node = VehicleNode()
-            except ParameterError as exc:
-                print(f"vehicle_node: {exc}", file=sys.stderr)
-                sys.exit(2)
+            node = make_node("vehicle_node", VehicleNode)
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             spinner = threading.Thread(target=_spin_quietly, args=(executor,), daemon=True)
