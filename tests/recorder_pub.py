@@ -37,9 +37,9 @@ def main() -> int:
         node = rclpy.create_node("recorder_test_pub")
         # The vehicle node's profiles: the per-step streams reliable + transient local (a reader
         # matched mid-stream still gets every sample since), /clock reliable + volatile.
-        qos = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
+        qos = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE)
-        latched = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
+        latched = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         pubs = {

@@ -366,8 +366,9 @@ def road_from_segments(segments: Sequence[Any]):
 
 
 # --- QoS --------------------------------------------------------------------------------------------
-#: Depth of the per-step streams in realtime mode (0.1 s of /sprung/pitch).
-STREAM_DEPTH = 100
+#: Depth of the per-step streams in realtime mode (1 s of /sprung/pitch): a reliable reader
+#: descheduled for less than that (a loaded 2-core machine) loses nothing.
+STREAM_DEPTH = 1000
 #: History of /vehicle/state_batch kept by the writer in realtime mode (s of simulation).
 BATCH_HISTORY_S = 5.0
 

@@ -198,7 +198,7 @@ class VehicleNode(Node):
             depth = self.max_lead + 2 * self.batch_size + 10
             batch_depth = depth // self.batch_size + 2
         else:
-            # realtime cannot wait for a slow reader: /sprung/pitch keeps a small history (0.1 s),
+            # realtime cannot wait for a slow reader: /sprung/pitch keeps 1 s of history,
             # the batches that metrics and the recorder read keep BATCH_HISTORY_S, so a reader
             # starved that long by the OS still loses nothing
             depth = cv.STREAM_DEPTH
@@ -544,15 +544,19 @@ class VehicleNode(Node):
         except (RCLError, ExternalShutdownException):
             if ok():
                 raise  # a real failure, not the context shutting down under a publish
-        if ok():
-            flush_batch()
-            if k % clock_every:
-                clock.sec, clock.nanosec = cv.stamp_from_step(k)
-                pub_clock(self.msg_clock)
-            if state_every and k % state_every:
-                fill_state(msg_state, k, stale_mask, self.stale_road_steps, self.stale_brake_steps,
-                           pressure, demand)
-                pub_state(msg_state)
+        try:
+            if ok():
+                flush_batch()
+                if k % clock_every:
+                    clock.sec, clock.nanosec = cv.stamp_from_step(k)
+                    pub_clock(self.msg_clock)
+                if state_every and k % state_every:
+                    fill_state(msg_state, k, stale_mask, self.stale_road_steps,
+                               self.stale_brake_steps, pressure, demand)
+                    pub_state(msg_state)
+        except (RCLError, ExternalShutdownException):
+            if ok():
+                raise  # Ctrl-C can shut the context down between ok() and a publish
         wall = time.monotonic() - t_start
         summary = {"mode": self.mode, "steps": k, "sim_time_s": k * dt, "wall_time_s": wall,
                    "rtf": (k * dt) / wall if wall > 0 else math.nan,
