@@ -32,6 +32,15 @@ def _save(fig, outdir: str, name: str) -> str:
     return path
 
 
+def _plot_tunings(ax, rows, config: str, road: str, tunings, key: str) -> None:
+    """One line per tuning: ``key`` against speed for a configuration and road."""
+    for t in tunings:
+        x, y = _series(rows, config, road, t, key)
+        if x:
+            col, mk = _TUNING_STYLE.get(t, (None, "."))
+            ax.plot(x, y, marker=mk, color=col, label=t)
+
+
 def _series(rows, config, road, tuning, key):
     pts = sorted((r["speed_kmh"], r[key]) for r in rows
                  if r["config"] == config and r["road"] == road and r["tuning"] == tuning)
@@ -52,11 +61,7 @@ def plot_ride(rows: Sequence[dict], outdir: str, method: str = "freq") -> list[s
             for i, (key, label) in enumerate((("rms_vertical", "rms vertical acc. (m/s²)"),
                                               ("rms_pitch_accel", "rms pitch acc. (rad/s²)"))):
                 ax = axes[i, j]
-                for t in tunings:
-                    x, y = _series(rows, c, road, t, key)
-                    if x:
-                        col, mk = _TUNING_STYLE.get(t, (None, "."))
-                        ax.plot(x, y, marker=mk, color=col, label=t)
+                _plot_tunings(ax, rows, c, road, tunings, key)
                 ax.set_xlabel("speed (km/h)")
                 ax.set_ylabel(label)
                 ax.set_title(f"configuration {c}, {road} road")
@@ -72,11 +77,7 @@ def plot_ride(rows: Sequence[dict], outdir: str, method: str = "freq") -> list[s
         for j, c in enumerate(configs):
             for i, (key, axle) in enumerate(((key_f, "front"), (key_r, "rear"))):
                 ax = axes[i, j]
-                for t in tunings:
-                    x, y = _series(rows, c, road, t, key)
-                    if x:
-                        col, mk = _TUNING_STYLE.get(t, (None, "."))
-                        ax.plot(x, y, marker=mk, color=col, label=t)
+                _plot_tunings(ax, rows, c, road, tunings, key)
                 ax.set_title(f"configuration {c}, {axle} axle, {road} road")
                 ax.set_xlabel("speed (km/h)")
                 ax.set_ylabel(label)

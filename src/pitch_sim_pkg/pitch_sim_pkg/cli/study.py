@@ -120,6 +120,17 @@ def cmd_measures(args) -> int:
 
 
 # --- ride ---------------------------------------------------------------------------------
+def _with_progress(args, run):
+    """``run(update)`` with a progress bar over the time-domain steps (none when piped)."""
+    steps = int(round((args.record_s + study.WARMUP_S) / 1e-3))
+    update, bar = _progress_for(args.method, steps)
+    try:
+        return run(update)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
 def cmd_ride(args) -> int:
     for r in args.road or []:
         road_spec(r)
@@ -131,13 +142,8 @@ def cmd_ride(args) -> int:
     else:
         cases = study.paper_cases(configs=args.config or CONFIG_NAMES, tunings=args.tuning or TUNING_NAMES,
                                   roads=roads, speeds_kmh=speeds, base=base)
-    steps = int(round((args.record_s + study.WARMUP_S) / 1e-3))
-    update, bar = _progress_for(args.method, steps)
-    try:
-        rows = study.ride_rows(cases, args.method, record_s=args.record_s, seed=args.seed, progress=update)
-    finally:
-        if bar is not None:
-            bar.close()
+    rows = _with_progress(args, lambda update: study.ride_rows(
+        cases, args.method, record_s=args.record_s, seed=args.seed, progress=update))
     emit(rows, args.format, title=f"Ride rms per case ({args.method} method; SI units)"
          if args.format in ("table", "markdown") else None)
     if args.plot:
@@ -149,14 +155,8 @@ def cmd_ride(args) -> int:
 
 # --- tables -------------------------------------------------------------------------------
 def cmd_tables(args) -> int:
-    steps = int(round((args.record_s + study.WARMUP_S) / 1e-3))
-    update, bar = _progress_for(args.method, steps)
-    try:
-        rows, tables = study.run_tables(args.method, progress=update, base=_base(args),
-                                        record_s=args.record_s, seed=args.seed)
-    finally:
-        if bar is not None:
-            bar.close()
+    rows, tables = _with_progress(args, lambda update: study.run_tables(
+        args.method, progress=update, base=_base(args), record_s=args.record_s, seed=args.seed))
     emit(tables, args.format, title=f"Tables 4–6 recomputed ({args.method} method) beside the paper's (paper_*)"
          if args.format in ("table", "markdown") else None)
     if args.plot:
