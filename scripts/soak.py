@@ -219,7 +219,8 @@ def run_soak(minutes: float, scenario: str, sample_s: float, workdir: Path) -> d
         summary = json.loads(summary_json.read_text())
     except (OSError, ValueError):
         summary = {}
-    return {"cmd": cmd, "minutes": minutes, "scenario": scenario, "returncode": proc.returncode,
+    return {"cmd": cmd, "minutes": minutes, "scenario": scenario, "sample_s": sample_s,
+            "returncode": proc.returncode,
             "interrupted": interrupted, "wall_s": wall, "samples": samples,
             "final_drift_ms": final_drift, "clock_messages": clock_count, "summary": summary,
             "log_tail": out.splitlines()[-15:], "traceback": "Traceback (most recent" in out,
@@ -288,7 +289,8 @@ def section(r: dict) -> str:
     names = sorted({n for smp in r["samples"] for n in smp["rss_mib"]})
     L = [BEGIN, "## Soak run", "",
          "Written by `scripts/soak.py`; do not edit by hand.", "",
-         f"- run: `python scripts/soak.py --minutes {r['minutes']:g} --scenario {r['scenario']}` "
+         f"- run: `python scripts/soak.py --minutes {r['minutes']:g} --scenario {r['scenario']}"
+         + (f" --sample-s {r['sample_s']:g}" if r.get("sample_s", 60.0) != 60.0 else "") + "` "
          f"(**{r['minutes']:g} min** of realtime graph with recording; wall time of the whole run "
          f"{r['wall_s']:.0f} s incl. start-up and stop)",
          f"- date: {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
@@ -310,13 +312,16 @@ def section(r: dict) -> str:
     if not r["samples"]:
         L.append("| (no sample: the run was shorter than one sampling period) |")
     L += ["", "### Summary", ""]
-    growth = []
-    if len(r["samples"]) >= 2:
-        a, b = r["samples"][0]["rss_mib"], r["samples"][-1]["rss_mib"]
-        span_min = (r["samples"][-1]["t_wall_s"] - r["samples"][0]["t_wall_s"]) / 60.0
-        for n in names:
-            if n in a and n in b and span_min > 0:
-                growth.append(f"{n} {b[n] - a[n]:+.1f} MiB ({(b[n] - a[n]) / span_min:+.2f} MiB/min)")
+    def growth(first: dict, last: dict) -> list[str]:
+        a, b = first["rss_mib"], last["rss_mib"]
+        span_min = (last["t_wall_s"] - first["t_wall_s"]) / 60.0
+        return [f"{n} {b[n] - a[n]:+.1f} MiB ({(b[n] - a[n]) / span_min:+.2f} MiB/min)"
+                for n in names if n in a and n in b and span_min > 0]
+
+    smp = r["samples"]
+    whole = growth(smp[0], smp[-1]) if len(smp) >= 2 else []
+    # the second half apart: start-up growth (buffers filling) is not a leak
+    late = growth(smp[len(smp) // 2], smp[-1]) if len(smp) >= 3 else []
     rows = [
         ("simulated time", fmt(vt.get("sim_time_s"), 3) + " s"),
         ("wall time of the vehicle loop", fmt(vt.get("wall_time_s"), 3) + " s"),
@@ -329,7 +334,8 @@ def section(r: dict) -> str:
                                       f"{fmt(vt.get('lateness_max_us'), 0)} µs"),
         ("samples missed by the metrics node", fmt(m.get("samples_missed"))),
         ("stale road / brake steps", f"{fmt(m.get('stale_road_steps'))} / {fmt(m.get('stale_brake_steps'))}"),
-        ("RSS change first → last sample", ", ".join(growth) or "–"),
+        ("RSS change first → last sample", ", ".join(whole) or "–"),
+        ("RSS change over the second half of the samples", ", ".join(late) or "–"),
         ("CPU (% of a core)", ", ".join(f"{k} {fmt(v, 0)}" for k, v in (s.get("cpu_percent") or {}).items()) or "–"),
     ]
     L += ["| measure | value |", "|---|---|"] + [f"| {a} | {b} |" for a, b in rows]

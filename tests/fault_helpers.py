@@ -169,6 +169,20 @@ class Monitor(InProcessNode):
         self.publishers: list[Any] = []
         return self
 
+    def _spin(self) -> None:
+        # spin_once in a loop that survives an exception: destroying a publisher (its QoS event
+        # handlers are waitables) while the executor waits can raise in this thread, and a dead
+        # executor would look like a graph that stopped publishing.
+        self.spin_errors: list[str] = []
+        while self.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.1)
+            except Exception as exc:  # noqa: BLE001 - recorded, spinning goes on
+                if not self.context.ok():
+                    break
+                if len(self.spin_errors) < 10:
+                    self.spin_errors.append(f"{type(exc).__name__}: {exc}")
+
     # callbacks (executor thread)
     def _on_pitch(self, m: Any) -> None:
         self.pitch.count += 1
@@ -253,7 +267,14 @@ class Monitor(InProcessNode):
             f"subscribers of {topic}")
         for m in msgs:
             pub.publish(m)
+        self.last_sent = (pub, list(msgs))
         return pub
+
+    def resend(self) -> None:
+        """Publish the last injected messages again (same publisher)."""
+        pub, msgs = self.last_sent
+        for m in msgs:
+            pub.publish(m)
 
     def drop_publishers(self) -> None:
         for pub in self.publishers:

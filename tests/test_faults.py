@@ -194,7 +194,18 @@ CLI_CASES = [
 
 
 @pytest.fixture(scope="module")
-def cli_results(tmp_path_factory, ros_domain):
+def cli_domain():
+    """A ROS domain of its own for the CLI cases: a graph started by mistake (a bad parameter set
+    accepted) or interrupted at start-up must not disturb the shared live graph."""
+    from conftest import _claim_domain
+
+    domain, lock = _claim_domain()
+    yield domain
+    lock.close()
+
+
+@pytest.fixture(scope="module")
+def cli_results(tmp_path_factory, cli_domain):
     d = tmp_path_factory.mktemp("faults_cli")
     for name, text in YAML_FILES.items():
         (d / name).write_text(text)
@@ -205,7 +216,7 @@ def cli_results(tmp_path_factory, ros_domain):
             "trunc": str(fh.truncate_bag(good, d / "trunc", keep_metadata=False)),
             "truncm": str(fh.truncate_bag(good, d / "truncm", keep_metadata=True)),
             "foreign": str(fh.foreign_bag(d / "foreign"))}
-    env = fh.env_for_cli(dict(os.environ, ROS_DOMAIN_ID=str(ros_domain), PYTHONUNBUFFERED="1"))
+    env = fh.env_for_cli(dict(os.environ, ROS_DOMAIN_ID=str(cli_domain), PYTHONUNBUFFERED="1"))
     argvs = {}
     for c in CLI_CASES:
         argv = [a.format(**subs) for a in c.argv]
@@ -239,6 +250,24 @@ def test_cli_fault(case: Cli, cli_results):
     assert r.returncode == 2, f"exit {r.returncode}\n{r.stdout[-1500:]}\n{r.stderr[-1500:]}"
     assert len(err) == 1, f"expected one line on stderr, got {len(err)}:\n" + "\n".join(err[:12])
     assert re.search(case.expected, err[0]), err[0]
+
+
+def test_interrupt_during_startup(tmp_path, cli_domain):
+    """Ctrl-C to pitch-graph at once (its nodes still importing): it stops cleanly, exit 130,
+    no traceback from any node."""
+    env = fh.env_for_cli(dict(os.environ, ROS_DOMAIN_ID=str(cli_domain), PYTHONUNBUFFERED="1"))
+    _note("interrupt_during_startup", "cli", "SIGINT to pitch-graph as soon as it prints its banner "
+          "(the nodes are still starting)", "exit 130, 'interrupted; stopping the graph', no traceback", "")
+    r = fh.run_cli(["pitch-graph", "braking", "--no-record", "--run-dir", str(tmp_path / "run")], env,
+                   60, started=r"^pitch-graph: scenario ")
+    out = r.stdout + r.stderr
+    tb = [ln for ln in out.splitlines() if "Traceback" in ln or "KeyboardInterrupt" in ln]
+    _REPORT["interrupt_during_startup"]["observed"] = (
+        f"exit {r.returncode}; " + ("interrupted line printed; " if "interrupted; stopping" in out else "")
+        + (f"TRACEBACK: {tb[0][:120]}" if tb else "no traceback"))
+    assert "interrupted; stopping the graph" in out, out[-2000:]
+    assert r.returncode == 130, out[-2000:]
+    assert not tb, "\n".join(out.splitlines()[-30:])
 
 
 # ================================================================================================
@@ -407,6 +436,19 @@ def brake_recovers(ctx: Ctx) -> str:
     return "brake input fresh again"
 
 
+def recovers(ctx: Ctx, bit: int, attr: str, what: str) -> str:
+    """After a restart: the input becomes fresh again within 20 s (discovery of the new node
+    takes up to a few seconds on this machine) and stays fresh for 1 s of simulation time."""
+    mon = ctx.mon
+    t0 = time.monotonic()
+    mon.wait_until(lambda: mon.last_state is not None and not (mon.last_state.stale_inputs & bit),
+                   20, f"the {what} input fresh again")
+    took = time.monotonic() - t0
+    d = _stale_delta(ctx, attr, settle_s=0.2, window_s=1.0)
+    assert d == 0, f"{what} input stale again ({d} steps) after it recovered"
+    return f"{what} input fresh again {took:.1f} s after the restart"
+
+
 def metrics_finite(ctx: Ctx, missed_before: int | None = None) -> str:
     mon = ctx.mon
     n0 = mon.metrics.count
@@ -501,6 +543,17 @@ FAULTS = [
 ]
 
 
+def _diagnosis(ctx: Ctx) -> str:
+    """What the processes and the monitor were doing when a case failed."""
+    g, mon = ctx.graph, ctx.mon
+    v = g.procs.get("vehicle_node")
+    last = fh.lines_after(v, max(0, fh.mark(v) - 1)) if v is not None else []
+    return (f"alive: {g.alive()}; monitor received {mon.pitch.count} pitch, {mon.state.count} "
+            f"state msgs, spinning: {mon.thread.is_alive()}, spin errors: "
+            f"{getattr(mon, 'spin_errors', [])[:2]}; vehicle's last line: "
+            + (last[-1][-160:] if last else "none"))
+
+
 def _common_checks(ctx: Ctx, case_id: str) -> list[str]:
     """The graph keeps running: every process alive, the vehicle still publishing, all finite."""
     mon, g = ctx.mon, ctx.graph
@@ -526,7 +579,14 @@ def test_malformed_input(fault: Fault, live: Ctx):
     try:
         fault.action(live)
         if fault.expected:
-            line = fh.wait_after(target, start, fault.expected, 8.0)
+            line = fh.wait_after(target, start, fault.expected, 4.0)
+            if line is None:
+                # Rejections are logged once a second per kind at most: on a loaded machine a
+                # previous case's line can fall in the same second. One re-send, then judge.
+                mon.resend()
+                line = fh.wait_after(target, start, fault.expected, 5.0)
+                if line is not None:
+                    observed.append("(line seen after one re-send)")
             if line is None:
                 said = [ln for ln in fh.lines_after(target, start) if "WARN" in ln or "ERROR" in ln]
                 observed.append(f"{fault.target} said nothing matching; its warnings: "
@@ -539,6 +599,7 @@ def test_malformed_input(fault: Fault, live: Ctx):
         assert not fault.expected or line is not None, observed[0]
     except Exception as exc:  # noqa: BLE001 - recorded, then re-raised
         observed.append(f"FAILED: {type(exc).__name__}: {str(exc).splitlines()[0][:240]}")
+        observed.append(_diagnosis(live))
         raise
     finally:
         _REPORT[fault.id]["observed"] = "; ".join(observed)
@@ -550,9 +611,9 @@ def _restart_check(name: str):
     def check(ctx: Ctx) -> str:
         mon = ctx.mon
         if name == "road_profile_node":
-            return road_stays_fresh(ctx)
+            return recovers(ctx, mon.cv.STALE_ROAD, "stale_road_steps", "road")
         if name == "brake_node":
-            return brake_recovers(ctx)
+            return recovers(ctx, mon.cv.STALE_BRAKE, "stale_brake_steps", "brake")
         if name == "metrics_node":
             return metrics_finite(ctx)
         if name == "recorder":
@@ -602,6 +663,7 @@ def test_kill_and_restart(name: str, live: Ctx):
         observed += _common_checks(live, cid)
     except Exception as exc:  # noqa: BLE001 - recorded, then re-raised
         observed.append(f"FAILED: {type(exc).__name__}: {str(exc).splitlines()[0][:240]}")
+        observed.append(_diagnosis(live))
         raise
     finally:
         _REPORT[cid]["observed"] = "; ".join(observed)

@@ -242,8 +242,12 @@ class Child:
                 pass
 
     def stop(self, timeout_s: float) -> int:
-        """SIGINT, then SIGKILL after ``timeout_s``; returns the exit status."""
-        self.signal(signal.SIGINT)
+        """SIGINT, then SIGKILL after ``timeout_s``; returns the exit status.
+
+        A child that has printed nothing yet may still be importing, where SIGINT raises a
+        KeyboardInterrupt with a traceback: it gets SIGTERM instead, which ends it quietly
+        before rclpy is up and cleanly (rclpy's handler) after."""
+        self.signal(signal.SIGINT if self.lines else signal.SIGTERM)
         deadline = time.monotonic() + timeout_s
         while self.poll() is None and time.monotonic() < deadline:
             time.sleep(0.02)

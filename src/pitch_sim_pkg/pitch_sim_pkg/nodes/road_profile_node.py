@@ -128,15 +128,13 @@ class RoadProfileNode(Node):
                                     throttle_duration_sec=1.0)
             return
         x = msg.distance
-        # The segment under the rear axle (one before, for margin): a vehicle that went back (a
-        # new run) gets its road again; one far ahead (this node restarted) skips what it passed.
+        # A vehicle that went back (a new run) gets its road again, from the segment under its
+        # rear axle (one before, for margin).
         j = max(0, int((x - self.road.start_distance) // (self.seg_n * self.road.spacing)) - 1)
         if x < self.rear - _REWIND_M and j < self.next_segment:
             self.get_logger().info(f"the vehicle went back from {self.rear:.1f} m to {x:.1f} m "
                                    f"(restarted?): publishing the road again from segment {j}")
             self.next_segment = j
-        elif j > self.next_segment:
-            self.next_segment = min(j, self.n_segments)
         self.rear = x
         self.publish_ahead()
 
