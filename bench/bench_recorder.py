@@ -78,7 +78,9 @@ def record_once(rate_hz: float, duration_s: float) -> dict:
     for _, _, _, data in bags.iter_raw(bag):
         raw_bytes += len(data)
     disk = bags.mcap_file_of(bag).stat().st_size
-    lost = sum(published.values()) - total
+    # A publisher that could not finish (throttled past its timeout) reports fewer topics:
+    # then the loss is unknown, not negative.
+    lost = sum(published.values()) - total if len(published) == len(TOPICS) else None
     span = max(info.duration_s, 1e-3)  # first to last receive: the active window
     return {"rate_hz": rate_hz, "msgs": total, "msg_per_s": total / span,
             "mb_per_s": raw_bytes / span / 1e6, "disk_mb_per_s": disk / span / 1e6,
@@ -164,14 +166,18 @@ def main() -> int:
         runs = [record_once(rate, a.duration_s) for _ in range(a.runs)]
         m = np.array([r["msg_per_s"] for r in runs])
         cpu = np.array([r["cpu_pct"] for r in runs])
-        lost = sum(r["lost"] for r in runs)
-        pub = sum(r["published"] for r in runs)
+        known = [r for r in runs if r["lost"] is not None]
+        lost = sum(r["lost"] for r in known)
+        pub = sum(r["published"] for r in known)
+        lost_text = f"{lost} of {pub}" if len(known) == len(runs) else (
+            f"{lost} of {pub} in {len(known)} of {len(runs)} runs; the others' publisher "
+            "did not report every topic")
         print(f"| {rate:.0f} | {np.median(m):.0f} ({m.max():.0f}) | "
               f"{np.median([r['mb_per_s'] for r in runs]):.2f} | "
               f"{np.median([r['disk_mb_per_s'] for r in runs]):.3f} | "
               f"{np.median(cpu):.0f} / {cpu.max():.0f} | "
               f"{np.median([r['cpu_pct'] * 1e4 / r['msg_per_s'] for r in runs]):.0f} | "
-              f"{lost} of {pub} |")
+              f"{lost_text} |")
     print()
     for line in tables_timing(a.quick):
         print(line)
