@@ -17,7 +17,9 @@ from pitch_msgs_pkg.msg import SprungPitch
 
 
 class SmokeTalker(Node):
-    """Publishes a slow sine as SprungPitch at 100 Hz, `count` messages once a subscriber matched."""
+    """Publishes a slow sine as SprungPitch at 100 Hz once a subscriber matched; stops after
+    `count` messages (0: until Ctrl-C). A reader can match a little after the writer sees it, so
+    a test runs the talker until its listener has what it needs."""
 
     def __init__(self) -> None:
         super().__init__("smoke_talker")
@@ -36,7 +38,7 @@ class SmokeTalker(Node):
         msg.header.frame_id = "sprung_cg"
         self.pub.publish(msg)
         self.sent += 1
-        if self.sent >= self.count:
+        if 0 < self.count <= self.sent:
             self.get_logger().info(f"sent {self.sent} SprungPitch messages")
             raise SystemExit(0)
 
