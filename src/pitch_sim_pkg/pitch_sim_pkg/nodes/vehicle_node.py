@@ -393,17 +393,18 @@ class VehicleNode(Node):
         current_road: Any = s.road
         road_started = not realtime  # lockstep waited for full coverage already
 
-        def warn(kind: str, text: str) -> None:
+        def warn(kind: str, text) -> None:
+            # `text` is a callable: a stale input repeats every 1 ms, the line is built once a second
             now = time.monotonic()
             if now - last_warn[kind] >= 1.0:
                 last_warn[kind] = now
-                log.warning(text)
+                log.warning(text())
 
         def publish_failed(topic: str, exc: Exception) -> None:
             # Fast DDS gives up on a write after blocking (a reliable reader that stopped
             # acknowledging with the writer's history full): count it, never end the run.
             self.publish_failures += 1
-            warn("publish", f"publishing {topic} failed ({self.publish_failures} so far): "
+            warn("publish", lambda: f"publishing {topic} failed ({self.publish_failures} so far): "
                  f"{str(exc).splitlines()[0]}")
 
         def publish_sample(k: int) -> None:
@@ -488,7 +489,7 @@ class VehicleNode(Node):
                         pressure = pressure_kpa(valid_until, act)
                         stale_mask |= cv.STALE_BRAKE
                         self.stale_brake_steps += 1
-                        warn("brake", f"brake command stale since t = {valid_until:.3f} s: holding "
+                        warn("brake", lambda: f"brake command stale since t = {valid_until:.3f} s: holding "
                              f"{tf + tr:.0f} N m ({self.stale_brake_steps} steps so far)")
                     demand = act.demand_time_s if act.brakes else math.nan
                 else:
@@ -508,7 +509,7 @@ class VehicleNode(Node):
                             current_road = s.road = _HeldRoad(road)
                         stale_mask |= cv.STALE_ROAD
                         self.stale_road_steps += 1
-                        warn("road", f"road stale: front axle at {xf:.1f} m, road covers "
+                        warn("road", lambda: f"road stale: front axle at {xf:.1f} m, road covers "
                              f"[{r0:.1f}, {r1:.1f}] m; holding its end ({self.stale_road_steps} steps so far)")
                 if realtime and k == check_inputs_at:
                     if not said_no_road and road_in is None:
