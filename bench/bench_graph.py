@@ -27,6 +27,7 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LISTENER = os.path.join(ROOT, "tests", "graph_helpers.py")
+FLOOR = os.path.join(ROOT, "bench", "pacing_floor.py")
 
 
 def _env(domain: int) -> dict:
@@ -63,14 +64,23 @@ def pct(a, q):
     return float(np.percentile(a, q)) if len(a) else float("nan")
 
 
-def realtime(duration_s: float, env: dict) -> dict:
+def floor(duration_s: float, mode: str) -> dict:
+    """bench/pacing_floor.py: the vehicle's pacer alone, this minute."""
+    p = subprocess.run([sys.executable, FLOOR, "--duration-s", str(duration_s), "--mode", mode],
+                       capture_output=True, text=True, timeout=duration_s + 60)
+    return json.loads(p.stdout)
+
+
+def realtime(duration_s: float, env: dict, extra: list[str] | None = None,
+             probe_fifo: int = 0) -> dict:
     d = tempfile.mkdtemp(prefix="bench_listen_")
     out = os.path.join(d, "pitch.json")
     listener = subprocess.Popen([sys.executable, LISTENER, "listen", "--out", out, "--qos", "default",
+                                 "--executor", "events", "--fifo", str(probe_fifo),
                                  "--duration-s", str(duration_s + 30)], env=env,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        res, stdout = run_graph(["ride", "--mode", "realtime", "--duration-s", str(duration_s)], env,
+        res, stdout = run_graph(["ride", "--mode", "realtime", "--duration-s", str(duration_s), *(extra or [])], env,
                                 timeout_s=duration_s + 120)
     finally:
         listener.send_signal(2)
@@ -98,6 +108,7 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--duration-s", type=float, default=60.0, help="realtime run length (s)")
     ap.add_argument("--lockstep-runs", type=int, default=2)
+    ap.add_argument("--graph-arg", action="append", default=[], help="extra pitch-graph argument (realtime run)")
     a = ap.parse_args()
     sys.path.insert(0, os.path.join(ROOT, "tests"))
     from conftest import _claim_domain  # the tests' lock files: no other run shares the domain
@@ -106,33 +117,63 @@ def main() -> int:
     env = _env(domain)
     lines = ["## Node graph (bench/bench_graph.py)", ""]
     lines.append("The graph as `pitch-graph` runs it: road_profile_node, brake_node, metrics_node, "
-                 "vehicle_node and pitch-record, one process each, Fast DDS on localhost; vehicle "
-                 "realtime with SCHED_FIFO 10 (scenario default). Shared 2-core machine: numbers "
-                 "vary with the load of other jobs.")
+                 "vehicle_node and pitch-record, one process each, Fast DDS on localhost, every node "
+                 "but the vehicle on rclpy's EventsExecutor. Latency probe: another process "
+                 "(tests/graph_helpers.py listen, EventsExecutor, default reliable QoS) that stamps "
+                 "each /sprung/pitch on receipt. Shared 2-core VM: before each graph run, the "
+                 "platform's floor: the vehicle's pacer alone with nothing to do "
+                 "(bench/pacing_floor.py, same scheduling), for a third of the run's length.")
     lines.append("")
-    # --- realtime ---
-    rt = realtime(a.duration_s, env)
-    vt = rt["vt"]
-    lat = rt["lat_us"]
-    steps = vt["steps"]
-    pub_pitch = rt["counts"].get("/sprung/pitch")
-    lines += [f"### Realtime, ride scenario (Eq. 1, class B road, 70 km/h), {a.duration_s:g} s, recording on", "",
-              "| measure | value | goal |", "|---|---|---|",
-              f"| RTF (sim time / wall time) | {fmt(vt['rtf'], '.6f')} | 1 |",
-              f"| steps published within 1 ms of their deadline | {fmt(vt['within_deadline_pct'], '.3f')} % "
-              f"({vt['missed']} of {vt['published']} late) | >= 99.9 % |",
-              f"| publish lateness p50 / p99 / max | {fmt(vt['lateness_p50_us'], '.0f')} / "
-              f"{fmt(vt['lateness_p99_us'], '.0f')} / {fmt(vt['lateness_max_us'], '.0f')} us | |",
-              f"| publish interval p50 / p99 / max | {fmt(vt['interval_p50_us'], '.0f')} / "
-              f"{fmt(vt['interval_p99_us'], '.0f')} / {fmt(vt['interval_max_us'], '.0f')} us | p99 jitter <= 200 us |",
-              f"| /sprung/pitch latency deadline -> receipt in another process p50 / p99 / max | "
-              f"{fmt(pct(lat, 50), '.0f')} / {fmt(pct(lat, 99), '.0f')} / {fmt(float(np.max(lat)) if lat.size else float('nan'), '.0f')} us "
-              f"({rt['received']} messages) | p99 < 1000 us |",
-              f"| /sprung/pitch recorded / steps | {pub_pitch} / {steps + 1} | |",
-              f"| metrics: samples missed | {rt['res']['metrics'].get('samples_missed')} | 0 |", ""]
-    cpu = rt["res"]["cpu_percent"]
-    lines.append("CPU per node (% of one core, over each process's lifetime): "
-                 + ", ".join(f"{k} {fmt(v, '.1f')}" for k, v in cpu.items()) + ".")
+    # --- realtime: the two scheduling set-ups side by side, each after its floor ---
+    variants = [("A: `cpu -1` (scenario default): SCHED_FIFO 10, sleep + 200 us spin", "fifo", ["--set", "vehicle_node.cpu=-1"]),
+                ("B: `cpu -2`: a CPU of its own, busy-wait, nice -10", "isolated", ["--set", "vehicle_node.cpu=-2"])]
+    runs = []
+    for name, mode, extra in variants:
+        fl = floor(a.duration_s / 3, mode)
+        rt = realtime(a.duration_s, env, extra + a.graph_arg)
+        runs.append((name, fl, rt))
+    probe_rt = realtime(a.duration_s / 2, env, variants[0][2] + a.graph_arg, probe_fifo=5)
+
+    def trio(d, key):
+        return " / ".join(fmt(d[f"{key}_{q}_us"], ".0f") for q in ("p50", "p99", "max"))
+
+    def lat3(lat):
+        return (f"{fmt(pct(lat, 50), '.0f')} / {fmt(pct(lat, 99), '.0f')} / "
+                f"{fmt(float(np.max(lat)) if lat.size else float('nan'), '.0f')}")
+
+    lines += [f"### Realtime, ride scenario (Eq. 1, class B road, 70 km/h), {a.duration_s:g} s each, recording on", "",
+              "| measure | " + " | ".join(n for n, _, _ in runs) + " | goal |",
+              "|---|" + "---|" * len(runs) + "---|"]
+
+    def row(label, cells, goal=""):
+        lines.append(f"| {label} | " + " | ".join(cells) + f" | {goal} |")
+
+    row("floor (pacer alone): steps within 1 ms; woke > 1 ms late; wake max",
+        [f"{fmt(fl['within_deadline_pct'], '.3f')} % of {fl['published']}; {fl['woke_late']}; {fmt(fl['wake_max_us'], '.0f')} us"
+         for _, fl, _ in runs])
+    row("RTF (sim time / wall time)", [fmt(rt["vt"]["rtf"], ".6f") for _, _, rt in runs], "1")
+    row("steps published within 1 ms of their deadline",
+        [f"{fmt(rt['vt']['within_deadline_pct'], '.3f')} % ({rt['vt']['missed']} of {rt['vt']['published']} late)"
+         for _, _, rt in runs], ">= 99.9 %")
+    row("of those late: woken > 1 ms late (the OS / host)", [str(rt["vt"].get("woke_late")) for _, _, rt in runs])
+    row("wake-up lateness p50 / p99 / max (us)", [trio(rt["vt"], "wake") for _, _, rt in runs])
+    row("publish lateness p50 / p99 / max (us)", [trio(rt["vt"], "lateness") for _, _, rt in runs])
+    row("publish interval p50 / p99 / max (us)", [trio(rt["vt"], "interval") for _, _, rt in runs], "p99 jitter <= 200 us")
+    row("/sprung/pitch latency deadline -> receipt, probe at normal priority, p50 / p99 / max (us)",
+        [f"{lat3(rt['lat_us'])} ({rt['received']} msgs)" for _, _, rt in runs], "p99 < 1000 us")
+    row("/sprung/pitch recorded / steps",
+        [f"{rt['counts'].get('/sprung/pitch')} / {rt['vt']['steps'] + 1}" for _, _, rt in runs])
+    row("metrics: samples missed", [str(rt["res"]["metrics"].get("samples_missed")) for _, _, rt in runs], "0")
+    row("CPU % of a core: vehicle / metrics / recorder / road / brake",
+        [" / ".join(fmt(rt["res"]["cpu_percent"].get(k), ".1f") for k in
+                    ("vehicle_node", "metrics_node", "recorder", "road_profile_node", "brake_node"))
+         for _, _, rt in runs])
+    lines.append("")
+    pv = probe_rt["vt"]
+    lines.append(f"Latency with the probe at SCHED_FIFO 5 (as a latency-sensitive user node would run), "
+                 f"set-up A, {a.duration_s / 2:g} s: p50 / p99 / max {lat3(probe_rt['lat_us'])} us "
+                 f"({probe_rt['received']} messages); that run's steps within 1 ms: "
+                 f"{fmt(pv['within_deadline_pct'], '.3f')} %.")
     lines.append("")
     # --- lockstep ---
     variants = [

@@ -36,6 +36,8 @@ def listen(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True)
     p.add_argument("--nice", type=int, default=0, help="scheduling niceness (needs privileges < 0)")
     p.add_argument("--fifo", type=int, default=0, help="SCHED_FIFO priority (needs privileges)")
+    p.add_argument("--executor", choices=("single", "events"), default="single",
+                   help="single: rclpy SingleThreadedExecutor (a default user node); events: the EventsExecutor")
     a = p.parse_args(argv)
     try:
         if a.nice:
@@ -82,7 +84,12 @@ def listen(argv: list[str] | None = None) -> int:
         matched_at = None
         # One persistent executor: rclpy.spin_once(node) adds and removes the node on every
         # call, which costs more than a message and makes a 1 kHz reader fall behind.
-        executor = rclpy.executors.SingleThreadedExecutor()
+        if a.executor == "events":  # what every pitch_sim node uses (nodes/runner.py)
+            from pitch_sim_pkg.nodes.runner import make_executor
+
+            executor = make_executor()
+        else:
+            executor = rclpy.executors.SingleThreadedExecutor()
         executor.add_node(node)
         try:
             while rclpy.ok():

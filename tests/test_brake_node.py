@@ -51,3 +51,52 @@ def test_program_lease_and_demand_now(ros_env):
         assert c.torque_front == pytest.approx(0.25 * c.pressure * 98.2)
         assert c.torque_rear == pytest.approx(0.75 * c.pressure * 98.2)
         assert brake.proc.poll() is None
+
+
+def test_demand_on_the_topic_and_a_second_demand(ros_env):
+    """One std_msgs/Empty on /brake/demand: a command demanding braking at the brake node's
+    simulation time (the newest /vehicle/state stamp), published at once; a second demand while
+    braking changes nothing and is logged (module docstring)."""
+    from pitch_msgs_pkg.msg import BrakeCommand, VehicleState
+    from std_msgs.msg import Empty
+
+    from pitch_sim_pkg.nodes import conversions as cv
+
+    got = []
+    args = ["brake_node", "--ros-args", "-p", "demand_time_s:=.inf", "-p", "lease_s:=0.5"]
+    with InProcessNode("brake_topic_test") as t, RosProcess(args, env=ros_env) as brake:
+        t.node.create_subscription(BrakeCommand, cv.BRAKE_TOPIC, got.append, cv.latched_qos(1))
+        pub_state = t.node.create_publisher(VehicleState, cv.STATE_TOPIC, cv.latched_qos(10))
+        pub_demand = t.node.create_publisher(Empty, cv.BRAKE_DEMAND_TOPIC, 10)
+        t.wait_until(lambda: got and pub_state.get_subscription_count() > 0
+                     and pub_demand.get_subscription_count() > 0, 30, "the brake node to match")
+        assert math.isnan(got[-1].demand_time)
+        # the node's clock: simulation time 2.5 s from the vehicle (seen once the lease follows it)
+        s = VehicleState()
+        s.header.stamp.sec, s.header.stamp.nanosec = 2, 500_000_000
+        s.tire_load_static_front, s.tire_load_static_rear = 1.0, 3.0
+        pub_state.publish(s)
+        t.wait_until(lambda: got[-1].valid_until == 3.0, 30, "the lease renewed at t = 2.5 s")
+        n_before = len(got)
+        pub_demand.publish(Empty())
+        t.wait_until(lambda: got[-1].demand_time == got[-1].demand_time, 30, "a command with a demand")
+        c = got[-1]
+        assert all(math.isnan(m.demand_time) for m in got[:n_before])
+        assert c.demand_time == 2.5 and cv.stamp_to_s(c.header.stamp) == 2.5
+        assert c.phase == BrakeCommand.PHASE_REACTION_LAG and c.pressure == 0.0
+        assert c.valid_until == 3.0
+        brake.wait_for(r"brake demand at t = 2\.500 s", timeout_s=10)
+        # a second demand, 0.9 s later (braking since 2.5 s): ignored, the program unchanged
+        s.header.stamp.sec, s.header.stamp.nanosec = 3, 400_000_000
+        pub_state.publish(s)
+        t.wait_until(lambda: cv.stamp_to_s(got[-1].header.stamp) == pytest.approx(3.4), 30,
+                     "a command at t = 3.4 s")
+        pub_demand.publish(Empty())
+        brake.wait_for(r"ignoring a brake demand at t = 3\.400 s: already braking since t = 2\.500 s",
+                       timeout_s=10)
+        n_after = len(got)
+        t.wait_until(lambda: len(got) > n_after, 10, "a command after the second demand")
+        assert all(m.demand_time == 2.5 for m in got[n_before:])
+        assert got[-1].phase == BrakeCommand.PHASE_RISE  # 0.9 s after the demand: 0.75 s lag, rising
+        assert brake.output.count("]: brake demand at t =") == 1  # one accepted demand
+        assert brake.proc.poll() is None

@@ -1,4 +1,5 @@
-"""metrics_node: online measures of batched samples equal the core's batch measures."""
+"""metrics_node: online measures of batched samples equal the core's batch measures; with
+``pitch_source = topic`` the pitch channel comes from /sprung/pitch."""
 
 import json
 import os
@@ -11,16 +12,14 @@ from procs import RosProcess, temp_dir
 
 pytestmark = pytest.mark.ros
 
+RIDE_KEYS = (("rms_vertical_accel", "rms_vertical"), ("rms_pitch_accel", "rms_pitch_accel"),
+             ("dlc_front", "dlc_front"), ("dlc_rear", "dlc_rear"),
+             ("rms_travel_front", "travel_front"), ("rms_travel_rear", "travel_rear"))
+BRAKING_KEYS = ("peak_pitch", "peak_travel", "stop_time", "stop_distance", "max_decel")
 
-def test_metrics_equal_core_measures_and_summary_at_shutdown(ros_env):
-    from pitch_msgs_pkg.msg import ConsumerProgress, RideMetrics, VehicleState, VehicleStateBatch
-    from pitch_sim_pkg.core.braking_sim import braking_metrics
-    from pitch_sim_pkg.core.params import vehicle
-    from pitch_sim_pkg.core.ride_measures import ride_metrics_from_samples
-    from pitch_sim_pkg.nodes import conversions as cv
 
-    p = vehicle("I", "S1")
-    n, B = 3000, 50
+def _columns(n: int, p) -> dict:
+    """Random but plausible VehicleState columns of n samples: a stop from 20 m/s from 0.5 s."""
     rng = np.random.default_rng(11)
     t = np.arange(n) * 1e-3
     speed = np.maximum(20.0 - 8.0 * np.maximum(t - 0.5, 0.0), 0.0)
@@ -33,6 +32,57 @@ def test_metrics_equal_core_measures_and_summary_at_shutdown(ros_env):
         "tire_load_front": p.static_tire_front * (1 + rng.normal(0, 0.05, n)),
         "tire_load_rear": p.static_tire_rear * (1 + rng.normal(0, 0.05, n)),
     }
+    return cols
+
+
+def _batches(cols: dict, p, B: int) -> list:
+    """The columns as VehicleStateBatch messages of B samples, brake demand at t = 0."""
+    from pitch_msgs_pkg.msg import VehicleState, VehicleStateBatch
+    from pitch_sim_pkg.nodes import conversions as cv
+
+    n = len(cols["speed"])
+    out = []
+    for k0 in range(0, n, B):
+        batch = VehicleStateBatch()
+        for k in range(k0, k0 + B):
+            s = VehicleState()
+            s.step = k
+            s.header.stamp.sec, s.header.stamp.nanosec = cv.stamp_from_step(k)
+            for name, arr in cols.items():
+                setattr(s, name, float(arr[k]))
+            s.tire_load_static_front, s.tire_load_static_rear = p.static_tire_front, p.static_tire_rear
+            s.cg_to_front, s.cg_to_rear = p.Lf, p.Lr
+            s.brake_demand_time = 0.0
+            batch.samples.append(s)
+        out.append(batch)
+    return out
+
+
+def _check_against_core(res: dict, cols: dict, p) -> None:
+    """The node's summary has the core's ride and braking measures of ``cols`` (1e-9)."""
+    from pitch_sim_pkg.core.braking_sim import braking_metrics
+    from pitch_sim_pkg.core.ride_measures import ride_metrics_from_samples
+
+    want = ride_metrics_from_samples(cols["bounce_accel"], cols["pitch_accel"], cols["tire_load_front"],
+                                     cols["tire_load_rear"], cols["deflection_front"],
+                                     cols["deflection_rear"], p)
+    for mine, theirs in RIDE_KEYS:
+        assert res["ride"][mine] == pytest.approx(want[theirs], rel=1e-9), mine
+    t = np.arange(len(cols["speed"])) * 1e-3
+    bm = braking_metrics(t, cols["speed"], cols["distance"], cols["pitch"], cols["deflection_front"],
+                         cols["deflection_rear"], cols["accel_x"], 0.0, p)
+    for key in BRAKING_KEYS:
+        assert res["braking"][key] == pytest.approx(bm[key], rel=1e-9), key
+
+
+def test_metrics_equal_core_measures_and_summary_at_shutdown(ros_env):
+    from pitch_msgs_pkg.msg import ConsumerProgress, RideMetrics, VehicleStateBatch
+    from pitch_sim_pkg.core.params import vehicle
+    from pitch_sim_pkg.nodes import conversions as cv
+
+    p = vehicle("I", "S1")
+    n, B = 3000, 50
+    cols = _columns(n, p)
     d = temp_dir()
     summary = os.path.join(d, "summary.json")
     args = ["metrics_node", "--ros-args", "-p", f"summary_json:={summary}", "-p",
@@ -43,18 +93,7 @@ def test_metrics_equal_core_measures_and_summary_at_shutdown(ros_env):
         tn.node.create_subscription(ConsumerProgress, cv.PROGRESS_TOPIC, acks.append, 100)
         pub = tn.node.create_publisher(VehicleStateBatch, cv.STATE_BATCH_TOPIC, cv.latched_qos(200))
         tn.wait_until(lambda: pub.get_subscription_count() > 0, 30, "metrics_node to subscribe")
-        for k0 in range(0, n, B):
-            batch = VehicleStateBatch()
-            for k in range(k0, k0 + B):
-                s = VehicleState()
-                s.step = k
-                s.header.stamp.sec, s.header.stamp.nanosec = cv.stamp_from_step(k)
-                for name, arr in cols.items():
-                    setattr(s, name, float(arr[k]))
-                s.tire_load_static_front, s.tire_load_static_rear = p.static_tire_front, p.static_tire_rear
-                s.cg_to_front, s.cg_to_rear = p.Lf, p.Lr
-                s.brake_demand_time = 0.0
-                batch.samples.append(s)
+        for batch in _batches(cols, p, B):
             pub.publish(batch)
         tn.wait_until(lambda: acks and acks[-1].last_step == n - 1, 30, "progress of the last step")
         tn.wait_until(lambda: got and cv.stamp_to_s(got[-1].header.stamp) >= 2.9 - 1e-9, 30,
@@ -65,17 +104,76 @@ def test_metrics_equal_core_measures_and_summary_at_shutdown(ros_env):
     assert np.allclose(np.diff(stamps), 0.1)  # every 100 samples of simulation time
     res = json.load(open(summary))
     assert res["samples"] == n and res["samples_missed"] == 0
-    want = ride_metrics_from_samples(cols["bounce_accel"], cols["pitch_accel"], cols["tire_load_front"],
-                                     cols["tire_load_rear"], cols["deflection_front"],
-                                     cols["deflection_rear"], p)
-    r = res["ride"]
-    for mine, theirs in (("rms_vertical_accel", "rms_vertical"), ("rms_pitch_accel", "rms_pitch_accel"),
-                         ("dlc_front", "dlc_front"), ("dlc_rear", "dlc_rear"),
-                         ("rms_travel_front", "travel_front"), ("rms_travel_rear", "travel_rear")):
-        assert r[mine] == pytest.approx(want[theirs], rel=1e-9), mine
-    bm = braking_metrics(t, speed, cols["distance"], cols["pitch"], cols["deflection_front"],
-                         cols["deflection_rear"], cols["accel_x"], 0.0, p)
-    b = res["braking"]
-    for key in ("peak_pitch", "peak_travel", "stop_time", "stop_distance", "max_decel"):
-        assert b[key] == pytest.approx(bm[key], rel=1e-9), key
+    assert "pitch_samples_missed" not in res  # pitch_source = batch
+    _check_against_core(res, cols, p)
     assert "run summary" in metrics.output and "stop time" in metrics.output
+
+
+def test_pitch_source_topic_takes_the_pitch_from_sprung_pitch(ros_env):
+    """Batches carry a wrong pitch channel (half the true one), /sprung/pitch the true one,
+    each batch sent BEFORE its pitch samples, one pitch sample never sent: the node waits for
+    /sprung/pitch, measures its values, and uses (and counts) the batch's copy for the lost one."""
+    from pitch_msgs_pkg.msg import ConsumerProgress, SprungPitch, VehicleStateBatch
+    from pitch_sim_pkg.core.params import vehicle
+    from pitch_sim_pkg.nodes import conversions as cv
+
+    p = vehicle("I", "S1")
+    n, B, lost = 3000, 50, 1234
+    cols = _columns(n, p)
+    wrong = dict(cols, pitch=0.5 * cols["pitch"], pitch_accel=0.5 * cols["pitch_accel"])
+    d = temp_dir()
+    summary = os.path.join(d, "summary.json")
+    args = ["metrics_node", "--ros-args", "-p", f"summary_json:={summary}", "-p",
+            "consumer_name:=metrics_node", "-p", "pitch_source:=topic"]
+    acks = []
+    with InProcessNode("metrics_topic_test") as tn, RosProcess(args, env=ros_env) as metrics:
+        tn.node.create_subscription(ConsumerProgress, cv.PROGRESS_TOPIC, acks.append, 100)
+        pub = tn.node.create_publisher(VehicleStateBatch, cv.STATE_BATCH_TOPIC, cv.latched_qos(200))
+        pub_pitch = tn.node.create_publisher(SprungPitch, cv.PITCH_TOPIC, cv.latched_qos(n))
+        tn.wait_until(lambda: pub.get_subscription_count() > 0 and pub_pitch.get_subscription_count() > 0,
+                      30, "metrics_node to subscribe to both topics")
+        m = SprungPitch()
+        for k0, batch in zip(range(0, n, B), _batches(wrong, p, B)):
+            pub.publish(batch)
+            for k in range(k0, k0 + B):
+                if k != lost:
+                    m.step = k
+                    m.header.stamp.sec, m.header.stamp.nanosec = cv.stamp_from_step(k)
+                    m.pitch, m.pitch_accel = float(cols["pitch"][k]), float(cols["pitch_accel"][k])
+                    pub_pitch.publish(m)
+        tn.wait_until(lambda: acks and acks[-1].last_step == n - 1, 30, "progress of the last step")
+        assert metrics.stop() == 0
+    res = json.load(open(summary))
+    assert res["samples"] == n and res["samples_missed"] == 0
+    assert res["pitch_samples_missed"] == 1
+    assert f"no /sprung/pitch sample for step {lost}: using the batch's copy" in metrics.output
+    used = dict(cols)
+    for key in ("pitch", "pitch_accel"):
+        used[key] = cols[key].copy()
+        used[key][lost] = wrong[key][lost]
+    _check_against_core(res, used, p)
+
+
+def _graph_metrics(ros_env, *sets: str) -> dict:
+    """The metrics summary of a lockstep braking run through the real graph (no recorder)."""
+    d = temp_dir()
+    summary = os.path.join(d, "summary.json")
+    cmd = ["pitch-graph", "braking", "--mode", "lockstep", "--no-record", "--quiet",
+           "--summary-json", summary, "--run-dir", d]
+    for s in sets:
+        cmd += ["--set", s]
+    with RosProcess(cmd, env=ros_env) as graph:
+        assert graph.wait(timeout_s=120) == 0, graph.output[-3000:]
+    return json.load(open(summary))["metrics"]
+
+
+def test_pitch_source_topic_through_the_graph_equals_batch(ros_env):
+    """Lockstep braking: the vehicle's flow control covers /sprung/pitch through the metrics
+    node's progress (the last step received on BOTH topics), so no recording is needed and
+    every sample gets its /sprung/pitch value: the same summary as pitch_source = batch."""
+    batch = _graph_metrics(ros_env)
+    topic = _graph_metrics(ros_env, "metrics_node.pitch_source=topic")
+    assert topic.pop("pitch_samples_missed") == 0
+    assert topic["samples_missed"] == 0 and batch["samples_missed"] == 0
+    assert batch["samples"] > 10_000  # the whole stop (about 15 s)
+    assert topic == batch

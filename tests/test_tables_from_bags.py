@@ -9,14 +9,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pitch_sim_pkg import bags
-from pitch_sim_pkg.core import braking_study
+from pitch_sim_pkg.core import braking_study, study
 from pitch_sim_pkg.core.params import vehicle
-from pitch_sim_pkg.core.ride_measures import ride_metrics_from_rms
-from pitch_sim_pkg.core.ride_sim import simulate_batch
 from pitch_sim_pkg.nodes import conversions as cv
+from procs import RosProcess
 
 REL = 1e-9
 
@@ -73,19 +73,30 @@ def test_braking_bag_gives_pitch_study_braking(ros_env, tmp_path):
         assert s["lost"] == 0, (topic, s)
 
 
-def test_short_ride_bag_gives_the_library_ride_row(ros_env, tmp_path):
-    bag = _graph(ros_env, tmp_path, "ride", "--duration-s", "2")
+def test_short_ride_bag_gives_the_pitch_study_ride_row(ros_env, tmp_path):
+    # One ride case through the graph, as a user regenerates Tables 4-6 from bags: the study's
+    # road (seed, period V * record_s) and warm-up for (medium, 70 km/h): neither the first road
+    # nor the first speed, so the case's own seed (2008 + 100 * 1 + 2) is what is tested. A 2 s
+    # record after the study's 5 s warm-up keeps it short.
+    case = ["--config", "I", "--tuning", "S1", "--road", "medium", "--speed-kmh", "70",
+            "--record-s", "2"]
+    with RosProcess(["pitch-study", "run", "--through-graph", "ride", *case, "--bag-dir",
+                     str(tmp_path), "--format", "json"], env=ros_env) as run:
+        assert run.wait(timeout_s=180) == 0, run.output[-3000:]
+    (bag,) = [p for p in tmp_path.iterdir() if p.is_dir()]
+    assert bag.name.startswith("ride_I_S1_medium_70kmh_lockstep_")
     (got,) = _tables(bag, "ride")
-    # The reference: the library's time-domain simulation (pitch-study ride --method time's
-    # simulate_batch) of the same vehicle, speed and road; the road is the one the road node
-    # published, read back from the bag.
+    done = subprocess.run(["pitch-study", "ride", "--method", "time", *case, "--format", "json"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    (expected,) = json.loads(done.stdout)
+    assert expected["config"] == "I" and expected["road"] == "medium"
+    _assert_rows_equal(got, expected, expected.keys())
+    # the road node published the library's samples of that case (bit for bit)
     segs = [bags.deserialize(d, ty) for _, ty, _, d in bags.iter_raw(bag, [cv.ROAD_TOPIC])]
     road = cv.road_from_segments(segs)
     p = vehicle("I", "S1")
-    rms = simulate_batch([p], [70.0 / 3.6], [road], 2.0).rms[0]
-    expected = ride_metrics_from_rms(rms, p)
-    assert (got["config"], got["tuning"], got["road"], got["speed_kmh"]) == ("I", "S1", "medium", 70.0)
-    _assert_rows_equal(got, expected, ("rms_vertical", "rms_pitch_accel", "dlc_front",
-                                       "dlc_rear", "travel_front", "travel_rear"))
-    for i, v in enumerate(expected["rms_vertical_points"]):
-        assert got[f"rms_point_{i}"] == pytest.approx(v, rel=REL)
+    lib = study.study_roads(["medium"], [70.0], p.wheelbase, 2.0, study.WARMUP_S)[("medium", 70.0)]
+    assert road.seed == lib.seed == study.DEFAULT_SEED + 102
+    assert road.spacing == lib.spacing
+    assert np.array_equal(road.elevation[:lib.elevation.size], lib.elevation)

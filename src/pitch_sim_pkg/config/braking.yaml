@@ -10,6 +10,7 @@ vehicle_node:
   ros__parameters:
     mode: realtime
     fifo_priority: 10         # realtime: SCHED_FIFO for the stepping thread if permitted (else a warning)
+    cpu: -1                   # -2: the last CPU for the stepping thread alone, busy-waiting (docs/NODES.md)
     model: eq20
     config: I
     tuning: S1

@@ -2,6 +2,7 @@
 
     pitch-graph [SCENARIO_OR_YAML] [--mode realtime|lockstep] [--set node.param=value ...]
                 [--no-record] [--bag-dir DIR] [--duration-s S] [--summary-json FILE]
+                [--study-road [--record-s S] [--warmup-s S] [--seed N]]
 
 SCENARIO_OR_YAML is a scenario name (``braking``, ``ride``: ``config/<name>.yaml`` of the
 package) or a path to a YAML in the ROS 2 params-file format (``node: {ros__parameters: ...}``;
@@ -10,6 +11,11 @@ the mode and the ``--set`` overrides, validates every value with the nodes' own 
 (a bad value: one line, exit 2, before anything starts), writes the merged params file into the
 run directory and starts each node with ``--ros-args --params-file FILE``; the recorder
 ``pitch-record`` too unless ``--no-record``.
+
+``--study-road`` (ride) drives the road of ``pitch-study ride --method time``'s case for the
+scenario's road and speed (``core.study.study_road_params``: seed, period, spacing, length), for
+its warm-up + record, with the metrics node (and the bag's stored parameters) skipping the
+warm-up: ``pitch-tables`` on the bag then gives that study row.
 
 It forwards Ctrl-C (SIGINT/SIGTERM) to the nodes and stops them in order (vehicle first, so
 the consumers see its last sample, the recorder last); it fails fast, naming the node, when one
@@ -191,17 +197,37 @@ def _die_with_parent() -> None:
         pass
 
 
+def vehicle_cpu(params: dict[str, dict[str, Any]], mode: str) -> int | None:
+    """The CPU the realtime vehicle's stepping thread will have alone (vehicle_node ``cpu``),
+    or None; the other nodes are then started off it."""
+    from pitch_sim_pkg.nodes.pacing import CPU_NONE, resolve_cpu
+
+    if mode != "realtime":
+        return None
+    try:
+        return resolve_cpu(int(params.get("vehicle_node", {}).get("cpu", CPU_NONE)))
+    except ValueError:
+        return None  # the vehicle node says why and runs unpinned
+
+
 class Child:
     """One node process: output prefixed with its name, rusage collected at exit."""
 
-    def __init__(self, name: str, cmd: list[str], env: dict[str, str], quiet: bool) -> None:
+    def __init__(self, name: str, cmd: list[str], env: dict[str, str], quiet: bool,
+                 cpus: set[int] | None = None) -> None:
         self.name = name
         self.cmd = cmd
         self.quiet = quiet
         self.lines: list[str] = []
+
+        def pre_exec() -> None:
+            _die_with_parent()
+            if cpus:
+                os.sched_setaffinity(0, cpus)  # inherited by every thread the node starts
+
         self.proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL, text=True, bufsize=1,
-                                     start_new_session=True, preexec_fn=_die_with_parent)
+                                     start_new_session=True, preexec_fn=pre_exec)
         self.returncode: int | None = None
         self.cpu_s = math.nan
         self.t_start = time.monotonic()
@@ -275,11 +301,13 @@ def build_run(args: argparse.Namespace) -> tuple[str, dict[str, dict[str, Any]],
         if not (args.duration_s > 0 and math.isfinite(args.duration_s)):
             raise UsageError(f"--duration-s {args.duration_s:g} must be > 0")
         v["duration_s"] = float(args.duration_s)
+    user_set: set[tuple[str, str]] = set()
     for item in args.set or []:
         node, name, value = parse_set(item)
         if node not in params and node != "/**":
             raise UsageError(f"--set {item!r}: unknown node {node!r}; nodes: {', '.join(NODE_ORDER)}")
         params.setdefault(node, {})[name] = value
+        user_set.add((node, name))
     mode = v.get("mode", mode)
     record = settings.get("record", True) and not args.no_record
     # Flow control and the end-of-run drain: the vehicle knows its consumers.
@@ -289,17 +317,94 @@ def build_run(args: argparse.Namespace) -> tuple[str, dict[str, dict[str, Any]],
     if mode == "lockstep":
         v.setdefault("batch_size", 50)  # fewer, larger messages: what lets consumers keep up
     v.setdefault("consumers", ",".join(consumers))
-    # A ride on a synthesized road: the same samples as the library's road_for_run().
-    if settings.get("road_for_run", False):
-        from pitch_sim_pkg.nodes.ros_params import vehicle_from_values
-
+    study = study_road_options(settings, args)
+    if study is not None:
+        # The time-domain study's road, duration and warm-up of this (road, speed) case.
+        case = apply_study_road(params, user_set, *study)
+        settings = dict(settings, study_road=True, record_s=case.record_s, warmup_s=case.warmup_s,
+                        seed=study[2])
+    elif settings.get("road_for_run", False):
+        # A ride on a synthesized road: the same samples as the library's road_for_run().
         r = params["road_profile_node"]
-        vp_ = vehicle_from_values({k: val for k, val in v.items() if k in _vehicle_field_names()})
         travel = float(v.get("initial_speed_kmh", 100.0)) / 3.6 * float(v.get("duration_s", 60.0))
-        r.setdefault("length_m", vp_.wheelbase + travel + 2.0 * float(r.get("spacing_m", 0.05)) + 1.0)
+        r.setdefault("length_m", _wheelbase(v) + travel + 2.0 * float(r.get("spacing_m", 0.05))
+                     + ROAD_END_MARGIN_M)
     validate(params)
     settings = dict(settings, scenario=scenario, mode=mode, record=record, source=str(path))
     return scenario, params, settings
+
+
+#: Road beyond the study's (or road_for_run's) end: the lockstep vehicle waits for road 0.5 m
+#: ahead of its front axle, so the road must reach past the last step.
+ROAD_END_MARGIN_M = 1.0
+#: What --study-road sets; a --set of one of these to another value is an error.
+STUDY_ROAD_KEYS = (("road_profile_node", "seed"), ("road_profile_node", "spacing_m"),
+                   ("road_profile_node", "length_m"), ("road_profile_node", "period_m"),
+                   ("vehicle_node", "end"), ("vehicle_node", "duration_s"),
+                   ("metrics_node", "warmup_s"))
+
+
+def _wheelbase(v: dict[str, Any]) -> float:
+    from pitch_sim_pkg.nodes.ros_params import vehicle_from_values
+
+    return vehicle_from_values({k: val for k, val in v.items() if k in _vehicle_field_names()}).wheelbase
+
+
+def study_road_options(settings: dict[str, Any], args: argparse.Namespace) -> tuple[float, float, int] | None:
+    """(record_s, warmup_s, seed) of a --study-road run (the options over the scenario's
+    ``pitch_graph`` settings ``study_road``, ``record_s``, ``warmup_s``, ``seed``; defaults the
+    study's 120 s, 5 s, 2008), or None without --study-road."""
+    from pitch_sim_pkg.core import study
+
+    if not (getattr(args, "study_road", False) or settings.get("study_road", False)):
+        for opt in ("record_s", "warmup_s", "seed"):
+            if getattr(args, opt, None) is not None:
+                raise UsageError(f"--{opt.replace('_', '-')} needs --study-road")
+        return None
+    if getattr(args, "duration_s", None) is not None:
+        raise UsageError("--duration-s with --study-road: the run lasts --warmup-s + --record-s "
+                         "(give --record-s, the measured seconds after the warm-up)")
+
+    def pick(name: str, default: Any) -> Any:
+        got = getattr(args, name, None)
+        return settings.get(name, default) if got is None else got
+
+    try:  # ranges: study_road_params and the nodes' parameter specs check them
+        return (float(pick("record_s", study.RECORD_S)), float(pick("warmup_s", study.WARMUP_S)),
+                int(pick("seed", study.DEFAULT_SEED)))
+    except (TypeError, ValueError) as exc:
+        raise UsageError(f"study road settings (record_s, warmup_s, seed): {exc}") from None
+
+
+def apply_study_road(params: dict[str, dict[str, Any]], user_set: set[tuple[str, str]],
+                     record_s: float, warmup_s: float, seed: int) -> Any:
+    """Set the road node, the vehicle's duration and the metrics' warm-up to those of the
+    time-domain study's case (road_profile_node.road, vehicle_node.initial_speed_kmh), as
+    ``core.study.study_road_params`` gives them; returns that StudyRoad. The road node then
+    synthesizes the study's samples (plus ROAD_END_MARGIN_M of the same periodic profile)."""
+    from pitch_sim_pkg.core import study
+
+    specs = node_specs()
+    v, r = params["vehicle_node"], params["road_profile_node"]
+    road = str(r.get("road", specs["road_profile_node"]["road"].default))
+    if road in ("flat", "custom", "file"):
+        raise UsageError(f"--study-road needs road_profile_node.road = one of the study's road "
+                         f"classes (smooth, medium, rough or A..H), not {road!r}")
+    speed = float(v.get("initial_speed_kmh", specs["vehicle_node"]["initial_speed_kmh"].default))
+    case = study.study_road_params(road, speed, _wheelbase(v), record_s, warmup_s, seed)
+    values = {("road_profile_node", "seed"): case.seed,
+              ("road_profile_node", "spacing_m"): case.spacing_m,
+              ("road_profile_node", "length_m"): case.length_m + ROAD_END_MARGIN_M,
+              ("road_profile_node", "period_m"): case.period_m,
+              ("vehicle_node", "end"): "duration",
+              ("vehicle_node", "duration_s"): case.duration_s,
+              ("metrics_node", "warmup_s"): case.warmup_s}
+    for (node, name), value in values.items():
+        if (node, name) in user_set and params[node][name] != value:
+            raise UsageError(f"--set {node}.{name}={params[node][name]!r}: --study-road sets it "
+                             f"to {value!r} (the study's case {road} {speed:g} km/h)")
+        params[node][name] = value
+    return case
 
 
 def _vehicle_field_names() -> tuple[str, ...]:
@@ -387,6 +492,15 @@ def run(args: argparse.Namespace) -> int:
           f"params {params_file}; ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}", flush=True)
     children: list[Child] = []
     stopping = {"signal": 0}
+    # Realtime with vehicle_node.cpu: that CPU is the stepping thread's alone; everything else
+    # (the other nodes, the recorder, this launcher's output readers) runs on the rest.
+    all_cpus = set(os.sched_getaffinity(0))
+    cpu = vehicle_cpu(params, mode)
+    others = all_cpus - {cpu} if cpu is not None else None
+    if others:
+        os.sched_setaffinity(0, others)
+        print(f"pitch-graph: CPU {cpu} for the vehicle's stepping thread, CPUs {sorted(others)} "
+              "for the rest", flush=True)
 
     def on_signal(signum: int, _frame: Any) -> None:
         stopping["signal"] = signum
@@ -412,10 +526,10 @@ def run(args: argparse.Namespace) -> int:
                 cmd += ["--topics", *args.record_topics]
             elif mode == "lockstep" and not args.record_pitch:
                 cmd += ["--topics", *lockstep_record_topics()]
-            children.append(Child("recorder", cmd, env, args.quiet))
+            children.append(Child("recorder", cmd, env, args.quiet, others))
         for n in nodes:
             children.append(Child(n, _executable(n) + ["--ros-args", "--params-file", str(params_file)],
-                                  env, args.quiet))
+                                  env, args.quiet, (all_cpus if n == "vehicle_node" else others) if others else None))
         by_name = {c.name: c for c in children}
         vehicle = by_name.get("vehicle_node")
         while True:
@@ -492,6 +606,15 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--record-pitch", action="store_true",
                    help="lockstep: record /sprung/pitch too (slower; its samples are in the state batches)")
     p.add_argument("--duration-s", type=float, help="simulated duration (ride) / longest stop (braking)")
+    p.add_argument("--study-road", action="store_true",
+                   help="ride: the road (seed, period, spacing) and warm-up of the time-domain "
+                        "study's case for road_profile_node.road and the speed, running "
+                        "--warmup-s + --record-s (pitch-study ride --method time's row)")
+    p.add_argument("--record-s", type=float,
+                   help="with --study-road: measured seconds after the warm-up (default 120)")
+    p.add_argument("--warmup-s", type=float,
+                   help="with --study-road: settling seconds, not measured (default 5)")
+    p.add_argument("--seed", type=int, help="with --study-road: road seed base (default 2008)")
     p.add_argument("--summary-json", help="write the run's summary (metrics, timing, CPU) here")
     p.add_argument("--run-dir", help="directory for the merged params file and summaries")
     p.add_argument("--quiet", action="store_true", help="show only warnings and errors of the nodes")

@@ -42,6 +42,18 @@ def test_ride_time_method_close_to_freq(capsys):
         assert t[k] == pytest.approx(f[k], rel=0.03)
 
 
+def test_ride_time_method_takes_the_warmup(capsys):
+    from pitch_sim_pkg.core.study import paper_cases, ride_rows
+
+    case = ["--config", "I", "--tuning", "S2", "--road", "rough", "--speed-kmh", "90"]
+    (got,) = run_json(capsys, "ride", "--method", "time", "--record-s", "1", "--warmup-s", "0.5", *case)
+    (want,) = ride_rows(paper_cases(["I"], ["S2"], ["rough"], [90.0]), "time", record_s=1.0, warmup_s=0.5)
+    assert got == want
+    (other,) = run_json(capsys, "ride", "--method", "time", "--record-s", "1", *case)  # default 5 s
+    assert other["rms_pitch_accel"] != got["rms_pitch_accel"]
+    assert main(["ride", "--method", "time", "--warmup-s", "-1"]) == 2
+
+
 def test_tables_json_keys(capsys):
     rows = run_json(capsys, "tables")
     assert len(rows) == 15

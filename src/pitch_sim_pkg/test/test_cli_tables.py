@@ -105,6 +105,21 @@ def test_directory_of_bags_and_missing_tables_are_reported(tmp_path, capsys):
     assert "configuration I tuning S1: missing all 15 cases" in out.err
 
 
+def test_graph_ride_window_is_the_metrics_warmup_to_the_vehicle_duration():
+    # pitch-graph --study-road stores metrics_node.warmup_s and the vehicle's whole duration.
+    stored = {"scenario": "ride", "mode": "lockstep",
+              "params": {"vehicle_node": {"config": "I", "tuning": "S1", "initial_speed_kmh": 70.0,
+                                          "duration_s": 7.0},
+                         "road_profile_node": {"road": "B"}, "metrics_node": {"warmup_s": 5.0}}}
+    info = bags.BagInfo(path=Path("x"), mcap_path=Path("x"), topics={}, counts={}, params=stored,
+                        received=None, start_ns=0, end_ns=0, has_metadata_yaml=False)
+    spec = tables.run_spec(info)
+    assert (spec.warmup_s, spec.duration_s, spec.road, spec.speed_kmh) == (5.0, 2.0, "medium", 70.0)
+    del stored["params"]["metrics_node"]  # no warm-up: the whole run is measured
+    spec = tables.run_spec(info)
+    assert (spec.warmup_s, spec.duration_s) == (0.0, 7.0)
+
+
 def test_tables_need_complete_cases():
     from pitch_sim_pkg.core.study import SPEEDS_KMH, tables_rows
     from pitch_sim_pkg.core.road import PAPER_ROADS

@@ -4,11 +4,14 @@ import argparse
 import subprocess
 import sys
 
+import numpy as np
 import pytest
+import yaml
 
 from pitch_sim_pkg import launcher
 from pitch_sim_pkg.cli.output import UsageError
-from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.core import study
+from pitch_sim_pkg.core.params import ParameterError, vehicle
 
 
 def _args(*argv):
@@ -57,3 +60,67 @@ def test_bag_name_and_lockstep_topics():
     assert name.startswith("braking_I_S1_flat_100kmh_realtime_") and name.endswith("Z")
     topics = launcher.lockstep_record_topics()
     assert "/sprung/pitch" not in topics and "/vehicle/state_batch" in topics
+
+
+def test_study_road_is_the_study_case_and_the_road_node_publishes_its_samples(tmp_path):
+    _, params, settings = launcher.build_run(_args(
+        "ride", "--study-road", "--record-s", "2", "--warmup-s", "1.5", "--mode", "lockstep",
+        "--set", "vehicle_node.initial_speed_kmh=90", "--set", "road_profile_node.road=rough",
+        "--set", "vehicle_node.config=II", "--no-record"))
+    wb = vehicle("II", "S1").wheelbase
+    case = study.study_road_params("rough", 90.0, wb, 2.0, 1.5)
+    # through the params file the nodes read (floats written exactly)
+    launcher.write_params_file(params, tmp_path / "p.yaml")
+    back = {n: b["ros__parameters"] for n, b in yaml.safe_load((tmp_path / "p.yaml").read_text()).items()}
+    r, v = back["road_profile_node"], back["vehicle_node"]
+    assert (r["seed"], r["spacing_m"], r["period_m"]) == (case.seed, case.spacing_m, case.period_m)
+    assert (v["end"], v["duration_s"], back["metrics_node"]["warmup_s"]) == ("duration", 3.5, 1.5)
+    assert settings["study_road"] and (settings["record_s"], settings["warmup_s"]) == (2.0, 1.5)
+    from pitch_sim_pkg.nodes import road_profile_node
+
+    values = {p.name: p.default for p in road_profile_node.param_specs()}
+    values.update(r)
+    node_road, *_ = road_profile_node.road_from_values(values)
+    lib = study.study_roads(["rough"], [90.0], wb, 2.0, 1.5)[("rough", 90.0)]
+    n = lib.elevation.size
+    assert node_road.spacing == lib.spacing and node_road.start_distance == lib.start_distance
+    assert np.array_equal(node_road.elevation[:n], lib.elevation)  # the same samples, bit for bit
+    # beyond the study's road: the lockstep vehicle needs 0.5 m ahead of its last step
+    assert node_road.end_distance >= wb + 90 / 3.6 * 3.5 + 0.5
+
+
+def test_study_road_defaults_are_the_studys():
+    _, params, _ = launcher.build_run(_args("ride", "--study-road", "--no-record"))
+    case = study.study_road_params("B", 70.0, vehicle("I", "S1").wheelbase)
+    assert params["vehicle_node"]["duration_s"] == study.RECORD_S + study.WARMUP_S
+    assert params["road_profile_node"]["seed"] == case.seed == study.DEFAULT_SEED + 102
+    assert params["metrics_node"]["warmup_s"] == study.WARMUP_S
+    _, plain, _ = launcher.build_run(_args("ride", "--no-record"))  # without it: road_for_run
+    assert "period_m" not in plain["road_profile_node"] and plain["road_profile_node"]["seed"] == 0
+
+
+@pytest.mark.parametrize("argv, err, match", [
+    (["--study-road", "--duration-s", "5"], UsageError, "--record-s"),
+    (["--record-s", "2"], UsageError, "needs --study-road"),
+    (["--study-road", "--set", "vehicle_node.duration_s=9"], UsageError, "vehicle_node.duration_s"),
+    (["--study-road", "--set", "road_profile_node.seed=4"], UsageError, "road_profile_node.seed"),
+    (["--study-road", "--set", "road_profile_node.road=flat"], UsageError, "road classes"),
+    (["--study-road", "--record-s", "0"], ParameterError, "record_s"),
+    (["--study-road", "--warmup-s", "-1"], ParameterError, "warmup_s"),
+    (["--study-road", "--seed", "-3"], ParameterError, "seed")])
+def test_study_road_bad_input(argv, err, match):
+    with pytest.raises(err, match=match):
+        launcher.build_run(_args("ride", "--no-record", *argv))
+
+
+def test_vehicle_cpu_only_in_realtime_with_a_cpu_to_spare():
+    import os
+
+    from pitch_sim_pkg.launcher import vehicle_cpu
+
+    cpus = os.sched_getaffinity(0)
+    assert vehicle_cpu({"vehicle_node": {"cpu": -2}}, "lockstep") is None
+    assert vehicle_cpu({"vehicle_node": {"cpu": -1}}, "realtime") is None
+    assert vehicle_cpu({"vehicle_node": {}}, "realtime") is None  # the node's default: -1
+    assert vehicle_cpu({"vehicle_node": {"cpu": -2}}, "realtime") == (max(cpus) if len(cpus) > 1 else None)
+    assert vehicle_cpu({"vehicle_node": {"cpu": 4000}}, "realtime") is None  # the node warns, unpinned

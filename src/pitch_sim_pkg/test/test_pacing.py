@@ -1,8 +1,12 @@
 """pacing: absolute deadlines (no drift by construction) and timing statistics."""
 
+import os
+import threading
+
 import pytest
 
-from pitch_sim_pkg.nodes.pacing import Pacer, TimingStats
+from pitch_sim_pkg.nodes.pacing import (CPU_AUTO, CPU_NONE, Pacer, TimingStats,
+                                        isolate_calling_thread, resolve_cpu)
 
 
 def test_deadlines_are_absolute():
@@ -26,3 +30,63 @@ def test_timing_stats_quantiles_and_misses():
     assert s["lateness_p50_us"] == pytest.approx(105.0)
     assert s["lateness_max_us"] == pytest.approx(2000.0)
     assert s["interval_p50_us"] == pytest.approx(1005.0)
+
+
+def test_timing_stats_split_wake_up_from_publish():
+    t = TimingStats(bin_ns=10_000, deadline_ns=1_000_000)
+    for k in range(100):
+        d = k * 1_000_000
+        woke = d + (3_000_000 if k == 7 else 5_000)  # one late wake-up (the OS)
+        t.record(d, woke + (1_500_000 if k == 50 else 40_000), woke)  # one slow publish
+    s = t.summary()
+    assert s["missed"] == 2 and s["woke_late"] == 1
+    assert s["wake_max_us"] == pytest.approx(3000.0)
+    assert s["wake_p50_us"] == pytest.approx(5.0)
+
+
+def test_resolve_cpu():
+    assert resolve_cpu(CPU_NONE, {0, 1}) is None
+    assert resolve_cpu(CPU_AUTO, {0, 1, 3}) == 3
+    assert resolve_cpu(CPU_AUTO, {0}) is None  # one CPU: nothing left for the rest
+    assert resolve_cpu(1, {0, 1}) == 1
+    with pytest.raises(ValueError, match=r"cpu 5 .*allowed CPUs \[0, 1\]"):
+        resolve_cpu(5, {0, 1})
+    with pytest.raises(ValueError, match="at least two"):
+        resolve_cpu(0, {0})
+
+
+def test_isolate_calling_thread_pins_it_alone():
+    allowed = os.sched_getaffinity(0)
+    if len(allowed) < 2:
+        pytest.skip("needs two CPUs")
+    cpu = max(allowed)
+    seen: dict[str, set[int]] = {}
+    started, done = threading.Event(), threading.Event()
+
+    def other() -> None:
+        started.set()
+        done.wait(10.0)
+        seen["other"] = os.sched_getaffinity(0)
+
+    def stepping() -> None:
+        th = threading.Thread(target=other)
+        th.start()
+        started.wait(10.0)
+        seen["returned"] = isolate_calling_thread(cpu)
+        seen["me"] = os.sched_getaffinity(0)
+        done.set()
+        th.join(10.0)
+
+    # In a thread of its own, so that the test process's other threads get their masks back.
+    th = threading.Thread(target=stepping)
+    try:
+        th.start()
+        th.join(10.0)
+    finally:
+        for name in os.listdir("/proc/self/task"):
+            try:
+                os.sched_setaffinity(int(name), allowed)
+            except OSError:
+                pass
+    assert seen["me"] == {cpu}
+    assert seen["other"] == allowed - {cpu} == seen["returned"]

@@ -9,8 +9,8 @@ from scipy import integrate, signal
 
 from pitch_sim_pkg.core.params import ParameterError
 from pitch_sim_pkg.core.road import (N0, ROAD_ALIASES, ROAD_CLASSES, FlatRoad, RoadRangeError, RoadSpec,
-                                     SampledRoad, axle_positions, load_csv, psd_check, road_for_run,
-                                     road_spec, synthesize)
+                                     SampledRoad, axle_positions, load_csv, psd_check, road_class,
+                                     road_for_run, road_spec, synthesize)
 
 
 def test_classes_and_aliases():
@@ -26,6 +26,12 @@ def test_classes_and_aliases():
 def test_unknown_road_names_allowed_values():
     with pytest.raises(ParameterError, match="allowed: smooth, medium, rough, A"):
         road_spec("bumpy")
+    with pytest.raises(ParameterError, match="allowed: smooth, medium, rough, A"):
+        road_class("bumpy")
+
+
+def test_road_class_of_names():
+    assert [road_class(n) for n in ("smooth", "Medium", "rough", "b", "H")] == ["A", "B", "C", "B", "H"]
 
 
 @pytest.mark.parametrize("kw", [dict(gd_n0=-1e-6), dict(gd_n0=float("nan")), dict(gd_n0=1e-6, waviness=0),

@@ -34,12 +34,39 @@ def test_default_cases_are_the_studies():
 def test_selection_and_command_line(tmp_path):
     (case,) = run_cmd.cases(parse("--through-graph", "ride", "--config", "II", "--tuning", "S3",
                                   "--road", "rough", "--speed-kmh", "90"))
-    cmd = run_cmd.graph_command("ride", case, tmp_path, 2.0)
+    cmd = run_cmd.graph_command("ride", case, tmp_path, ["--x"])
     assert cmd[:4] == ["pitch-graph", "ride", "--mode", "lockstep"]
     for item in ("vehicle_node.config=II", "vehicle_node.tuning=S3",
-                 "vehicle_node.initial_speed_kmh=90", "road_profile_node.road=rough"):
+                 "vehicle_node.initial_speed_kmh=90.0", "road_profile_node.road=rough"):
         assert item in cmd
-    assert cmd[-2:] == ["--duration-s", "2"]
+    assert cmd[-1] == "--x"
+
+
+def test_ride_runs_on_the_study_road_by_default():
+    from pitch_sim_pkg.core import study
+
+    opts = run_cmd.graph_options(parse("--through-graph", "ride"))
+    assert opts == ["--study-road", "--record-s", repr(study.RECORD_S), "--warmup-s",
+                    repr(study.WARMUP_S), "--seed", str(study.DEFAULT_SEED)]
+    # --duration-s is the measured record after the warm-up, like --record-s
+    a = run_cmd.graph_options(parse("--through-graph", "ride", "--duration-s", "2", "--warmup-s", "1"))
+    b = run_cmd.graph_options(parse("--through-graph", "ride", "--record-s", "2", "--warmup-s", "1"))
+    assert a == b == ["--study-road", "--record-s", "2.0", "--warmup-s", "1.0", "--seed", "2008"]
+    assert run_cmd.graph_options(parse("--through-graph", "braking", "--duration-s", "20")) == \
+        ["--duration-s", "20.0"]
+    assert run_cmd.graph_options(parse("--through-graph", "braking")) == []
+
+
+@pytest.mark.parametrize("argv, error", [
+    (("ride", "--duration-s", "2", "--record-s", "3"), UsageError),
+    (("ride", "--record-s", "0"), ParameterError),
+    (("ride", "--warmup-s", "-1"), ParameterError),
+    (("ride", "--seed", "-1"), ParameterError),
+    (("braking", "--record-s", "2"), UsageError),
+])
+def test_bad_study_options_are_rejected(argv, error):
+    with pytest.raises(error):
+        run_cmd.graph_options(parse("--through-graph", *argv))
 
 
 @pytest.mark.parametrize("argv, error", [

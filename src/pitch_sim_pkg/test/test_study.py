@@ -5,8 +5,10 @@ import pytest
 
 from pitch_sim_pkg.core.measures import pitch_margin
 from pitch_sim_pkg.core.params import ParameterError, vehicle
-from pitch_sim_pkg.core.study import (RIDE_KEYS, normalized_cumulative, paper_cases, pm_sweep, ride_rows,
-                                      run_tables, tables_rows)
+from pitch_sim_pkg.core.road import PAPER_ROADS, road_spec, synthesize
+from pitch_sim_pkg.core.study import (DEFAULT_SEED, RIDE_KEYS, SPEEDS_KMH, case_indices,
+                                      normalized_cumulative, paper_cases, pm_sweep, ride_rows,
+                                      run_tables, study_road_params, study_roads, tables_rows)
 
 
 def test_paper_cases_count_and_order():
@@ -93,3 +95,41 @@ def test_pm_sweep_interior_and_consistent_with_tunings():
     assert one[0]["nca_pitch"] == pytest.approx(n["X"]["nca_pitch"], rel=1e-12)
     with pytest.raises(ParameterError):
         pm_sweep(base, 0)
+
+
+def test_study_road_params_are_what_study_roads_synthesizes():
+    fs, record, warm = 6.0, 10.0, 2.0
+    roads = study_roads(PAPER_ROADS, SPEEDS_KMH, fs, record, warm, seed=11)
+    for ri, r in enumerate(PAPER_ROADS):
+        for si, v in enumerate(SPEEDS_KMH):
+            c = study_road_params(r, v, fs, record, warm, seed=11)
+            assert c.seed == 11 + 100 * ri + si  # the paper's order: the full study unchanged
+            assert (c.period_m, c.spacing_m, c.duration_s) == (v / 3.6 * record, 0.01, record + warm)
+            want = synthesize(road_spec(r), c.length_m, c.spacing_m, c.seed, 0.0, period_m=c.period_m)
+            got = roads[(r, v)]
+            assert got.spacing == want.spacing and np.array_equal(got.elevation, want.elevation)
+            assert got.covers(0.0, fs + v / 3.6 * (record + warm))
+
+
+def test_a_case_drives_the_same_road_alone_as_in_the_whole_study():
+    alone = study_roads(["rough"], [90.0], 5.5, 4.0, 1.0)[("rough", 90.0)]
+    full = study_roads(PAPER_ROADS, SPEEDS_KMH, 5.5, 4.0, 1.0)[("rough", 90.0)]
+    assert alone.seed == full.seed == DEFAULT_SEED + 203
+    assert np.array_equal(alone.elevation, full.elevation)
+    assert study_road_params("C", 90.0, 5.5).seed == study_road_params("rough", 90.0, 5.5).seed
+    assert case_indices("medium", 60.0) == (1, 65)  # another speed: past the study's 5
+    cases = paper_cases(configs=["I"], tunings=["S2"], roads=["smooth", "rough"], speeds_kmh=[50, 90])
+    rows = ride_rows(cases, "time", record_s=2.0, warmup_s=1.0)
+    (one,) = ride_rows([cases[-1]], "time", record_s=2.0, warmup_s=1.0)
+    for k in RIDE_KEYS:
+        assert one[k] == pytest.approx(rows[-1][k], rel=1e-12), k
+
+
+@pytest.mark.parametrize("kw, match", [(dict(record_s=0.0), "record_s"), (dict(warmup_s=-1.0), "warmup_s"),
+                                       (dict(record_s=float("nan")), "record_s"), (dict(seed=-1), "seed"),
+                                       (dict(road="gravel"), "unknown road"), (dict(speed_kmh=0.0), "speed")])
+def test_study_road_params_reject_bad_values(kw, match):
+    args = dict(road="medium", speed_kmh=70.0, front_start=5.5)
+    args.update(kw)
+    with pytest.raises(ParameterError, match=match):
+        study_road_params(**args)

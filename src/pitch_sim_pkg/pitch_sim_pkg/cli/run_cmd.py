@@ -3,7 +3,8 @@
     pitch-study run --through-graph braking [--config I ...] [--tuning S1 ...] [--speed-kmh 100]
                     [--road flat] [--duration-s S] [--bag-dir DIR] [--jobs N] [--format ...]
     pitch-study run --through-graph ride [--config ...] [--tuning ...] [--road smooth medium rough]
-                    [--speed-kmh 30 50 70 90 110] [--duration-s S] [--bag-dir DIR] [--jobs N]
+                    [--speed-kmh 30 50 70 90 110] [--record-s 120] [--warmup-s 5] [--seed 2008]
+                    [--bag-dir DIR] [--jobs N]
 
 Each selected case is one ``pitch-graph SCENARIO --mode lockstep`` run (deterministic, lossless:
 the recorder is a declared consumer of the vehicle), which writes one bag into DIR (default
@@ -13,8 +14,12 @@ rows are computed from the bags with ``pitch-tables``' code and printed; ``pitch
 regenerates them (and Tables 4–6 once every case is there) at any time.
 
 Defaults: braking: the 15 configuration/tuning pairs at 100 km/h on a flat road (the scenario's
-own values); ride: all 225 cases (3 configurations × 5 tunings × 3 roads × 5 speeds) for the
-scenario's duration (``config/ride.yaml``) unless ``--duration-s`` is given.
+own values); ride: all 225 cases (3 configurations × 5 tunings × 3 roads × 5 speeds), each on the
+road of ``pitch-study ride --method time``'s case (``pitch-graph --study-road``: the same seed,
+period and warm-up), so the bags give that command's rows and Tables 4–6 exactly. A ride case
+runs ``--warmup-s`` (default 5 s) + ``--record-s`` (default 120 s) and is measured over the
+record; for ride, ``--duration-s`` is the same as ``--record-s`` (the measured seconds after the
+warm-up); for braking it is the longest stop.
 """
 
 from __future__ import annotations
@@ -51,7 +56,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--speed-kmh", nargs="+", type=float,
                    help="speeds in km/h (ride default: 30 50 70 90 110; braking: 100)")
     p.add_argument("--duration-s", type=float,
-                   help="simulated duration (ride) / longest stop (braking), s")
+                   help="ride: the measured seconds after the warm-up (= --record-s); "
+                        "braking: the longest stop, s")
+    p.add_argument("--record-s", type=float,
+                   help="ride: measured seconds per case after the warm-up (default 120, as "
+                        "pitch-study ride --method time)")
+    p.add_argument("--warmup-s", type=float,
+                   help="ride: settling seconds before the record (default 5, as pitch-study ride)")
+    p.add_argument("--seed", type=int, help="ride: road seed base (default 2008, as pitch-study ride)")
     p.add_argument("--bag-dir", help="directory of the bags (default bags/study_<scenario>_<UTC>)")
     p.add_argument("--jobs", type=int, default=1, help="graphs run in parallel (default 1)")
     p.add_argument("--format", choices=FORMATS, default="table", help="output format of the rows")
@@ -88,17 +100,40 @@ def cases(args: argparse.Namespace) -> list[dict[str, Any]]:
             for c in configs for t in tunings for r in roads for v in speeds]
 
 
+def graph_options(args: argparse.Namespace) -> list[str]:
+    """pitch-graph's options for every case: ride: ``--study-road`` with the record, warm-up and
+    seed (the study's defaults; --duration-s is --record-s); braking: ``--duration-s``."""
+    if args.through_graph == "braking":
+        for opt in ("record_s", "warmup_s", "seed"):
+            if getattr(args, opt, None) is not None:
+                raise UsageError(f"--{opt.replace('_', '-')} is for the ride study only")
+        return [] if args.duration_s is None else ["--duration-s", repr(float(args.duration_s))]
+    from pitch_sim_pkg.core import study
+
+    record = args.record_s
+    if args.duration_s is not None:
+        if record is not None and record != args.duration_s:
+            raise UsageError(f"--duration-s {args.duration_s:g} and --record-s {record:g} differ: "
+                             "for ride both are the measured seconds after the warm-up")
+        record = args.duration_s
+    record = study.RECORD_S if record is None else record
+    warmup = study.WARMUP_S if args.warmup_s is None else args.warmup_s
+    seed = study.DEFAULT_SEED if args.seed is None else args.seed
+    study.check_record(record, warmup, seed)  # before any graph starts: one line, exit 2
+    # repr: the exact floats (the road's period is V * record_s)
+    return ["--study-road", "--record-s", repr(float(record)), "--warmup-s", repr(float(warmup)),
+            "--seed", str(int(seed))]
+
+
 def graph_command(scenario: str, case: dict[str, Any], bag_dir: Path,
-                  duration_s: float | None) -> list[str]:
-    """The pitch-graph command line of one case (lockstep, recording into bag_dir)."""
-    cmd = ["pitch-graph", scenario, "--mode", "lockstep", "--bag-dir", str(bag_dir), "--quiet",
-           "--set", f"vehicle_node.config={case['config']}",
-           "--set", f"vehicle_node.tuning={case['tuning']}",
-           "--set", f"vehicle_node.initial_speed_kmh={case['speed_kmh']:g}",
-           "--set", f"road_profile_node.road={case['road']}"]
-    if duration_s is not None:
-        cmd += ["--duration-s", f"{duration_s:g}"]
-    return cmd
+                  options: list[str] | tuple[str, ...] = ()) -> list[str]:
+    """The pitch-graph command line of one case (lockstep, recording into bag_dir) with
+    ``options`` (:func:`graph_options`)."""
+    return ["pitch-graph", scenario, "--mode", "lockstep", "--bag-dir", str(bag_dir), "--quiet",
+            "--set", f"vehicle_node.config={case['config']}",
+            "--set", f"vehicle_node.tuning={case['tuning']}",
+            "--set", f"vehicle_node.initial_speed_kmh={case['speed_kmh']!r}",
+            "--set", f"road_profile_node.road={case['road']}", *options]
 
 
 class DomainPool:
@@ -140,13 +175,13 @@ class DomainPool:
             fh.close()
 
 
-def _run_case(scenario: str, case: dict, bag_dir: Path, duration_s: float | None,
+def _run_case(scenario: str, case: dict, bag_dir: Path, options: list[str],
               pool: DomainPool) -> tuple[dict, int, str]:
     domain = pool.take()
     try:
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                    PYTHONUNBUFFERED="1")
-        done = subprocess.run(graph_command(scenario, case, bag_dir, duration_s), env=env,
+        done = subprocess.run(graph_command(scenario, case, bag_dir, options), env=env,
                               capture_output=True, text=True, stdin=subprocess.DEVNULL)
         tail = (done.stderr.strip() or done.stdout.strip()).splitlines()
         return case, done.returncode, tail[-1] if tail else ""
@@ -159,6 +194,7 @@ def run(args: argparse.Namespace) -> int:
     from pitch_sim_pkg.cli import tables
 
     selected = cases(args)
+    options = graph_options(args)
     if not (isinstance(args.jobs, int) and 1 <= args.jobs <= MAX_JOBS):
         raise UsageError(f"--jobs {args.jobs} is out of range: must be in 1..{MAX_JOBS}")
     scenario = args.through_graph
@@ -178,7 +214,7 @@ def run(args: argparse.Namespace) -> int:
     failed: list[str] = []
     try:
         with ThreadPoolExecutor(max_workers=min(args.jobs, len(selected))) as ex:
-            futures = [ex.submit(_run_case, scenario, c, bag_dir, args.duration_s, pool)
+            futures = [ex.submit(_run_case, scenario, c, bag_dir, options, pool)
                        for c in selected]
             for fut in as_completed(futures):
                 case, rc, last = fut.result()

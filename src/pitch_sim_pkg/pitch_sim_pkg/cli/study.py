@@ -2,6 +2,7 @@
 
     pitch-study measures                      Tables 1–3 recomputed beside the printed values
     pitch-study ride [--method freq|time] [--config I] [--tuning S1] [--road medium] [--speed-kmh 70]
+                     [--record-s 120] [--warmup-s 5] [--seed 2008]   (time method: study.py)
     pitch-study tables [--method freq|time]   Tables 4–6 (NCA, NCD, NCST) beside the paper's
     pitch-study sweep --config I              NCA/NCD/NCST as functions of PM (the tuning picture)
     pitch-study braking ... / run ...         (registered from their own modules when present)
@@ -122,7 +123,7 @@ def cmd_measures(args) -> int:
 # --- ride ---------------------------------------------------------------------------------
 def _with_progress(args, run):
     """``run(update)`` with a progress bar over the time-domain steps (none when piped)."""
-    steps = int(round((args.record_s + study.WARMUP_S) / 1e-3))
+    steps = int(round((args.record_s + args.warmup_s) / 1e-3))
     update, bar = _progress_for(args.method, steps)
     try:
         return run(update)
@@ -143,7 +144,8 @@ def cmd_ride(args) -> int:
         cases = study.paper_cases(configs=args.config or CONFIG_NAMES, tunings=args.tuning or TUNING_NAMES,
                                   roads=roads, speeds_kmh=speeds, base=base)
     rows = _with_progress(args, lambda update: study.ride_rows(
-        cases, args.method, record_s=args.record_s, seed=args.seed, progress=update))
+        cases, args.method, record_s=args.record_s, warmup_s=args.warmup_s, seed=args.seed,
+        progress=update))
     emit(rows, args.format, title=f"Ride rms per case ({args.method} method; SI units)"
          if args.format in ("table", "markdown") else None)
     if args.plot:
@@ -156,7 +158,8 @@ def cmd_ride(args) -> int:
 # --- tables -------------------------------------------------------------------------------
 def cmd_tables(args) -> int:
     rows, tables = _with_progress(args, lambda update: study.run_tables(
-        args.method, progress=update, base=_base(args), record_s=args.record_s, seed=args.seed))
+        args.method, progress=update, base=_base(args), record_s=args.record_s,
+        warmup_s=args.warmup_s, seed=args.seed))
     emit(tables, args.format, title=f"Tables 4–6 recomputed ({args.method} method) beside the paper's (paper_*)"
          if args.format in ("table", "markdown") else None)
     if args.plot:
@@ -218,6 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="freq: exact frequency-domain rms; time: 1 ms simulation (default: freq)")
         p.add_argument("--record-s", type=float, default=study.RECORD_S,
                        help=f"time method: recorded seconds per case (default {study.RECORD_S:g})")
+        p.add_argument("--warmup-s", type=float, default=study.WARMUP_S,
+                       help=f"time method: settling seconds before the record (default {study.WARMUP_S:g})")
         p.add_argument("--seed", type=int, default=study.DEFAULT_SEED, help="time method: road seed base")
         if name == "ride":
             p.add_argument("--config", action="append", choices=CONFIG_NAMES, help="configuration (repeatable; default all)")
@@ -256,6 +261,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.config = "I"
     if getattr(args, "record_s", 1.0) is not None and getattr(args, "record_s", 1.0) <= 0:
         print(f"{PROG}: error: --record-s {args.record_s:g} s is out of range: must be > 0", file=sys.stderr)
+        return 2
+    warmup = getattr(args, "warmup_s", None)
+    if warmup is not None and not (np.isfinite(warmup) and warmup >= 0):
+        print(f"{PROG}: error: --warmup-s {warmup:g} s is out of range: must be >= 0", file=sys.stderr)
         return 2
     try:
         return int(args.func(args) or 0)

@@ -69,7 +69,8 @@ def run_spec(info: bags.BagInfo) -> RunSpec:
     the vehicle from vehicle_node's values via ``ros_params.vehicle_from_values``, the road from
     road_profile_node, the demand time from brake_node), or a flat form (``scenario``,
     ``vehicle`` = VehicleParams.to_dict(), ``road``, ``speed_kmh``, ``demand_time_s``,
-    ``warmup_s``) written by tools and tests."""
+    ``warmup_s``, ``duration_s`` = the measured seconds after the warm-up) written by tools and
+    tests. The graph's ride window: metrics_node's ``warmup_s`` to vehicle_node's ``duration_s``."""
     raw = dict(info.params)
     if not raw:
         raise bags.BagError(f"{info.path}: no run parameters stored in the bag (recorded without "
@@ -104,11 +105,14 @@ def run_spec(info: bags.BagInfo) -> RunSpec:
     kind = "braking" if "brak" in scenario else "ride" if "ride" in scenario else ""
     if not kind:
         kind = "braking" if demand is not None else "ride"
+    # The warm-up is the metrics node's (pitch-graph --study-road sets it); the vehicle's
+    # duration_s counts from t = 0, so the measured record is what follows the warm-up.
+    warmup = float(raw.get("warmup_s", nodes.get("metrics_node", {}).get("warmup_s", 0.0)))
+    duration = (float(raw["duration_s"]) if "duration_s" in raw else
+                float(vnode["duration_s"]) - warmup if "duration_s" in vnode else None)
     return RunSpec(scenario=kind, params=params, road=_paper_road_name(str(road)),
                    speed_kmh=float(speed) if speed is not None else math.nan,
-                   warmup_s=float(raw.get("warmup_s", vnode.get("warmup_s", 0.0))),
-                   duration_s=(float(raw.get("duration_s", vnode["duration_s"]))
-                               if "duration_s" in raw or "duration_s" in vnode else None),
+                   warmup_s=warmup, duration_s=duration,
                    demand_time_s=None if demand is None else float(demand),
                    stop_speed_mps=float(stop_speed), raw=raw)
 

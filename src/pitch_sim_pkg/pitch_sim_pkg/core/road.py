@@ -114,14 +114,20 @@ class RoadSpec:
         return float(v) if scalar else v
 
 
-def road_spec(name: str) -> RoadSpec:
-    """The ISO 8608 spec named ``name``: "smooth"/"medium"/"rough" or a class "A".."H"."""
+def road_class(name: str) -> str:
+    """The ISO 8608 class letter of a road name: "smooth"/"medium"/"rough" -> "A"/"B"/"C",
+    "a".."h" -> "A".."H"; ParameterError naming the allowed names otherwise."""
     key = str(name)
     cls = ROAD_ALIASES.get(key.lower(), key.upper() if len(key) == 1 else key)
     if cls not in ROAD_CLASSES:
         allowed = ", ".join(list(ROAD_ALIASES) + list(ROAD_CLASSES))
         raise ParameterError(f"unknown road {name!r}; allowed: {allowed}")
-    return RoadSpec(gd_n0=ROAD_CLASSES[cls], name=key)
+    return cls
+
+
+def road_spec(name: str) -> RoadSpec:
+    """The ISO 8608 spec named ``name``: "smooth"/"medium"/"rough" or a class "A".."H"."""
+    return RoadSpec(gd_n0=ROAD_CLASSES[road_class(name)], name=str(name))
 
 
 @dataclass(frozen=True, eq=False)

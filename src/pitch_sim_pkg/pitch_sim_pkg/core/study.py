@@ -7,7 +7,10 @@ Cases: 3 configurations × 5 tunings × 3 roads (smooth/medium/rough = ISO 8608 
 - ``time``: the FOH time-domain simulation (``ride_sim.py``) at 1 ms over ``record_s`` (120 s)
   after ``warmup_s`` (5 s) of settling. Each (road, speed) pair drives a synthesized road whose
   period equals the distance covered in the record (V·record_s; seed ``seed + 100·road index +
-  speed index``, spacing 0.01 m), so the record holds every frequency bin exactly once.
+  speed index``, spacing 0.01 m), so the record holds every frequency bin exactly once. The
+  indices belong to the case, not to the list it is run in (:func:`study_road_params`), so one
+  case run alone (``pitch-study ride --road medium --speed-kmh 70``, or through the node graph)
+  drives the same road as in the whole study.
 
 Names from the paper (Sec. 3–5), computed per vehicle configuration:
 
@@ -22,6 +25,7 @@ S1 is the PM = 0 tuning of every configuration, so the PM sweep normalizes by PM
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable, Iterable, Sequence
 
 import numpy as np
@@ -32,7 +36,7 @@ from .measures import cpsr, pitch_margin, pm_bounds, psr, spring_rates_for_pm
 from .params import CONFIG_NAMES, TUNING_NAMES, ParameterError, VehicleParams, vehicle
 from .ride_measures import ride_metrics_from_rms
 from .ride_sim import DT_DEFAULT, simulate_batch
-from .road import PAPER_ROADS, SampledRoad, road_spec, synthesize
+from .road import PAPER_ROADS, ROAD_CLASSES, SampledRoad, road_class, road_spec, synthesize
 
 SPEEDS_KMH: tuple[float, ...] = (30.0, 50.0, 70.0, 90.0, 110.0)
 METHODS: tuple[str, ...] = ("freq", "time")
@@ -80,17 +84,78 @@ def paper_cases(configs: Iterable[str] = CONFIG_NAMES, tunings: Iterable[str] = 
     return out
 
 
+@dataclass(frozen=True)
+class StudyRoad:
+    """The synthesized road of one (road, speed) case of the time-domain study: the arguments of
+    ``road.synthesize(road_spec(road), length_m, spacing_m, seed, 0.0, period_m=period_m)``
+    (metres; the road node's parameters of the same names), and the run's ``warmup_s`` and
+    ``record_s`` (s): the case runs warmup_s + record_s and is measured over the last record_s."""
+
+    road: str
+    speed_kmh: float
+    seed: int
+    length_m: float
+    spacing_m: float
+    period_m: float
+    warmup_s: float
+    record_s: float
+
+    @property
+    def duration_s(self) -> float:
+        """Simulated time of the case: warm-up + record (s)."""
+        return self.warmup_s + self.record_s
+
+
+def check_record(record_s: float, warmup_s: float, seed: int = DEFAULT_SEED) -> None:
+    """ParameterError unless record_s > 0, warmup_s >= 0 (finite, s) and seed >= 0 (an int)."""
+    for name, val, lo_open in (("record_s", record_s, True), ("warmup_s", warmup_s, False)):
+        f = float(val)
+        if not (np.isfinite(f) and (f > 0.0 if lo_open else f >= 0.0)):
+            raise ParameterError(f"{name} = {f:g} s is out of range: must be "
+                                 f"{'> 0' if lo_open else '>= 0'} and finite")
+    if not (isinstance(seed, (int, np.integer)) and seed >= 0):
+        raise ParameterError(f"seed = {seed!r} is out of range: must be an integer >= 0")
+
+
+def case_indices(road: str, speed_kmh: float) -> tuple[int, int]:
+    """(road index, speed index) of a case, for its seed: the road's ISO 8608 class position
+    (smooth/A 0, medium/B 1, rough/C 2, D 3, ...) and the speed's position in SPEEDS_KMH (0..4),
+    or 5 + the speed rounded to km/h for another speed (its road still differs from any other
+    case's with the same seed: its period differs)."""
+    ri = list(ROAD_CLASSES).index(road_class(road))
+    v = check_speed_kmh(speed_kmh)
+    si = SPEEDS_KMH.index(v) if v in SPEEDS_KMH else len(SPEEDS_KMH) + int(round(v))
+    return ri, si
+
+
+def study_road_params(road: str, speed_kmh: float, front_start: float,
+                      record_s: float = RECORD_S, warmup_s: float = WARMUP_S,
+                      seed: int = DEFAULT_SEED, spacing_m: float = STUDY_SPACING_M) -> StudyRoad:
+    """The road of case (``road``, ``speed_kmh``) in the time-domain study (module docstring):
+    period V·record_s, covering road distances 0 .. front_start + V·(warmup_s + record_s) plus
+    4 samples (front_start: the largest front-axle start, i.e. wheelbase, of the vehicles that
+    drive it), seed ``seed + 100·road index + speed index`` (:func:`case_indices`).
+    ``study_roads`` and ``pitch-graph --study-road`` both take their roads from here."""
+    check_record(record_s, warmup_s, seed)
+    ri, si = case_indices(road, speed_kmh)
+    V = check_speed_kmh(speed_kmh) / 3.6
+    return StudyRoad(road=str(road), speed_kmh=float(speed_kmh), seed=int(seed) + 100 * ri + si,
+                     length_m=front_start + V * (record_s + warmup_s) + 4 * spacing_m,
+                     spacing_m=float(spacing_m), period_m=V * record_s,
+                     warmup_s=float(warmup_s), record_s=float(record_s))
+
+
 def study_roads(road_names: Sequence[str], speeds_kmh: Sequence[float], front_start: float,
                 record_s: float = RECORD_S, warmup_s: float = WARMUP_S, seed: int = DEFAULT_SEED,
                 spacing_m: float = STUDY_SPACING_M) -> dict[tuple[str, float], SampledRoad]:
-    """One periodic road per (road, speed) for the time-domain study (module docstring)."""
+    """One periodic road per (road, speed) for the time-domain study (:func:`study_road_params`)."""
     out = {}
-    for ri, r in enumerate(road_names):
+    for r in road_names:
         spec = road_spec(r)
-        for si, v in enumerate(speeds_kmh):
-            V = v / 3.6
-            out[(r, v)] = synthesize(spec, front_start + V * (record_s + warmup_s) + 4 * spacing_m,
-                                     spacing_m, seed + 100 * ri + si, 0.0, period_m=V * record_s)
+        for v in speeds_kmh:
+            c = study_road_params(r, v, front_start, record_s, warmup_s, seed, spacing_m)
+            out[(r, v)] = synthesize(spec, c.length_m, c.spacing_m, c.seed, 0.0,
+                                     period_m=c.period_m)
     return out
 
 

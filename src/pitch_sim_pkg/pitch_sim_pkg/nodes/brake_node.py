@@ -12,7 +12,10 @@ makes the vehicle wait, and a dead one is noticed by the vehicle (stale brake in
 
 A demand "now" (``std_srvs/Trigger`` service ``/brake/demand_now`` or any message on the
 ``std_msgs/Empty`` topic ``/brake/demand``) sets the demand time to the latest known simulation
-time, if no demand was made yet.
+time (the newest /vehicle/state stamp; 0 before the first) and publishes the command at once,
+if braking was not demanded yet (no demand, or a ``demand_time_s`` still ahead: the demand moves
+to now). A demand while already braking changes nothing: the service answers
+``success = false``, "already braking since t = ...", a message on the topic is logged.
 """
 
 from __future__ import annotations
@@ -97,7 +100,7 @@ class BrakeNode(Node):
         self.msg = BrakeCommand()
         self.pub = self.create_publisher(BrakeCommand, cv.BRAKE_TOPIC, cv.latched_qos(1))
         self.create_subscription(VehicleState, cv.STATE_TOPIC, self._on_state, cv.stream_qos(10))
-        self.create_subscription(Empty, cv.BRAKE_DEMAND_TOPIC, lambda _m: self.demand_now(), 10)
+        self.create_subscription(Empty, cv.BRAKE_DEMAND_TOPIC, self._on_demand_msg, 10)
         self.create_service(Trigger, cv.BRAKE_DEMAND_SERVICE, self._on_trigger)
         # a wall-clock timer, also under use_sim_time (the lease is renewed on sim time)
         self.create_timer(self.prm.values["republish_period_s"], self.publish,
@@ -143,11 +146,18 @@ class BrakeNode(Node):
         self.publish()
         return True
 
+    def _already_braking(self) -> str:
+        return f"already braking since t = {self.act.demand_time_s:.3f} s"
+
+    def _on_demand_msg(self, _msg: Empty) -> None:
+        if not self.demand_now():
+            self.get_logger().info(f"ignoring a brake demand at t = {self.sim_time:.3f} s: "
+                                   + self._already_braking(), throttle_duration_sec=1.0)
+
     def _on_trigger(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         response.success = self.demand_now()
         response.message = (f"brake demand at t = {self.act.demand_time_s:.3f} s"
-                            if response.success else
-                            f"already braking since t = {self.act.demand_time_s:.3f} s")
+                            if response.success else self._already_braking())
         return response
 
     def publish(self) -> None:

@@ -2,7 +2,10 @@
 
 Samples come from /vehicle/state_batch (every step's full state, batched: one message per
 ``batch_size`` steps instead of one per step, TOOLCHAIN.md) and, with ``pitch_source = topic``,
-the pitch channel from /sprung/pitch. Each sample costs O(1) (``core.online_stats``): rms pitch
+the pitch channel from /sprung/pitch: a batch sample waits for its /sprung/pitch sample (the
+topics arrive in either order); one that never comes (a later step came first, or
+PITCH_WAIT_STEPS samples wait) is counted as ``pitch_samples_missed`` in the summary, and the
+batch's copy is used. Each sample costs O(1) (``core.online_stats``): rms pitch
 acceleration, rms vertical acceleration at the 5 points, DLC, rms travel, peak nose-down pitch,
 peak travel over a sliding window and since start; largest deceleration, stop time and
 distance from the brake demand (the vehicle stamps the demand time on every sample).
@@ -18,6 +21,8 @@ from __future__ import annotations
 
 import json
 import math
+from collections import deque
+from itertools import repeat
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
@@ -79,8 +84,11 @@ class MetricsNode(Node):
         self.stale_road = 0
         self.stale_brake = 0
         self.stale_flags_seen = 0
-        self.pitch_buf: dict[int, tuple[float, float]] = {}
-        self.pitch_late = 0
+        # pitch_source = topic: /sprung/pitch samples not used yet, and batch samples waiting
+        # for theirs (the two topics arrive in either order)
+        self.pitch_q: deque[tuple[int, float, float]] = deque()
+        self.pending: deque[Any] = deque()
+        self.pitch_missed = 0
         self.rejected = 0
         self.last_pitch_step = -1
         self.next_publish_step = 0
@@ -100,15 +108,49 @@ class MetricsNode(Node):
 
     # --- samples ------------------------------------------------------------------------------
     def _on_pitch(self, msg: SprungPitch) -> None:
-        self.pitch_buf[msg.step] = (msg.pitch, msg.pitch_accel)
+        q = self.pitch_q
+        if q and msg.step <= q[-1][0]:
+            q.clear()  # the stream went back: a restart, or its history re-sent after a re-match
+        q.append((msg.step, msg.pitch, msg.pitch_accel))
         self.last_pitch_step = msg.step
+        if self.pending:
+            self._take_pending()
 
     def _on_batch(self, msg: VehicleStateBatch) -> None:
+        if self.pitch_from_topic:
+            self.pending.extend(msg.samples)
+            self._take_pending()
+        else:
+            self._take(msg.samples, repeat(None))
+
+    def _take_pending(self) -> None:
+        """pitch_source = topic: take the waiting batch samples, in order, while their
+        /sprung/pitch sample is in (or lost: a later step came first, or it is PITCH_WAIT_STEPS
+        late), each with that pitch sample (None: lost, the batch's copy is used)."""
+        p, q = self.pending, self.pitch_q
+        samples, pitches = [], []
+        while p:
+            k = p[0].step
+            while q and q[0][0] < k:
+                q.popleft()  # its batch sample was lost, or a duplicate
+            if q:
+                pitches.append(q.popleft()[1:] if q[0][0] == k else None)
+            elif len(p) > PITCH_WAIT_STEPS:
+                pitches.append(None)
+            else:
+                break
+            samples.append(p.popleft())
+        if samples:
+            self._take(samples, pitches)
+
+    def _take(self, samples: Any, pitches: Any) -> None:
+        """Process VehicleState samples in order; ``pitches``: each one's (pitch, pitch_accel)
+        from /sprung/pitch, or None (pitch_source = topic only)."""
         ride = self.ride
         brake = self.brake
         dt = cv.STEP_S
         every = max(1, int(round(1.0 / (self.prm.values["publish_rate_hz"] * dt))))
-        for s in msg.samples:
+        for s, got in zip(samples, pitches):
             step = s.step
             if step < self.next_step:
                 if step != 0 or self.last_step <= 0:
@@ -136,12 +178,13 @@ class MetricsNode(Node):
                 ride = self.ride = OnlineRideStats(s.cg_to_front, s.cg_to_rear, s.tire_load_static_front,
                                                    s.tire_load_static_rear, window, dt)
             pitch, pitch_accel = s.pitch, s.pitch_accel
-            if self.pitch_from_topic:
-                got = self.pitch_buf.pop(step, None)
-                if got is None:
-                    self.pitch_late += 1  # not (yet) received on /sprung/pitch: the batch's copy
-                else:
-                    pitch, pitch_accel = got
+            if got is not None:
+                pitch, pitch_accel = got
+            elif self.pitch_from_topic:
+                self.pitch_missed += 1
+                self.get_logger().warning(f"no /sprung/pitch sample for step {step}: using the "
+                                          f"batch's copy ({self.pitch_missed} so far)",
+                                          throttle_duration_sec=1.0)
             if step >= self.warmup_steps:
                 ride.update(s.bounce_accel, pitch_accel, s.tire_load_front, s.tire_load_rear,
                             s.deflection_front, s.deflection_rear, pitch)
@@ -189,7 +232,6 @@ class MetricsNode(Node):
         self.last_step = -1
         self.next_publish_step = 0
         self.next_log_step = 0
-        self.pitch_buf.clear()
 
     def _log_progress(self, s) -> None:
         period = self.prm.values["log_period_s"]
@@ -231,6 +273,9 @@ class MetricsNode(Node):
                                "samples_missed": self.samples_missed,
                                "stale_road_steps": self.stale_road,
                                "stale_brake_steps": self.stale_brake}
+        if self.pitch_from_topic:
+            # samples without their /sprung/pitch message (the batch's copy used)
+            out["pitch_samples_missed"] = self.pitch_missed
         out["ride"] = ride
         out["braking"] = self.brake.summary()
         return out
@@ -274,6 +319,10 @@ _SAMPLE_FIELDS = ("bounce_accel", "pitch_accel", "tire_load_front", "tire_load_r
 
 #: A sample more steps than this after the last one is taken as corrupt, not as a gap (60 s).
 MAX_STEP_GAP = 60_000
+
+#: pitch_source = topic: a batch sample waits for its /sprung/pitch sample while fewer than this
+#: many samples wait (10 s of simulation; a lockstep lead is max_lead_steps, 2000 by default).
+PITCH_WAIT_STEPS = 10_000
 
 
 def _sample_problem(s: Any) -> str | None:

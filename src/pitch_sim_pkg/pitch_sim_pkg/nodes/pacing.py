@@ -6,11 +6,19 @@ drift, and after a stall it catches up by running the overdue steps back to back
 time without burning a core, :meth:`Pacer.wait_until` sleeps until ``spin_ns`` before the
 deadline (the kernel's sleep overshoot is ~50–100 µs here) and spin-waits the rest
 (TOOLCHAIN.md: ``create_timer(0.001)`` drifts; this does not).
+
+On a virtual machine a sleeping CPU goes idle (HLT) and the host may resume it milliseconds
+late: measured here, a bare Python loop at SCHED_FIFO that sleeps 0.8 ms per 1 ms step woke
+> 1 ms late on 0.1–0.5 % of the steps, the same loop busy-waiting on a CPU of its own on none
+(max 35 µs). Hence the vehicle's ``cpu`` parameter: the stepping thread gets a CPU to itself
+(:func:`isolate_calling_thread`) and busy-waits the whole period (``spin_ns >= period_ns``).
 """
 
 from __future__ import annotations
 
 import math
+import os
+import threading
 import time
 from typing import Any
 
@@ -50,70 +58,125 @@ class Pacer:
         return deadline
 
 
-class TimingStats:
-    """Histogram statistics of publication lateness and publish intervals (O(1) per step).
+# --- a CPU of its own for the stepping thread ------------------------------------------------------
+#: ``cpu`` parameter values besides a CPU number.
+CPU_NONE = -1  # no pinning
+CPU_AUTO = -2  # the highest CPU of the affinity mask, if the mask has at least two
 
-    Bins of ``bin_ns`` (10 µs) up to ``max_ns`` (50 ms), an overflow count and exact maxima:
-    p50/p99 to within one bin, no allocation per step.
+
+def resolve_cpu(value: int, allowed: set[int] | None = None) -> int | None:
+    """The CPU the stepping thread gets to itself, or None (no pinning).
+
+    ``allowed`` defaults to this process's affinity mask. Raises ValueError naming the value and
+    the allowed CPUs if ``value`` is a CPU outside the mask, or the mask has no other CPU left.
     """
+    cpus = set(os.sched_getaffinity(0) if allowed is None else allowed)
+    if value == CPU_NONE:
+        return None
+    if value == CPU_AUTO:
+        return max(cpus) if len(cpus) >= 2 else None
+    if value not in cpus or len(cpus) < 2:
+        raise ValueError(f"cpu {value} cannot be given to the stepping thread alone: allowed CPUs "
+                         f"{sorted(cpus)} (at least two, one left for the rest)")
+    return value
 
-    def __init__(self, bin_ns: int = 10_000, max_ns: int = 50_000_000, deadline_ns: int = 1_000_000) -> None:
-        self.bin_ns = bin_ns
-        self.n_bins = max_ns // bin_ns
-        self.late = [0] * (self.n_bins + 1)
-        self.interval = [0] * (self.n_bins + 1)
-        self.deadline_ns = deadline_ns
-        self.count = 0
-        self.missed = 0  # published later than deadline_ns after the step's deadline
-        self.late_max = 0
-        self.interval_max = 0
-        self.late_sum = 0
-        self._last_pub = 0
 
-    def record(self, deadline_ns: int, published_ns: int) -> None:
-        late = published_ns - deadline_ns
-        if late < 0:
-            late = 0
-        b = late // self.bin_ns
-        self.late[b if b < self.n_bins else self.n_bins] += 1
-        if late > self.late_max:
-            self.late_max = late
-        if late > self.deadline_ns:
-            self.missed += 1
-        self.late_sum += late
-        if self.count:
-            iv = published_ns - self._last_pub
-            b = iv // self.bin_ns
-            self.interval[b if b < self.n_bins else self.n_bins] += 1
-            if iv > self.interval_max:
-                self.interval_max = iv
-        self._last_pub = published_ns
-        self.count += 1
+def isolate_calling_thread(cpu: int) -> set[int]:
+    """Pin the calling thread to ``cpu`` and every other thread of this process off it.
 
-    def _quantile_us(self, hist: list, q: float) -> float:
-        total = sum(hist)
+    Returns the CPUs left for the rest (the other threads and, under pitch-graph, the other
+    nodes). Threads created later inherit their creator's mask.
+    """
+    others = set(os.sched_getaffinity(0)) - {cpu}
+    me = threading.get_native_id()
+    for name in os.listdir("/proc/self/task"):
+        tid = int(name)
+        if tid != me:
+            try:
+                os.sched_setaffinity(tid, others)
+            except OSError:
+                pass  # a thread that ended meanwhile
+    os.sched_setaffinity(0, {cpu})
+    return others
+
+
+class _Histogram:
+    """Counts of durations (ns) in bins of ``bin_ns`` up to ``n_bins`` (then one overflow bin),
+    the exact maximum and how many exceeded ``limit_ns``."""
+
+    __slots__ = ("bin_ns", "n_bins", "counts", "max", "over", "sum", "_limit")
+
+    def __init__(self, bin_ns: int, n_bins: int, limit_ns: int) -> None:
+        self.bin_ns, self.n_bins = bin_ns, n_bins
+        self.counts = [0] * (n_bins + 1)
+        self.max = self.over = self.sum = 0
+        self._limit = limit_ns
+
+    def add(self, ns: int) -> None:
+        if ns < 0:
+            ns = 0
+        b = ns // self.bin_ns
+        self.counts[b if b < self.n_bins else self.n_bins] += 1
+        if ns > self.max:
+            self.max = ns
+        if ns > self._limit:
+            self.over += 1
+        self.sum += ns
+
+    def quantile_us(self, q: float) -> float:
+        total = sum(self.counts)
         if total == 0:
             return math.nan
         target = q * total
         acc = 0
-        for i, c in enumerate(hist):
+        for i, c in enumerate(self.counts):
             acc += c
             if acc >= target:
                 return (i + 0.5) * self.bin_ns / 1000.0
         return math.inf
 
+
+class TimingStats:
+    """Histogram statistics of publication lateness and publish intervals (O(1) per step).
+
+    Bins of ``bin_ns`` (10 µs) up to ``max_ns`` (50 ms), an overflow count and exact maxima:
+    p50/p99 to within one bin, no allocation per step. With the wake-up instants, also the
+    wake-up lateness alone: a miss can be put on the OS (woke late) or on the publish.
+    """
+
+    def __init__(self, bin_ns: int = 10_000, max_ns: int = 50_000_000, deadline_ns: int = 1_000_000) -> None:
+        n = max_ns // bin_ns
+        self.late = _Histogram(bin_ns, n, deadline_ns)  # deadline -> published
+        self.wake = _Histogram(bin_ns, n, deadline_ns)  # deadline -> woken up
+        self.interval = _Histogram(bin_ns, n, 2**62)  # published -> next published
+        self.count = 0
+        self._last_pub = 0
+
+    def record(self, deadline_ns: int, published_ns: int, woke_ns: int | None = None) -> None:
+        if woke_ns is not None:
+            self.wake.add(woke_ns - deadline_ns)
+        self.late.add(published_ns - deadline_ns)
+        if self.count:
+            self.interval.add(published_ns - self._last_pub)
+        self._last_pub = published_ns
+        self.count += 1
+
     def summary(self) -> dict[str, Any]:
-        """Counts, % within the deadline, lateness and publish-interval p50/p99/max (µs)."""
-        n = self.count
+        """Counts, % within the deadline, lateness, wake-up and publish-interval p50/p99/max (µs)."""
+        n, late, wake, iv = self.count, self.late, self.wake, self.interval
         return {
             "published": n,
-            "missed": self.missed,
-            "within_deadline_pct": 100.0 * (n - self.missed) / n if n else math.nan,
-            "lateness_mean_us": self.late_sum / n / 1000.0 if n else math.nan,
-            "lateness_p50_us": self._quantile_us(self.late, 0.5),
-            "lateness_p99_us": self._quantile_us(self.late, 0.99),
-            "lateness_max_us": self.late_max / 1000.0,
-            "interval_p50_us": self._quantile_us(self.interval, 0.5),
-            "interval_p99_us": self._quantile_us(self.interval, 0.99),
-            "interval_max_us": self.interval_max / 1000.0,
+            "missed": late.over,  # published later than deadline_ns after the step's deadline
+            "within_deadline_pct": 100.0 * (n - late.over) / n if n else math.nan,
+            "lateness_mean_us": late.sum / n / 1000.0 if n else math.nan,
+            "lateness_p50_us": late.quantile_us(0.5),
+            "lateness_p99_us": late.quantile_us(0.99),
+            "lateness_max_us": late.max / 1000.0,
+            "interval_p50_us": iv.quantile_us(0.5),
+            "interval_p99_us": iv.quantile_us(0.99),
+            "interval_max_us": iv.max / 1000.0,
+            "woke_late": wake.over,
+            "wake_p50_us": wake.quantile_us(0.5),
+            "wake_p99_us": wake.quantile_us(0.99),
+            "wake_max_us": wake.max / 1000.0,
         }

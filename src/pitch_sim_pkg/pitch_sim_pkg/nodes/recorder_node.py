@@ -124,6 +124,8 @@ def build_node(writer: bags.BagWriter, topics: list[str] | None, lockstep: bool,
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+    from pitch_sim_pkg.nodes.runner import WithMessageInfo
+
     # A deep reader queue: in lockstep the vehicle may burst max_lead_steps (2000) steps ahead
     # before it waits for our progress; a queue shorter than that would overwrite unread samples.
     qos = QoSProfile(depth=READER_DEPTH, history=HistoryPolicy.KEEP_LAST,
@@ -207,7 +209,7 @@ def build_node(writer: bags.BagWriter, topics: list[str] | None, lockstep: bool,
                     self.last_step[topic] = max(step, self.last_step.get(topic, -1))
                     self.report_progress()
 
-            return on_message
+            return WithMessageInfo(on_message)
 
         def report_progress(self) -> None:
             # Everything up to the slowest step-bearing topic's last step is in the bag.
@@ -247,8 +249,9 @@ def _drain(executor, idle_s: float = 0.3, limit_s: float = 5.0) -> None:
 
 def record(args: argparse.Namespace) -> int:
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
+
+    from pitch_sim_pkg.nodes.runner import make_executor
 
     params = load_params_json(args.params_json)
     path = resolve_output(args.output)
@@ -266,7 +269,7 @@ def record(args: argparse.Namespace) -> int:
     node = None
     try:
         node = build_node(writer, args.topics, args.lockstep, args.consumer)
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         print(f"pitch-record: bag {path}", flush=True)
         deadline = time.monotonic() + args.duration_s if args.duration_s else None

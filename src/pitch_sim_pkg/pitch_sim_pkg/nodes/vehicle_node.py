@@ -49,7 +49,7 @@ from pitch_sim_pkg.core.params import ParameterError
 from pitch_sim_pkg.core.road import FlatRoad
 from pitch_sim_pkg.nodes.runner import make_node
 from pitch_sim_pkg.nodes import conversions as cv
-from pitch_sim_pkg.nodes.pacing import Pacer, TimingStats
+from pitch_sim_pkg.nodes.pacing import Pacer, TimingStats, isolate_calling_thread, resolve_cpu
 from pitch_sim_pkg.nodes.ros_params import (NodeParameters, Param, vehicle_from_values,
                                             vehicle_param_specs)
 
@@ -102,11 +102,16 @@ def node_param_specs() -> list[Param]:
               "consumers to report the last step", unit="s", lo=0.0, hi=600.0),
         Param("spin_us", 200, "realtime: spin-wait this long before each deadline instead of "
               "sleeping", unit="us", kind="int", lo=0, hi=1000, runtime=False),
-        Param("nice", -10, "realtime: scheduling niceness of the process (lower = more CPU "
+        Param("nice", -10, "realtime: scheduling niceness of the stepping thread (lower = more CPU "
               "share; needs privileges below 0, else left unchanged with a warning)", kind="int",
               lo=-20, hi=19, runtime=False),
         Param("fifo_priority", 0, "realtime: SCHED_FIFO priority of the stepping thread (1..99; "
               "0: normal scheduling)", kind="int", lo=0, hi=99, runtime=False),
+        Param("cpu", -1, "realtime: give the stepping thread this CPU to itself and busy-wait "
+              "between steps (no sleep: an idle virtual CPU can wake ms late); the node's other "
+              "threads, and under pitch-graph the other nodes, run on the remaining CPUs. "
+              "-1: no pinning; -2: the last CPU, if there are at least two", kind="int", lo=-2,
+              hi=4095, runtime=False),
         Param("timing_json", "", "write the timing statistics of the run to this file at the end "
               "('' : don't)", kind="str"),
     ]
@@ -226,6 +231,7 @@ class VehicleNode(Node):
         self.stale_brake_steps = 0
         self.publish_failures = 0
         self.timing = TimingStats()
+        self.isolated_cpu: int | None = None  # realtime: the CPU the stepping thread has alone
         self.ended = ""
         p = self.params
         self.get_logger().info(
@@ -343,7 +349,10 @@ class VehicleNode(Node):
     def run(self) -> int:
         """Step until the end condition or shutdown; returns the exit status."""
         realtime = self.mode == "realtime"
+        spin_ns = self.prm.values["spin_us"] * 1000
         if realtime:
+            if self._isolate_cpu():
+                spin_ns = cv.STEP_NS  # the CPU is ours: never let it go idle
             self._raise_priority()
             # A cyclic-GC pass can stall a step by milliseconds; the loop allocates (almost)
             # nothing, so collect now and freeze. A shorter GIL switch interval bounds how long
@@ -372,7 +381,7 @@ class VehicleNode(Node):
         clock = self.msg_clock.clock
         B, clock_every, state_every = self.batch_size, self.clock_every, self.state_every
         wheelbase, front_start = params.wheelbase, s.front_start
-        pacer = Pacer(cv.STEP_NS, self.prm.values["spin_us"] * 1000)
+        pacer = Pacer(cv.STEP_NS, spin_ns)
         timing = self.timing
         mono = time.monotonic_ns
         log = self.get_logger()
@@ -407,15 +416,22 @@ class VehicleNode(Node):
             warn("publish", lambda: f"publishing {topic} failed ({self.publish_failures} so far): "
                  f"{str(exc).splitlines()[0]}")
 
-        def publish_sample(k: int) -> None:
-            nonlocal nb
+        # A sample is filled as soon as it is computed and published at its deadline: in
+        # realtime only the /sprung/pitch publish lies between the wake-up and the timing record.
+        def fill_sample(k: int) -> None:
             fill_pitch(msg_pitch, k)
+            fill_state(samples[nb], k, stale_mask, self.stale_road_steps, self.stale_brake_steps,
+                       pressure, demand)
+
+        def publish_pitch() -> None:
             try:
                 pub_pitch(msg_pitch)
             except RCLError as exc:
                 publish_failed(cv.PITCH_TOPIC, exc)
+
+        def publish_rest(k: int) -> None:
+            nonlocal nb
             m = samples[nb]
-            fill_state(m, k, stale_mask, self.stale_road_steps, self.stale_brake_steps, pressure, demand)
             nb += 1
             if nb == B:
                 batch.header.stamp = m.header.stamp
@@ -451,13 +467,15 @@ class VehicleNode(Node):
         else:
             pacer.restart(0)
         try:
-            publish_sample(0)
+            fill_sample(0)
+            publish_pitch()
+            if realtime:
+                timing.record(pacer.deadline_ns(0), mono())
+            publish_rest(0)
         except (RCLError, ExternalShutdownException):
             if ok():
                 raise
             return 0  # shut down before the first sample
-        if realtime:
-            timing.record(pacer.deadline_ns(0), mono())
         check_inputs_at = 1000  # realtime: step at which to say once that an input is missing
 
         try:
@@ -522,17 +540,22 @@ class VehicleNode(Node):
                                  if self.count_publishers(cv.BRAKE_TOPIC) == 0 else
                                  f"no brake command received on {cv.BRAKE_TOPIC} yet: no brake meanwhile")
                         said_no_brake = True
-                # ---------- the step ----------
-                if realtime:
-                    deadline = pacer.wait_until(k + 1)
+                # ---------- the step, computed now and published at its deadline ----------
+                # (the inputs were sampled above, before the wait, either way)
                 if step_fn is not None:
                     step_fn(tf, tr)
                 else:
                     s.step()
                 k += 1
-                publish_sample(k)
+                fill_sample(k)
                 if realtime:
-                    timing.record(deadline, mono())
+                    deadline = pacer.wait_until(k)
+                    woke = mono()
+                    publish_pitch()
+                    timing.record(deadline, mono(), woke)
+                else:
+                    publish_pitch()
+                publish_rest(k)
                 # ---------- end of the run ----------
                 if self.end == "stop" and self.has_brakes and s.stopped:
                     self.ended = f"stopped (V = {s.speed:.3f} m/s < stop speed) at t = {k * dt:.3f} s"
@@ -579,6 +602,21 @@ class VehicleNode(Node):
                 json.dump(summary, fh, indent=1)
         return 0
 
+    def _isolate_cpu(self) -> bool:
+        """Realtime with ``cpu`` set: pin the stepping thread alone on its CPU (see pacing)."""
+        try:
+            cpu = resolve_cpu(self.prm.values["cpu"])
+            if cpu is None:
+                return False
+            others = isolate_calling_thread(cpu)
+        except (ValueError, OSError) as exc:
+            self.get_logger().warning(f"running unpinned: {exc}")
+            return False
+        self.isolated_cpu = cpu
+        self.get_logger().info(f"stepping thread alone on CPU {cpu} (busy-waiting between steps); "
+                               f"other threads on CPUs {sorted(others)}")
+        return True
+
     def _raise_priority(self) -> None:
         """Realtime: ask the OS for a larger CPU share (niceness, optionally SCHED_FIFO)."""
         import os
@@ -586,8 +624,14 @@ class VehicleNode(Node):
         v = self.prm.values
         try:
             if v["nice"] != 0:
+                # Linux: the calling (stepping) thread's niceness
                 os.setpriority(os.PRIO_PROCESS, 0, v["nice"])
-            if v["fifo_priority"] > 0:
+            if v["fifo_priority"] > 0 and self.isolated_cpu is not None:
+                # A thread that never sleeps would hit the kernel's realtime throttling
+                # (sched_rt_runtime_us: 950 ms per s) and stall 50 ms every second.
+                self.get_logger().info("fifo_priority ignored on an isolated CPU (busy-waiting "
+                                       "SCHED_FIFO would be throttled)")
+            elif v["fifo_priority"] > 0:
                 os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(v["fifo_priority"]))
         except (OSError, AttributeError) as exc:
             self.get_logger().warning(f"could not raise the scheduling priority: {exc}")
@@ -659,6 +703,9 @@ def main(args: list[str] | None = None) -> None:
     try:
         with rclpy.init(args=args):
             node = make_node("vehicle_node", VehicleNode)
+            # Not the EventsExecutor: spinning in this second thread it delays the stepping
+            # thread's wake-ups (63 % of steps on time instead of > 99 %, measured) and its
+            # spin() does not return at shutdown. Realtime inputs are a few messages per second.
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             spinner = threading.Thread(target=_spin_quietly, args=(executor,), daemon=True)
