@@ -139,10 +139,9 @@ def tables_timing(quick: bool) -> list[str]:
     tr = float(np.median(times))
     lines.append(f"- one ride bag ({n} samples, {bags.mcap_file_of(bag).stat().st_size / 1e6:.1f} "
                  f"MB): rows in p50 {tr:.2f} s (max {max(times):.2f} s of 3), "
-                 f"{tr / n * 1e6:.1f} µs per sample; the full ride study (225 cases × 125 s at "
-                 f"1 kHz = 28.1 M samples) would take about {tr / n * 28.1e6 / 60:.0f} min to "
-                 f"tabulate from bags (extrapolated, not measured: recording it through the graph "
-                 f"is hours of lockstep runs)")
+                 f"{tr / n * 1e6:.1f} µs per sample; the full ride study from its 225 bags is "
+                 f"measured by bench/full_study_bags.py (docs/BENCHMARKS_STUDY_BAGS.md: about half "
+                 f"an hour to record, not part of `make bench`)")
     return lines
 
 

@@ -51,13 +51,23 @@ def main() -> int:
     ap.add_argument("--tables-runs", type=int, default=2)
     a = ap.parse_args()
     bags = sorted(glob.glob(os.path.join(a.bag_dir, "*", "metadata.yaml")))
-    record_wall = None
+    record_wall = record_span = None
     if not (a.reuse and len(bags) == 225):
         if os.path.isdir(a.bag_dir) and os.listdir(a.bag_dir):
             raise SystemExit(f"{a.bag_dir} is not empty: remove it or pass --reuse")
         record_wall, _ = timed(["pitch-study", "run", "--through-graph", "ride", "--jobs", str(a.jobs),
                                 "--bag-dir", a.bag_dir, "--format", "json"])
         bags = sorted(glob.glob(os.path.join(a.bag_dir, "*", "metadata.yaml")))
+    if record_wall is None and bags:
+        # Reused: the recording's span from the bags themselves (start stamps in the names, UTC;
+        # the last metadata.yaml written)
+        import calendar
+        import re
+
+        starts = [calendar.timegm(time.strptime(m.group(1), "%Y%m%dT%H%M%SZ"))
+                  for m in (re.search(r"_(\d{8}T\d{6}Z)$", os.path.basename(os.path.dirname(b))) for b in bags) if m]
+        if starts:
+            record_span = max(os.path.getmtime(b) for b in bags) - min(starts)
     walls, rows = [], None
     for _ in range(a.tables_runs):
         w, out = timed(["pitch-tables", a.bag_dir, "--format", "json"])
@@ -81,7 +91,11 @@ def main() -> int:
              f"- bags: {len(bags)} in {a.bag_dir}, {du_mb(a.bag_dir):.0f} MB (zstd), one per case, 125 s at 1 kHz each",
              ("- recording: `pitch-study run --through-graph ride --jobs "
               f"{a.jobs}` (lockstep graph, one pitch-graph per case) {record_wall / 60:.1f} min wall"
-              if record_wall is not None else "- recording: reused an existing bag directory (not timed in this run)"),
+              if record_wall is not None else
+              f"- recording: an earlier `pitch-study run --through-graph ride --jobs {a.jobs}` into this directory; "
+              f"span from the first bag's start stamp to the last metadata.yaml: "
+              f"{record_span / 60:.1f} min wall (other jobs ran on the machine meanwhile)" if record_span else
+              "- recording: reused an existing bag directory (not timed)"),
              f"- `pitch-tables DIR` (reads all {len(bags)} bags, 225 rows, process start included): "
              f"{', '.join(f'{w:.1f}' for w in walls)} s over {len(walls)} run(s); p50 {float(np.median(walls)):.1f} s, "
              f"max {max(walls):.1f} s; {float(np.median(walls)) / max(len(bags), 1) * 1000:.0f} ms per bag",
