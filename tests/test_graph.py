@@ -213,19 +213,6 @@ def test_launcher_forwards_ctrl_c_and_stops_the_nodes(ros_env):
         assert not os.path.exists(f"/proc/{pid}") or open(f"/proc/{pid}/stat").read().split()[2] == "Z", name
 
 
-def _children(pid: int) -> list[int]:
-    out = []
-    for name in os.listdir("/proc"):
-        if name.isdigit():
-            try:
-                with open(f"/proc/{name}/stat") as fh:
-                    if int(fh.read().rsplit(")", 1)[1].split()[1]) == pid:
-                        out.append(int(name))
-            except (OSError, IndexError, ValueError):
-                pass
-    return out
-
-
 @pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="needs two CPUs")
 def test_realtime_cpu_isolation_pins_the_stepping_thread_alone(ros_env):
     """vehicle_node.cpu = -2 under pitch-graph: the stepping thread alone on the last CPU, the
@@ -235,12 +222,7 @@ def test_realtime_cpu_isolation_pins_the_stepping_thread_alone(ros_env):
     with RosProcess(["pitch-graph", "ride", "--mode", "realtime", "--duration-s", "30", "--no-record",
                      "--set", "vehicle_node.cpu=-2"], env=ros_env) as graph:
         graph.wait_for(rf"stepping thread alone on CPU {cpu} ", timeout_s=60)
-        nodes = {}
-        for pid in _children(graph.proc.pid):
-            with open(f"/proc/{pid}/cmdline", "rb") as fh:
-                cmd = fh.read().decode(errors="replace")
-            nodes[next((n for n in ("vehicle_node", "metrics_node", "road_profile_node", "brake_node")
-                        if n in cmd), cmd)] = pid
+        nodes = _children(graph.proc.pid)
         vehicle = nodes.pop("vehicle_node")
         assert len(nodes) == 3, nodes
         assert os.sched_getaffinity(vehicle) == {cpu}  # the main (stepping) thread
