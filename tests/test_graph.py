@@ -233,3 +233,25 @@ def test_realtime_cpu_isolation_pins_the_stepping_thread_alone(ros_env):
         assert os.sched_getaffinity(graph.proc.pid) == allowed - {cpu}  # the launcher itself
         graph.interrupt()
         assert graph.wait(timeout_s=60) in (0, 130), graph.output[-3000:]
+
+
+def test_realtime_fifo_for_the_stepping_and_executor_threads(ros_env):
+    """fifo_priority 10 (the scenarios'): the stepping thread at SCHED_FIFO 10 and the executor
+    thread (it holds the GIL in callbacks) at 9; every other thread left as it was."""
+    with RosProcess(["pitch-graph", "ride", "--mode", "realtime", "--duration-s", "30", "--no-record",
+                     "--set", "vehicle_node.cpu=-1"], env=ros_env) as graph:
+        graph.wait_for(r"\[vehicle_node\].*vehicle I S1", timeout_s=60)
+        vehicle = _children(graph.proc.pid)["vehicle_node"]
+        deadline = time.monotonic() + 30  # run() raises the priorities once its inputs are set up
+        while os.sched_getscheduler(vehicle) != os.SCHED_FIFO and time.monotonic() < deadline:
+            if "could not raise the scheduling priority" in graph.output:
+                pytest.skip("no privileges for SCHED_FIFO here")
+            time.sleep(0.05)
+        fifo = {}
+        for t in os.listdir(f"/proc/{vehicle}/task"):
+            if os.sched_getscheduler(int(t)) == os.SCHED_FIFO:
+                fifo[int(t)] = os.sched_getparam(int(t)).sched_priority
+        graph.interrupt()
+        assert graph.wait(timeout_s=60) in (0, 130), graph.output[-3000:]
+    assert fifo.pop(vehicle) == 10, fifo
+    assert list(fifo.values()) == [9], fifo

@@ -232,6 +232,7 @@ class VehicleNode(Node):
         self.publish_failures = 0
         self.timing = TimingStats()
         self.isolated_cpu: int | None = None  # realtime: the CPU the stepping thread has alone
+        self.executor_tid = 0  # native id of the executor thread (main() sets it)
         self.ended = ""
         p = self.params
         self.get_logger().info(
@@ -633,6 +634,12 @@ class VehicleNode(Node):
                                        "SCHED_FIFO would be throttled)")
             elif v["fifo_priority"] > 0:
                 os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(v["fifo_priority"]))
+                if self.executor_tid:
+                    # The executor thread holds the GIL while a callback runs: preempted there by
+                    # an ordinary process, it would keep the stepping thread waiting (priority
+                    # inversion). Just below the stepping thread; it runs a few callbacks a second.
+                    os.sched_setscheduler(self.executor_tid, os.SCHED_FIFO,
+                                          os.sched_param(max(1, v["fifo_priority"] - 1)))
         except (OSError, AttributeError) as exc:
             self.get_logger().warning(f"could not raise the scheduling priority: {exc}")
 
@@ -710,6 +717,7 @@ def main(args: list[str] | None = None) -> None:
             executor.add_node(node)
             spinner = threading.Thread(target=_spin_quietly, args=(executor,), daemon=True)
             spinner.start()
+            node.executor_tid = spinner.native_id
             try:
                 status = node.run()
             finally:
