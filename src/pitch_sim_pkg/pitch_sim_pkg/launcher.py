@@ -337,11 +337,6 @@ def build_run(args: argparse.Namespace) -> tuple[str, dict[str, dict[str, Any]],
 #: Road beyond the study's (or road_for_run's) end: the lockstep vehicle waits for road 0.5 m
 #: ahead of its front axle, so the road must reach past the last step.
 ROAD_END_MARGIN_M = 1.0
-#: What --study-road sets; a --set of one of these to another value is an error.
-STUDY_ROAD_KEYS = (("road_profile_node", "seed"), ("road_profile_node", "spacing_m"),
-                   ("road_profile_node", "length_m"), ("road_profile_node", "period_m"),
-                   ("vehicle_node", "end"), ("vehicle_node", "duration_s"),
-                   ("metrics_node", "warmup_s"))
 
 
 def _wheelbase(v: dict[str, Any]) -> float:
@@ -528,8 +523,9 @@ def run(args: argparse.Namespace) -> int:
                 cmd += ["--topics", *lockstep_record_topics()]
             children.append(Child("recorder", cmd, env, args.quiet, others))
         for n in nodes:
+            cpus = all_cpus if n == "vehicle_node" else others  # the vehicle pins its own threads
             children.append(Child(n, _executable(n) + ["--ros-args", "--params-file", str(params_file)],
-                                  env, args.quiet, (all_cpus if n == "vehicle_node" else others) if others else None))
+                                  env, args.quiet, cpus if others else None))
         by_name = {c.name: c for c in children}
         vehicle = by_name.get("vehicle_node")
         while True:

@@ -352,7 +352,8 @@ class VehicleNode(Node):
         realtime = self.mode == "realtime"
         spin_ns = self.prm.values["spin_us"] * 1000
         if realtime:
-            if self._isolate_cpu():
+            self.isolated_cpu = self._isolate_cpu()
+            if self.isolated_cpu is not None:
                 spin_ns = cv.STEP_NS  # the CPU is ours: never let it go idle
             self._raise_priority()
             # A cyclic-GC pass can stall a step by milliseconds; the loop allocates (almost)
@@ -603,20 +604,20 @@ class VehicleNode(Node):
                 json.dump(summary, fh, indent=1)
         return 0
 
-    def _isolate_cpu(self) -> bool:
-        """Realtime with ``cpu`` set: pin the stepping thread alone on its CPU (see pacing)."""
+    def _isolate_cpu(self) -> int | None:
+        """Realtime with ``cpu`` set: pin the stepping thread alone on its CPU (see pacing);
+        returns that CPU, or None (not pinned)."""
         try:
             cpu = resolve_cpu(self.prm.values["cpu"])
             if cpu is None:
-                return False
+                return None
             others = isolate_calling_thread(cpu)
         except (ValueError, OSError) as exc:
             self.get_logger().warning(f"running unpinned: {exc}")
-            return False
-        self.isolated_cpu = cpu
+            return None
         self.get_logger().info(f"stepping thread alone on CPU {cpu} (busy-waiting between steps); "
                                f"other threads on CPUs {sorted(others)}")
-        return True
+        return cpu
 
     def _raise_priority(self) -> None:
         """Realtime: ask the OS for a larger CPU share (niceness, optionally SCHED_FIFO)."""
