@@ -64,11 +64,56 @@ def pct(a, q):
     return float(np.percentile(a, q)) if len(a) else float("nan")
 
 
-def floor(duration_s: float, mode: str) -> dict:
-    """bench/pacing_floor.py: the vehicle's pacer alone, this minute."""
-    p = subprocess.run([sys.executable, FLOOR, "--duration-s", str(duration_s), "--mode", mode],
-                       capture_output=True, text=True, timeout=duration_s + 60)
+def floor(duration_s: float, mode: str, impl: str = "python") -> dict:
+    """bench/pacing_floor.py: the vehicle's pacer alone (or the same loop in C), this minute."""
+    p = subprocess.run([sys.executable, FLOOR, "--duration-s", str(duration_s), "--mode", mode,
+                        "--impl", impl], capture_output=True, text=True, timeout=duration_s + 60)
+    if p.returncode != 0:
+        raise RuntimeError(f"pacing_floor.py --impl {impl} failed: {p.stderr.strip()}")
     return json.loads(p.stdout)
+
+
+def _pids_named(comm: str) -> list[int]:
+    pids = []
+    for d in os.listdir("/proc"):
+        try:
+            if d.isdigit() and open(f"/proc/{d}/comm", encoding="utf-8").read().strip() == comm:
+                pids.append(int(d))
+        except OSError:
+            pass  # a process that ended meanwhile
+    return pids
+
+
+def loaded_floor(duration_s: float, env: dict) -> dict | None:
+    """The C loop busy-waiting alone on the last CPU while the graph runs on the others.
+
+    What set-up B could reach at best with the stepping loop in C: the graph's load (and the
+    host's answer to it) stays, Python and the GIL go. None on a one-CPU machine.
+    """
+    cpus = sorted(os.sched_getaffinity(0))
+    if len(cpus) < 2:
+        return None
+    others = set(cpus[:-1])
+    graph = subprocess.Popen(
+        ["pitch-graph", "ride", "--mode", "realtime", "--duration-s", str(duration_s + 60), "--quiet",
+         "--no-record", "--set", "vehicle_node.cpu=-1", "--set", "vehicle_node.fifo_priority=0"],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        preexec_fn=lambda: os.sched_setaffinity(0, others))
+    try:
+        deadline = time.monotonic() + 30.0
+        while not _pids_named("vehicle_node"):  # bounded: the graph is up once its vehicle is
+            if graph.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError("loaded floor: the graph did not start its vehicle within 30 s")
+            time.sleep(0.1)
+        time.sleep(3.0)  # the vehicle's start-up (imports, discovery) is not the load we want
+        return floor(duration_s, "isolated", "c")
+    finally:
+        graph.send_signal(2)
+        try:
+            graph.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            graph.kill()
+            graph.wait()
 
 
 def realtime(duration_s: float, env: dict, extra: list[str] | None = None,
@@ -121,8 +166,8 @@ def main() -> int:
                  "but the vehicle on rclpy's EventsExecutor. Latency probe: another process "
                  "(tests/graph_helpers.py listen, EventsExecutor, default reliable QoS) that stamps "
                  "each /sprung/pitch on receipt. Shared 2-core VM: before each graph run, the "
-                 "platform's floor: the vehicle's pacer alone with nothing to do "
-                 "(bench/pacing_floor.py, same scheduling), for a third of the run's length.")
+                 "platform's floor: the vehicle's pacer alone with nothing to do, in Python and "
+                 "in C (bench/pacing_floor.py, same scheduling), each for a third of the run's length.")
     lines.append("")
     # --- realtime: the two scheduling set-ups side by side, each after its floor ---
     variants = [("A: `cpu -1` (scenario default): SCHED_FIFO 10, sleep + 200 us spin", "fifo", ["--set", "vehicle_node.cpu=-1"]),
@@ -130,8 +175,10 @@ def main() -> int:
     runs = []
     for name, mode, extra in variants:
         fl = floor(a.duration_s / 3, mode)
+        fl_c = floor(a.duration_s / 3, mode, "c")
         rt = realtime(a.duration_s, env, extra + a.graph_arg)
-        runs.append((name, fl, rt))
+        runs.append((name, (fl, fl_c), rt))
+    loaded = loaded_floor(a.duration_s / 3, env)
     probe_rt = realtime(a.duration_s / 2, env, variants[0][2] + a.graph_arg, probe_fifo=5)
 
     def trio(d, key):
@@ -148,9 +195,14 @@ def main() -> int:
     def row(label, cells, goal=""):
         lines.append(f"| {label} | " + " | ".join(cells) + f" | {goal} |")
 
-    row("floor (pacer alone): steps within 1 ms; woke > 1 ms late; wake max",
-        [f"{fmt(fl['within_deadline_pct'], '.3f')} % of {fl['published']}; {fl['woke_late']}; {fmt(fl['wake_max_us'], '.0f')} us"
-         for _, fl, _ in runs])
+    def floor_cell(fl: dict) -> str:
+        return (f"{fmt(fl['within_deadline_pct'], '.3f')} % of {fl['published']}; {fl['woke_late']}; "
+                f"{fmt(fl['wake_max_us'], '.0f')} us")
+
+    row("floor, Python pacer alone: steps within 1 ms; woke > 1 ms late; wake max",
+        [floor_cell(fl[0]) for _, fl, _ in runs])
+    row("floor, the same loop in C alone: steps within 1 ms; woke > 1 ms late; wake max",
+        [floor_cell(fl[1]) for _, fl, _ in runs])
     row("RTF (sim time / wall time)", [fmt(rt["vt"]["rtf"], ".6f") for _, _, rt in runs], "1")
     row("steps published within 1 ms of their deadline",
         [f"{fmt(rt['vt']['within_deadline_pct'], '.3f')} % ({rt['vt']['missed']} of {rt['vt']['published']} late)"
@@ -169,6 +221,12 @@ def main() -> int:
                     ("vehicle_node", "metrics_node", "recorder", "road_profile_node", "brake_node"))
          for _, _, rt in runs])
     lines.append("")
+    if loaded is not None:
+        lines.append(f"Loaded floor: the C loop busy-waiting alone on CPU {loaded['cpu']} (set-up B's "
+                     f"placement, no Python, no GIL) while the graph runs on the other CPUs, "
+                     f"{a.duration_s / 3:g} s: {floor_cell(loaded)} (steps within 1 ms; woke > 1 ms late; "
+                     "wake max).")
+        lines.append("")
     pv = probe_rt["vt"]
     lines.append(f"Latency with the probe at SCHED_FIFO 5 (as a latency-sensitive user node would run), "
                  f"set-up A, {a.duration_s / 2:g} s: p50 / p99 / max {lat3(probe_rt['lat_us'])} us "
