@@ -47,6 +47,7 @@ import yaml
 
 from pitch_sim_pkg.cli.output import OneLineArgumentParser, UsageError, json_safe, render
 from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.nodes.conversions import ROAD_COVERAGE_MARGIN_M
 
 SCENARIOS = ("braking", "ride")
 MODES = ("realtime", "lockstep")
@@ -188,7 +189,7 @@ def _executable(name: str) -> list[str]:
     return [sys.executable, "-m", module]
 
 
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
     """Child pre-exec: SIGTERM when the launcher dies (no orphaned nodes), own process group."""
     try:
         libc = ctypes.CDLL("libc.so.6", use_errno=True)
@@ -221,7 +222,7 @@ class Child:
         self.lines: list[str] = []
 
         def pre_exec() -> None:
-            _die_with_parent()
+            die_with_parent()
             if cpus:
                 os.sched_setaffinity(0, cpus)  # inherited by every thread the node starts
 
@@ -334,9 +335,10 @@ def build_run(args: argparse.Namespace) -> tuple[str, dict[str, dict[str, Any]],
     return scenario, params, settings
 
 
-#: Road beyond the study's (or road_for_run's) end: the lockstep vehicle waits for road 0.5 m
-#: ahead of its front axle, so the road must reach past the last step.
-ROAD_END_MARGIN_M = 1.0
+#: Road beyond the study's (or road_for_run's) end: the lockstep vehicle waits for
+#: ROAD_COVERAGE_MARGIN_M of road ahead of its front axle, so the road must reach past the last
+#: step; twice that, for the step's own travel.
+ROAD_END_MARGIN_M = 2.0 * ROAD_COVERAGE_MARGIN_M
 
 
 def _wheelbase(v: dict[str, Any]) -> float:
@@ -450,6 +452,8 @@ def summary_rows(metrics: dict[str, Any], timing: dict[str, Any], children: list
             row("peak travel front", r.get("peak_travel_front"), "m")
             row("peak travel rear", r.get("peak_travel_rear"), "m")
     row("samples missed by metrics", metrics.get("samples_missed"))
+    if "pitch_samples_missed" in metrics:  # pitch_source = topic: samples without their /sprung/pitch
+        row("/sprung/pitch samples missed by metrics", metrics["pitch_samples_missed"])
     row("stale road / brake steps", f"{metrics.get('stale_road_steps')} / {metrics.get('stale_brake_steps')}")
     if timing:
         row("real-time factor", timing.get("rtf"))

@@ -124,3 +124,20 @@ def test_vehicle_cpu_only_in_realtime_with_a_cpu_to_spare():
     assert vehicle_cpu({"vehicle_node": {}}, "realtime") is None  # the node's default: -1
     assert vehicle_cpu({"vehicle_node": {"cpu": -2}}, "realtime") == (max(cpus) if len(cpus) > 1 else None)
     assert vehicle_cpu({"vehicle_node": {"cpu": 4000}}, "realtime") is None  # the node warns, unpinned
+
+
+def test_summary_rows_show_pitch_samples_missed_only_with_pitch_source_topic():
+    base = {"samples_missed": 0, "stale_road_steps": 0, "stale_brake_steps": 0, "ride": {}, "braking": {}}
+    names = [r["measure"] for r in launcher.summary_rows(base, {}, [])]
+    assert "samples missed by metrics" in names
+    assert not any("/sprung/pitch" in n for n in names)  # pitch_source = batch: no such count
+    rows = launcher.summary_rows(dict(base, pitch_samples_missed=3), {}, [])
+    assert {"measure": "/sprung/pitch samples missed by metrics", "value": 3, "unit": ""} in rows
+
+
+def test_road_end_margin_covers_the_vehicles_look_ahead():
+    """A road that ends ROAD_END_MARGIN_M past the last step still covers the lockstep vehicle's
+    wait for ROAD_COVERAGE_MARGIN_M ahead of its front axle on that step."""
+    from pitch_sim_pkg.nodes.conversions import ROAD_COVERAGE_MARGIN_M
+
+    assert launcher.ROAD_END_MARGIN_M > ROAD_COVERAGE_MARGIN_M > 0

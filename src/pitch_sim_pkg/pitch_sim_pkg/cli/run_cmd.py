@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from pitch_sim_pkg.cli.output import FORMATS, UsageError, emit
+from pitch_sim_pkg.launcher import die_with_parent
 
 SCENARIOS = ("ride", "braking")
 #: Domains for graph runs started here; the tests' fixture uses 1..100, so no overlap.
@@ -181,8 +182,10 @@ def _run_case(scenario: str, case: dict, bag_dir: Path, options: list[str],
     try:
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                    PYTHONUNBUFFERED="1")
+        # die_with_parent: a killed pitch-study takes its pitch-graph runs (and their nodes) along
         done = subprocess.run(graph_command(scenario, case, bag_dir, options), env=env,
-                              capture_output=True, text=True, stdin=subprocess.DEVNULL)
+                              capture_output=True, text=True, stdin=subprocess.DEVNULL,
+                              preexec_fn=die_with_parent)
         tail = (done.stderr.strip() or done.stdout.strip()).splitlines()
         return case, done.returncode, tail[-1] if tail else ""
     finally:

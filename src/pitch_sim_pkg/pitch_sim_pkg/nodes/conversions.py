@@ -34,6 +34,10 @@ PROGRESS_EVERY_STEPS = 100
 PROGRESS_RESEND_S = 0.1
 CLOCK_TOPIC = "/clock"  # rosgraph_msgs/Clock, simulation time
 
+#: Road coverage the vehicle wants ahead of its front axle: one step's road look-ups (the RK4
+#: stages) reach V·dt ahead. A lockstep vehicle waits for it; a realtime one holds the road's end.
+ROAD_COVERAGE_MARGIN_M = 0.5
+
 #: Every topic of the graph with its message type, e.g. for the recorder's default topic list.
 GRAPH_TOPICS: dict[str, str] = {
     PITCH_TOPIC: "pitch_msgs_pkg/msg/SprungPitch",

@@ -57,8 +57,7 @@ MODES = ("realtime", "lockstep")
 MODELS = ("eq20", "eq1")
 ENDS = ("none", "stop", "duration")
 
-# Road look-ups of one step reach V·dt ahead of the front axle; keep this margin of coverage.
-_ROAD_MARGIN_M = 0.5
+_ROAD_MARGIN_M = cv.ROAD_COVERAGE_MARGIN_M
 
 
 def node_param_specs() -> list[Param]:
