@@ -4,7 +4,11 @@ For Docker users with a full ROS 2 install: the same nodes and the same scenario
 local launcher ``pitch-graph`` (which is what runs here: launch/launch_ros are not installable
 from the wheels). Differences: no recorder (start ``pitch-record`` beside it) and no automatic
 end-of-run handling beyond the vehicle's own ``end`` parameter (the other nodes are stopped when
-the vehicle exits).
+the vehicle exits). The scenario YAMLs are passed as they are; for what pitch-graph adds to them
+(``--study-road``, the ride's road length, ``--set`` overrides) write the merged file first:
+
+    ros2 run pitch_sim_pkg pitch-graph ride --study-road --write-params /tmp/ride.yaml
+    ros2 launch pitch_sim_pkg pitch_sim.launch.py params_file:=/tmp/ride.yaml
 """
 
 import os

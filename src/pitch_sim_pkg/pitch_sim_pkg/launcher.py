@@ -2,7 +2,7 @@
 
     pitch-graph [SCENARIO_OR_YAML] [--mode realtime|lockstep] [--set node.param=value ...]
                 [--no-record] [--bag-dir DIR] [--duration-s S] [--summary-json FILE]
-                [--study-road [--record-s S] [--warmup-s S] [--seed N]]
+                [--study-road [--record-s S] [--warmup-s S] [--seed N]] [--write-params FILE]
 
 SCENARIO_OR_YAML is a scenario name (``braking``, ``ride``: ``config/<name>.yaml`` of the
 package) or a path to a YAML in the ROS 2 params-file format (``node: {ros__parameters: ...}``;
@@ -16,6 +16,11 @@ run directory and starts each node with ``--ros-args --params-file FILE``; the r
 scenario's road and speed (``core.study.study_road_params``: seed, period, spacing, length), for
 its warm-up + record, with the metrics node (and the bag's stored parameters) skipping the
 warm-up: ``pitch-tables`` on the bag then gives that study row.
+
+``--write-params FILE`` only writes the merged, validated params file and exits: with
+``ros2 launch pitch_sim_pkg pitch_sim.launch.py params_file:=FILE`` (Docker) the nodes get
+exactly what pitch-graph would give them (``--study-road``, the ride's road length, the
+consumers and ``use_sim_time``), which the scenario YAMLs alone do not say.
 
 It forwards Ctrl-C (SIGINT/SIGTERM) to the nodes and stops them in order (vehicle first, so
 the consumers see its last sample, the recorder last); it fails fast, naming the node, when one
@@ -466,8 +471,24 @@ def summary_rows(metrics: dict[str, Any], timing: dict[str, Any], children: list
             for r_ in rows]
 
 
-def run(args: argparse.Namespace) -> int:
+def graph_params(args: argparse.Namespace) -> tuple[str, dict[str, dict[str, Any]], dict[str, Any]]:
+    """build_run() plus what every node of the graph gets: the parameters pitch-graph starts
+    the nodes with, but for the run's own summary paths."""
     scenario, params, settings = build_run(args)
+    # Every consumer runs on the simulation clock the vehicle publishes.
+    params.setdefault("/**", {}).setdefault("use_sim_time", False)
+    for node in ("metrics_node", "brake_node", "road_profile_node"):
+        params[node].setdefault("use_sim_time", True)
+    return scenario, params, settings
+
+
+def run(args: argparse.Namespace) -> int:
+    scenario, params, settings = graph_params(args)
+    if args.write_params:
+        # A dry run: the merged, validated file, e.g. for `ros2 launch ... params_file:=`.
+        write_params_file(params, Path(args.write_params))
+        print(f"pitch-graph: wrote the parameters of scenario {scenario} to {args.write_params}")
+        return 0
     mode = settings["mode"]
     run_dir = Path(args.run_dir) if args.run_dir else Path(tempfile.mkdtemp(prefix=f"pitch_graph_{scenario}_"))
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -475,10 +496,6 @@ def run(args: argparse.Namespace) -> int:
     timing_json = run_dir / "vehicle_timing.json"
     params["metrics_node"]["summary_json"] = str(metrics_json)
     params["vehicle_node"]["timing_json"] = str(timing_json)
-    # Every consumer runs on the simulation clock the vehicle publishes.
-    params.setdefault("/**", {}).setdefault("use_sim_time", False)
-    for node in ("metrics_node", "brake_node", "road_profile_node"):
-        params[node].setdefault("use_sim_time", True)
     params_file = run_dir / "params.yaml"
     write_params_file(params, params_file)
     env = dict(os.environ)
@@ -618,6 +635,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--summary-json", help="write the run's summary (metrics, timing, CPU) here")
     p.add_argument("--run-dir", help="directory for the merged params file and summaries")
     p.add_argument("--quiet", action="store_true", help="show only warnings and errors of the nodes")
+    p.add_argument("--write-params", metavar="FILE",
+                   help="write the merged parameters the nodes would get to FILE and exit (for "
+                        "ros2 launch ... params_file:=FILE; the recorder is not part of it)")
     p.add_argument("--stop-timeout-s", type=float, default=10.0, help=argparse.SUPPRESS)
     return p
 

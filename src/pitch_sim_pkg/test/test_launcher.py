@@ -141,3 +141,32 @@ def test_road_end_margin_covers_the_vehicles_look_ahead():
     from pitch_sim_pkg.nodes.conversions import ROAD_COVERAGE_MARGIN_M
 
     assert launcher.ROAD_END_MARGIN_M > ROAD_COVERAGE_MARGIN_M > 0
+
+
+def test_write_params_is_the_merged_file_the_nodes_get(tmp_path, capsys):
+    """pitch-graph --write-params: the study road, the consumers and use_sim_time, in the
+    params-file format ros2 launch takes; nothing is started."""
+    out = tmp_path / "ride.yaml"
+    with pytest.raises(SystemExit) as exc:
+        launcher.main(["ride", "--study-road", "--write-params", str(out)])
+    assert exc.value.code == 0
+    assert str(out) in capsys.readouterr().out
+    data = yaml.safe_load(out.read_text())
+    assert "pitch_graph" not in data
+    assert all(set(body) == {"ros__parameters"} for body in data.values())
+    p = {node: body["ros__parameters"] for node, body in data.items()}
+    args = launcher.make_parser().parse_args(["ride", "--study-road"])
+    _, expected, _ = launcher.graph_params(args)
+    assert p == expected
+    assert p["road_profile_node"]["period_m"] > 0  # the study's periodic road, not the YAML's
+    assert p["metrics_node"]["use_sim_time"] is True and p["/**"]["use_sim_time"] is False
+    assert p["vehicle_node"]["consumers"] == "metrics_node"
+    assert "timing_json" not in p["vehicle_node"]  # a run's own paths are not part of it
+
+
+def test_write_params_bad_value_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "p.yaml"
+    with pytest.raises(SystemExit) as exc:
+        launcher.main(["ride", "--set", "vehicle_node.ms=-1", "--write-params", str(out)])
+    assert exc.value.code == 2 and not out.exists()
+    assert capsys.readouterr().err.count("\n") == 1
