@@ -42,6 +42,8 @@ def record(trace_s: float) -> list[str]:
     """sched_switch events for trace_s seconds (tracefs); the tracing state is reset after."""
     if not os.path.exists(os.path.join(TRACEFS, "trace")):
         subprocess.run(["mount", "-t", "tracefs", "nodev", TRACEFS], check=True)
+    with open(os.path.join(TRACEFS, "buffer_size_kb"), encoding="utf-8") as fh:
+        buffer_kb = fh.read().split()[0]  # e.g. "1408" or "7 (expanded: 1408)"
     _write("tracing_on", "0")
     _write("trace", "")
     _write("buffer_size_kb", "20000")
@@ -56,6 +58,7 @@ def record(trace_s: float) -> list[str]:
         _write("tracing_on", "0")
         _write("set_event", "")
         _write("trace", "")
+        _write("buffer_size_kb", buffer_kb)
 
 
 def summarise(lines: list[str]) -> tuple[float, dict[str, list[float]]]:

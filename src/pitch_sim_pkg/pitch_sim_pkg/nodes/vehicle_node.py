@@ -57,7 +57,7 @@ MODES = ("realtime", "lockstep")
 MODELS = ("eq20", "eq1")
 ENDS = ("none", "stop", "duration")
 
-_ROAD_MARGIN_M = cv.ROAD_COVERAGE_MARGIN_M
+_ROAD_MARGIN_M = cv.ROAD_COVERAGE_MARGIN_M  # a module global: read on every realtime step
 
 
 def node_param_specs() -> list[Param]:
