@@ -103,5 +103,25 @@ class RosProcess:
         self.stop()
 
 
+def graph_children(pid: int) -> dict[str, int]:
+    """The pids of a pitch-graph launcher's children by name: each ``*_node``, and the
+    recorder as ``pitch-record``."""
+    out = {}
+    try:
+        kids = open(f"/proc/{pid}/task/{pid}/children").read().split()
+    except OSError:
+        return out
+    for k in kids:
+        try:
+            cmd = open(f"/proc/{k}/cmdline").read().split("\0")
+        except OSError:
+            continue
+        for part in cmd:
+            base = os.path.basename(part)
+            if base.endswith("_node") or base == "pitch-record":
+                out[base] = int(k)
+    return out
+
+
 def temp_dir(prefix: str = "pitch_sim_") -> str:
     return tempfile.mkdtemp(prefix=prefix)

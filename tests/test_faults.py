@@ -607,7 +607,9 @@ def test_malformed_input(fault: Fault, live: Ctx):
 
 
 # --- kill -9 and restart -----------------------------------------------------------------------
-def _restart_check(name: str):
+def _restart_check(name: str, old_step: int):
+    """The check after `name` was killed and started again (old_step: the vehicle's last step
+    seen before the kill)."""
     def check(ctx: Ctx) -> str:
         mon = ctx.mon
         if name == "road_profile_node":
@@ -621,9 +623,14 @@ def _restart_check(name: str):
             rec.wait_for(r"first message on /sprung/pitch", 20)
             return "new recorder writing"
         if name == "vehicle_node":
-            # a new run from t = 0: its consumers must follow it (the road from its start)
-            mon.wait_until(lambda: mon.last_state is not None and mon.last_state.step < 3000, 20,
-                           "the new vehicle's states")
+            # a new run from t = 0: its consumers must follow it (the road from its start). Any
+            # step below the old run's is the new run's (the monitor may match it some time late)
+            try:
+                mon.wait_until(lambda: mon.last_state is not None and mon.last_state.step < old_step,
+                               20, "the new vehicle's states")
+            except TimeoutError as exc:
+                seen = mon.last_state.step if mon.last_state is not None else None
+                raise TimeoutError(f"{exc} (old run's last step {old_step}, last seen {seen})") from None
             mon.wait_until(lambda: mon.last_state.road_front != 0.0, 10,
                            "the restarted vehicle on the class B road (road_front != 0), not a flat one")
             metrics_finite(ctx)
@@ -648,6 +655,7 @@ def test_kill_and_restart(name: str, live: Ctx):
     observed: list[str] = []
     try:
         vmark = fh.mark(g.procs["vehicle_node"]) if name != "vehicle_node" else 0
+        old_step = mon.last_state.step if mon.last_state is not None else 1 << 62
         g.kill(name)
         if name != "vehicle_node":
             got = mon.wait_pitch(500, 15)
@@ -659,7 +667,7 @@ def test_kill_and_restart(name: str, live: Ctx):
                 assert line is not None, f"the vehicle did not flag the missing {name}"
                 observed.append("vehicle: " + line.split("]: ", 1)[-1][:120])
         g.start(name, 60)
-        observed.append(_restart_check(name)(live))
+        observed.append(_restart_check(name, old_step)(live))
         observed += _common_checks(live, cid)
     except Exception as exc:  # noqa: BLE001 - recorded, then re-raised
         observed.append(f"FAILED: {type(exc).__name__}: {str(exc).splitlines()[0][:240]}")

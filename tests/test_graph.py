@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from graph_helpers import InProcessNode, listener_cmd, load
-from procs import RosProcess, temp_dir
+from procs import RosProcess, graph_children as _children, temp_dir
 
 pytestmark = pytest.mark.ros
 
@@ -161,24 +161,6 @@ def test_killing_brake_or_road_node_is_flagged_and_reported(ros_env):
     finally:
         for p in procs.values():
             p.stop()
-
-
-def _children(pid: int) -> dict[str, int]:
-    out = {}
-    try:
-        kids = open(f"/proc/{pid}/task/{pid}/children").read().split()
-    except OSError:
-        return out
-    for k in kids:
-        try:
-            cmd = open(f"/proc/{k}/cmdline").read().split("\0")
-        except OSError:
-            continue
-        for part in cmd:
-            base = os.path.basename(part)
-            if base.endswith("_node"):
-                out[base] = int(k)
-    return out
 
 
 def test_launcher_fails_fast_naming_the_dead_node(ros_env):

@@ -6,6 +6,7 @@ import json
 import os
 import random
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -19,10 +20,11 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from pitch_sim_pkg import bags
-from procs import RosProcess
+from procs import RosProcess, graph_children
 
 HERE = Path(__file__).resolve().parent
 PUB = [sys.executable, str(HERE / "recorder_pub.py")]
+PAUSE_S = 1.0  # how long the recorder is stopped in mid-run
 TOPICS = ["/sprung/pitch", "/vehicle/state", "/vehicle/state_batch", "/clock"]
 
 
@@ -131,6 +133,31 @@ def test_realtime_graph_30s_published_equals_recorded(ros_env, tmp_path):
         assert s["received"] == counts[topic] == s["published"], (topic, s)
         if topic in ("/sprung/pitch", "/vehicle/state_batch", "/vehicle/state"):
             assert s["published_before_first"] == 0, (topic, s)
+
+
+def test_lockstep_recorder_paused_loses_nothing_on_any_topic(ros_env, tmp_path):
+    # The recorder stopped (SIGSTOP) for a second in mid-run: the flow control holds the
+    # vehicle max_lead_steps ahead of it, and every writer keeps that lead in its history, so
+    # the topics the flow control does not cover (/clock, /vehicle/state) lose nothing either.
+    summary_json = tmp_path / "summary.json"
+    with RosProcess(["pitch-graph", "braking", "--mode", "lockstep", "--bag-dir", str(tmp_path),
+                     "--summary-json", str(summary_json)], env=ros_env) as graph:
+        graph.wait_for(r"\[recorder\] pitch-record: first message on /clock", 60)
+        recorder = graph_children(graph.proc.pid)["pitch-record"]
+        os.kill(recorder, signal.SIGSTOP)
+        try:
+            time.sleep(PAUSE_S)  # the fault itself: far longer than the vehicle needs to stall
+        finally:
+            os.kill(recorder, signal.SIGCONT)
+        assert graph.wait(timeout_s=120) == 0, graph.output[-3000:]
+    run = json.loads(summary_json.read_text())
+    print(f"vehicle wall time {run['vehicle_timing']['wall_time_s']:.2f} s")
+    assert run["vehicle_timing"]["wall_time_s"] > PAUSE_S, "the pause held the vehicle back"
+    summary = json.loads(bags.read_metadata_yaml(Path(run["bag"]))["custom_data"]
+                         ["pitch_sim.record_summary"])
+    assert {"/clock", "/vehicle/state", "/vehicle/state_batch"} <= set(summary), summary
+    for topic, s in summary.items():
+        assert s["lost"] == 0, (topic, s)
 
 
 def test_sigkill_ten_times_repair_loses_at_most_last_second(ros_env, tmp_path):

@@ -66,7 +66,7 @@ def test_braking_bag_gives_pitch_study_braking(ros_env, tmp_path):
     (got,) = _tables(bag, "braking")
     expected = _study_braking("I", "S1")
     _assert_rows_equal(got, expected, expected.keys())
-    # nothing lost on the way: counts received = published on the flow-controlled topics
+    # nothing lost on the way: counts received = published on every topic
     summary = json.loads(bags.read_metadata_yaml(bag)["custom_data"]["pitch_sim.record_summary"])
     assert summary[cv.STATE_BATCH_TOPIC]["lost"] == 0, summary
     for topic, s in summary.items():  # /sprung/pitch only with pitch-graph --record-pitch

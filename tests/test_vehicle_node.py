@@ -46,10 +46,15 @@ def test_alone_publishes_1khz_to_default_and_sensor_qos_subscribers(ros_env):
     assert np.max(np.abs(r["pitch"])) < 1e-9
 
 
-@pytest.mark.parametrize("arg, text", [("ms:=-1.0", "ms = -1"), ("config:=IV", "unknown configuration"),
-                                      ("mode:=fast", "mode = 'fast' is not allowed")])
-def test_bad_start_up_value_exits_2_with_one_line(ros_env, arg, text):
-    with RosProcess(["vehicle_node", "--ros-args", "-p", arg], env=ros_env) as p:
+@pytest.mark.parametrize("args, text", [
+    (["ms:=-1.0"], "ms = -1"), (["config:=IV"], "unknown configuration"),
+    (["mode:=fast"], "mode = 'fast' is not allowed"),
+    # a sampled topic's period longer than the lead: a consumer counting it would wait forever
+    (["mode:=lockstep", "consumers:=recorder", "max_lead_steps:=15"],
+     "state_rate_hz = 50 is a message every 20 steps, more than max_lead_steps = 15")])
+def test_bad_start_up_value_exits_2_with_one_line(ros_env, args, text):
+    ros_args = [a for arg in args for a in ("-p", arg)]
+    with RosProcess(["vehicle_node", "--ros-args", *ros_args], env=ros_env) as p:
         rc = p.wait(timeout_s=30)
     assert rc == 2
     lines = [line for line in p.output.splitlines() if line.strip()]

@@ -65,3 +65,19 @@ def test_road_segments_join_into_the_same_samples():
     assert back.start_distance == road.start_distance and back.spacing == road.spacing
     with pytest.raises(ValueError, match="do not join"):
         cv.road_from_segments([segs[0], segs[2]])
+
+
+def test_step_of_stamped_cdr_both_byte_orders():
+    little = bytes([0, 1, 0, 0]) + (5).to_bytes(4, "little") + (3_000_000).to_bytes(4, "little")
+    big = bytes([0, 0, 0, 0]) + (5).to_bytes(4, "big") + (3_000_000).to_bytes(4, "big")
+    assert cv.step_of_stamped_cdr(little) == cv.step_of_stamped_cdr(big) == 5003
+    with pytest.raises(ValueError, match="at least 12 bytes, got 8"):
+        cv.step_of_stamped_cdr(little[:8])
+
+
+def test_lockstep_periods_must_fit_the_lead():
+    assert cv.every_steps(50.0) == 20 and cv.every_steps(0.0) == 0 and cv.every_steps(0.5) == 2000
+    cv.check_lockstep_periods(2000, {"batch_size = 50": 50, "state_rate_hz = 0.5": 2000})
+    with pytest.raises(cv.ParameterError, match=r"^clock_every_steps = 50 is a message every 50 "
+                       r"steps, more than max_lead_steps = 20"):
+        cv.check_lockstep_periods(20, {"batch_size = 10": 10, "clock_every_steps = 50": 50})

@@ -78,3 +78,30 @@ def test_repair_command_on_a_truncated_copy(tmp_path, capsys):
     assert rn.main(["--repair", str(bag)]) == 0
     assert "messages recovered" in capsys.readouterr().out
     assert bags.validate(bag).params["note"] == "fixture"
+
+
+@pytest.mark.parametrize("step", [0, 7, 1234, 123_456_789])
+def test_step_reader_gives_the_step_of_every_vehicle_topic(step):
+    # The bytes the recorder gets (rclpy's own serialization), for each topic it counts.
+    from pitch_msgs_pkg.msg import RideMetrics, SprungPitch, VehicleState, VehicleStateBatch
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+
+    from pitch_sim_pkg.nodes import conversions as cv
+
+    def stamped(m):
+        m.header.stamp.sec, m.header.stamp.nanosec = cv.stamp_from_step(step)
+        m.header.frame_id = "sprung_cg"  # a string before `step`: the stamp does not move
+        return m
+
+    clock = Clock()
+    clock.clock.sec, clock.clock.nanosec = cv.stamp_from_step(step)
+    batch = VehicleStateBatch(samples=[VehicleState(step=max(step - 1, 0)), VehicleState(step=step)])
+    for msgtype, m in [("pitch_msgs_pkg/msg/SprungPitch", stamped(SprungPitch(step=step))),
+                       ("pitch_msgs_pkg/msg/VehicleState", stamped(VehicleState(step=step))),
+                       ("pitch_msgs_pkg/msg/VehicleStateBatch", batch),
+                       ("rosgraph_msgs/msg/Clock", clock)]:
+        assert rn.step_reader(msgtype)(serialize_message(m)) == step, msgtype
+    assert rn.step_reader("pitch_msgs_pkg/msg/RideMetrics") is None  # not the vehicle's
+    assert rn.step_reader("pitch_msgs_pkg/msg/BrakeCommand") is None
+    assert serialize_message(RideMetrics())  # (the type exists: the None above is a choice)

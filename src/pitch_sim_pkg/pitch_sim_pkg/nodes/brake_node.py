@@ -98,7 +98,8 @@ class BrakeNode(Node):
         self.static_share: float | None = None
         self.valid_until = -math.inf
         self.msg = BrakeCommand()
-        self.pub = self.create_publisher(BrakeCommand, cv.BRAKE_TOPIC, cv.latched_qos(1))
+        # A late subscriber gets the history too; the vehicle's depth-1 reader keeps the newest.
+        self.pub = self.create_publisher(BrakeCommand, cv.BRAKE_TOPIC, cv.latched_qos(cv.EVENT_DEPTH))
         self.create_subscription(VehicleState, cv.STATE_TOPIC, self._on_state, cv.stream_qos(10))
         self.create_subscription(Empty, cv.BRAKE_DEMAND_TOPIC, self._on_demand_msg, 10)
         self.create_service(Trigger, cv.BRAKE_DEMAND_SERVICE, self._on_trigger)

@@ -14,6 +14,8 @@ from __future__ import annotations
 import math
 from typing import Any, Iterable, Mapping, Sequence
 
+from pitch_sim_pkg.core.params import ParameterError
+
 # --- topics (absolute names; every node can remap them with `-r /old:=/new`) -------------------
 PITCH_TOPIC = "/sprung/pitch"  # pitch_msgs_pkg/SprungPitch, every 1 ms step
 STATE_TOPIC = "/vehicle/state"  # pitch_msgs_pkg/VehicleState, at `state_rate_hz` (sim time)
@@ -113,6 +115,37 @@ def stamp_from_step(step: int) -> tuple[int, int]:
     """(sec, nanosec) of the simulation time of ``step`` (1 ms steps), exact integers."""
     ns = step * STEP_NS
     return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+def step_of_stamped_cdr(data: bytes) -> int:
+    """The step of a serialized message whose first field is a time stamp (a std_msgs/Header,
+    or rosgraph_msgs/Clock), read from the CDR bytes without deserializing them.
+
+    CDR: a 4-byte encapsulation header (byte 1 odd: little endian), then int32 sec and uint32
+    nanosec. Stamps of the vehicle's topics are exact multiples of STEP_NS."""
+    if len(data) < 12:
+        raise ValueError(f"a stamped CDR message has at least 12 bytes, got {len(data)}")
+    order = "little" if data[1] & 1 else "big"
+    sec = int.from_bytes(data[4:8], order, signed=True)
+    nanosec = int.from_bytes(data[8:12], order)
+    return (sec * 1_000_000_000 + nanosec) // STEP_NS
+
+
+def every_steps(rate_hz: float) -> int:
+    """Steps between two messages sent at ``rate_hz`` of simulation time (0 for 0 Hz: off)."""
+    return int(round(1.0 / (rate_hz * STEP_S))) if rate_hz > 0 else 0
+
+
+def check_lockstep_periods(max_lead_steps: int, periods_steps: Mapping[str, int]) -> None:
+    """Lockstep: a consumer may count every topic the vehicle publishes in its progress (the
+    recorder does), so each topic's next message must fit in the lead, or the vehicle would
+    wait for a progress report that needs it. Raises ParameterError naming the first that
+    does not (``periods_steps``: the parameter's text, e.g. 'batch_size = 10' -> steps)."""
+    for what, steps in periods_steps.items():
+        if steps > max_lead_steps:
+            raise ParameterError(f"{what} is a message every {steps} steps, more than "
+                                 f"max_lead_steps = {max_lead_steps}: in lockstep with consumers "
+                                 f"it must be at most max_lead_steps")
 
 
 def stamp_to_s(stamp: Any) -> float:
@@ -375,6 +408,18 @@ def road_from_segments(segments: Sequence[Any]):
 STREAM_DEPTH = 1000
 #: History of /vehicle/state_batch kept by the writer in realtime mode (s of simulation).
 BATCH_HISTORY_S = 5.0
+
+
+#: Keep-last depth of the event topics (/brake/command, /metrics/ride): what a reliable writer
+#: still holds to resend to a reader whose transport dropped samples (Fast DDS repairs after its
+#: 3 s heartbeat): 20 s of brake lease renewals, 10 s of simulation of metrics at 10 Hz.
+EVENT_DEPTH = 100
+
+
+def span_depth(span_steps: int, every_steps: int) -> int:
+    """Keep-last depth of a topic published every ``every_steps`` steps that holds the last
+    ``span_steps`` steps of it (+2 for a partial sample at each end; at least 10)."""
+    return max(10, span_steps // every_steps + 2)
 
 
 def stream_qos(depth: int = STREAM_DEPTH):

@@ -94,7 +94,7 @@ class MetricsNode(Node):
         self.next_publish_step = 0
         self.next_log_step = 0
         self.msg = RideMetrics()
-        self.pub = self.create_publisher(RideMetrics, cv.METRICS_TOPIC, cv.latched_qos(10))
+        self.pub = self.create_publisher(RideMetrics, cv.METRICS_TOPIC, cv.latched_qos(cv.EVENT_DEPTH))
         self.pub_progress = self.create_publisher(ConsumerProgress, cv.PROGRESS_TOPIC, cv.control_qos(10))
         # Transient local + deep queue: a lockstep vehicle's history reaches a late subscriber.
         self.create_subscription(VehicleStateBatch, cv.STATE_BATCH_TOPIC, self._on_batch,

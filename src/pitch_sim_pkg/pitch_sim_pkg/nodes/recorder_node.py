@@ -13,8 +13,8 @@ metadata on a clean stop (SIGINT/SIGTERM or ``--duration-s``). A SIGKILL loses a
 flush interval (0.5 s): ``pitch-record --repair BAG`` then rewrites a valid bag.
 
 In lockstep mode the recorder is a declared consumer of the vehicle: it publishes
-``ConsumerProgress`` with the last step it has written on every step-bearing topic, so the
-vehicle never outruns it.
+``ConsumerProgress`` with the last step it has written on every topic of the vehicle's, so the
+vehicle never outruns it and no writer drops a sample the recorder has not got.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ import signal
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from pitch_sim_pkg import bags
 from pitch_sim_pkg.cli.output import OneLineArgumentParser
@@ -39,9 +39,13 @@ PROGRESS_TYPE = conversions.GRAPH_TOPICS[PROGRESS_TOPIC]
 READER_DEPTH = 20_000  # messages per topic the reader may hold unread
 # Never recorded by default: ROS infrastructure and the flow-control chatter itself.
 DEFAULT_EXCLUDED = ("/rosout", "/parameter_events")
-# Topics that carry every simulation step: the recorder's progress is the last step written on
-# all of them (the sampled /vehicle/state would hold it back, so it is not one of them).
+# The vehicle's topics: the recorder's lockstep progress is the last step written on all of
+# them. Every one counts, the sampled ones too: a topic left out could run more than the lead
+# ahead while its writer repairs a gap (a starved recorder's transport drops samples and the
+# writer resends them from its history), and the writer would drop them first. The sampled
+# topics hold the progress back by less than their period; the vehicle checks it fits the lead.
 STEP_TYPES = ("pitch_msgs_pkg/msg/SprungPitch", "pitch_msgs_pkg/msg/VehicleStateBatch")
+STAMPED_STEP_TYPES = ("pitch_msgs_pkg/msg/VehicleState", "rosgraph_msgs/msg/Clock")  # step = stamp
 
 
 def default_bag_dir() -> Path:
@@ -116,6 +120,21 @@ class TopicStats:
     def published_before_first(self) -> int:
         """Messages the publishers had sent before the first one received."""
         return sum(first - 1 for first, _ in self.seq.values())
+
+
+def step_reader(msgtype: str) -> Callable[[bytes], int] | None:
+    """For a vehicle topic's type, a function: serialized message -> the step it ends at;
+    None for any other type (not part of the lockstep progress)."""
+    if msgtype in STAMPED_STEP_TYPES:
+        return conversions.step_of_stamped_cdr  # no deserializing: the stamp's 8 bytes
+    if msgtype == "pitch_msgs_pkg/msg/VehicleStateBatch":
+        def last_sample(data: bytes) -> int:
+            msg = bags.deserialize(data, msgtype)
+            return msg.samples[-1].step if msg.samples else -1
+        return last_sample
+    if msgtype in STEP_TYPES:
+        return lambda data: bags.deserialize(data, msgtype).step
+    return None
 
 
 def build_node(writer: bags.BagWriter, topics: list[str] | None, lockstep: bool,
@@ -195,24 +214,21 @@ def build_node(writer: bags.BagWriter, topics: list[str] | None, lockstep: bool,
         def _callback(self, topic: str, msgtype: str):
             write = self.writer.write
             stats = self.stats[topic]
-            with_step = self.progress_pub is not None and msgtype in STEP_TYPES
-            batch = msgtype.endswith("/VehicleStateBatch")
+            step_of = step_reader(msgtype) if self.progress_pub is not None else None
 
             def on_message(data: bytes, info: Any) -> None:
                 write(topic, data, time.time_ns())
                 if not stats.received:
                     print(f"pitch-record: first message on {topic}", flush=True)
                 stats.note(info)
-                if with_step:
-                    msg = bags.deserialize(data, msgtype)
-                    step = msg.samples[-1].step if batch and msg.samples else getattr(msg, "step", -1)
-                    self.last_step[topic] = max(step, self.last_step.get(topic, -1))
+                if step_of is not None:
+                    self.last_step[topic] = max(step_of(data), self.last_step.get(topic, -1))
                     self.report_progress()
 
             return WithMessageInfo(on_message)
 
         def report_progress(self) -> None:
-            # Everything up to the slowest step-bearing topic's last step is in the bag.
+            # Everything up to the slowest vehicle topic's last step is in the bag.
             step = min(self.last_step.values())
             if step > self.reported_step:
                 self.reported_step = step

@@ -177,8 +177,7 @@ class VehicleNode(Node):
         self.duration_steps = int(round(v["duration_s"] / cv.STEP_S))
         self.batch_size = v["batch_size"]
         self.clock_every = v["clock_every_steps"]
-        rate = v["state_rate_hz"]
-        self.state_every = int(round(1.0 / (rate * cv.STEP_S))) if rate > 0 else 0
+        self.state_every = cv.every_steps(v["state_rate_hz"])
         self.consumers = tuple(c.strip() for c in v["consumers"].split(",") if c.strip())
         self.max_lead = v["max_lead_steps"]
         self.road_from_topic = v["road_input"] == "topic"
@@ -196,23 +195,24 @@ class VehicleNode(Node):
         self._min_ack = -1 if self.consumers else 1 << 62
         self._wake = threading.Event()
 
-        # --- QoS: transient local in lockstep, so a consumer matched late still gets every
-        # sample the flow control let through (depth >= the largest lead) ---
+        # --- QoS: every writer keeps the same span of steps, the samples a reader's transport
+        # dropped are resent from there (NODES.md). Lockstep: the span exceeds the lead, and the
+        # step topics are transient local, so a consumer matched late still gets every sample
+        # the flow control let through. Realtime cannot wait for a slow reader: /sprung/pitch
+        # keeps 1 s, the others BATCH_HISTORY_S. /clock stays volatile, as a clock should. ---
         if self.mode == "lockstep":
-            depth = self.max_lead + 2 * self.batch_size + 10
-            batch_depth = depth // self.batch_size + 2
+            pitch_depth = span_steps = self.max_lead + 2 * self.batch_size + 10
         else:
-            # realtime cannot wait for a slow reader: /sprung/pitch keeps 1 s of history,
-            # the batches that metrics and the recorder read keep BATCH_HISTORY_S, so a reader
-            # starved that long by the OS still loses nothing
-            depth = cv.STREAM_DEPTH
-            batch_depth = int(cv.BATCH_HISTORY_S / (self.batch_size * cv.STEP_S)) + 2
-        stream = cv.latched_qos(depth)
-        batch_q = cv.latched_qos(max(10, batch_depth))
-        self.pub_pitch = self.create_publisher(SprungPitch, cv.PITCH_TOPIC, stream)
-        self.pub_batch = self.create_publisher(VehicleStateBatch, cv.STATE_BATCH_TOPIC, batch_q)
-        self.pub_state = self.create_publisher(VehicleState, cv.STATE_TOPIC, cv.latched_qos(10))
-        self.pub_clock = self.create_publisher(Clock, cv.CLOCK_TOPIC, cv.stream_qos(10))
+            pitch_depth = cv.STREAM_DEPTH
+            span_steps = int(round(cv.BATCH_HISTORY_S / cv.STEP_S))
+        self.pub_pitch = self.create_publisher(SprungPitch, cv.PITCH_TOPIC,
+                                               cv.latched_qos(pitch_depth))
+        self.pub_batch = self.create_publisher(VehicleStateBatch, cv.STATE_BATCH_TOPIC, cv.latched_qos(
+            cv.span_depth(span_steps, self.batch_size)))
+        self.pub_state = self.create_publisher(VehicleState, cv.STATE_TOPIC, cv.latched_qos(
+            cv.span_depth(span_steps, self.state_every or span_steps)))
+        self.pub_clock = self.create_publisher(Clock, cv.CLOCK_TOPIC, cv.stream_qos(
+            cv.span_depth(span_steps, self.clock_every)))
         if self.brake_from_topic:
             self.create_subscription(BrakeCommand, cv.BRAKE_TOPIC, self._on_brake, cv.latched_qos(1))
         if self.road_from_topic:
@@ -248,6 +248,12 @@ class VehicleNode(Node):
         return params
 
     def _group_check(self, values: dict[str, Any]) -> None:
+        if values["mode"] == "lockstep" and values["consumers"].strip():
+            periods = {f"{name} = {values[name]:g}": steps for name, steps in (
+                ("batch_size", values["batch_size"]),
+                ("clock_every_steps", values["clock_every_steps"]),
+                ("state_rate_hz", cv.every_steps(values["state_rate_hz"]))) if steps}
+            cv.check_lockstep_periods(values["max_lead_steps"], periods)
         pm = values["pitch_margin"]
         params = vehicle_from_values(values)
         if abs(pm - getattr(self, "pm_default", pm)) > 1e-12:
