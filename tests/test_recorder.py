@@ -150,6 +150,8 @@ def test_lockstep_recorder_paused_loses_nothing_on_any_topic(ros_env, tmp_path):
         finally:
             os.kill(recorder, signal.SIGCONT)
         assert graph.wait(timeout_s=120) == 0, graph.output[-3000:]
+    # the recorder reported the last step (its 0.1 s re-send): the vehicle's drain did not time out
+    assert "did not report step" not in graph.output, graph.output[-3000:]
     run = json.loads(summary_json.read_text())
     print(f"vehicle wall time {run['vehicle_timing']['wall_time_s']:.2f} s")
     assert run["vehicle_timing"]["wall_time_s"] > PAUSE_S, "the pause held the vehicle back"

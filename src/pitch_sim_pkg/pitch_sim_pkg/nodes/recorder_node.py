@@ -175,6 +175,10 @@ def build_node(writer: bags.BagWriter, topics: list[str] | None, lockstep: bool,
                 self._progress_cls = ConsumerProgress
                 self.progress_pub = self.create_publisher(ConsumerProgress, PROGRESS_TOPIC,
                                                           conversions.control_qos(100))
+                # the flow-control contract (conversions): news at most every ~100 steps, and
+                # the latest again every 0.1 s (the last steps of a run, an ack lost pre-match)
+                self.create_timer(conversions.PROGRESS_RESEND_S,
+                                  lambda: self.report_progress(resend=True))
             self.create_timer(discovery_period_s, self.discover)
             self.create_timer(0.1, self.writer.flush_if_due)
             self.discover()
@@ -227,10 +231,12 @@ def build_node(writer: bags.BagWriter, topics: list[str] | None, lockstep: bool,
 
             return WithMessageInfo(on_message)
 
-        def report_progress(self) -> None:
+        def report_progress(self, resend: bool = False) -> None:
+            if not self.last_step:
+                return
             # Everything up to the slowest vehicle topic's last step is in the bag.
             step = min(self.last_step.values())
-            if step > self.reported_step:
+            if step >= self.reported_step + conversions.PROGRESS_EVERY_STEPS or resend:
                 self.reported_step = step
                 msg = self._progress_cls()
                 msg.header.stamp = self.get_clock().now().to_msg()
