@@ -136,9 +136,10 @@ def test_realtime_graph_30s_published_equals_recorded(ros_env, tmp_path):
 
 
 def test_lockstep_recorder_paused_loses_nothing_on_any_topic(ros_env, tmp_path):
-    # The recorder stopped (SIGSTOP) for a second in mid-run: the flow control holds the
-    # vehicle max_lead_steps ahead of it, and every writer keeps that lead in its history, so
-    # the topics the flow control does not cover (/clock, /vehicle/state) lose nothing either.
+    # The recorder stopped (SIGSTOP) for a second in mid-run. Its transport drops samples; the
+    # writers resend them from their histories at the next heartbeat. The recorder's progress
+    # counts every vehicle topic, /clock and /vehicle/state too, so the vehicle waits for that
+    # instead of overwriting them: nothing is lost on any topic. (Before: /clock lost 10.)
     summary_json = tmp_path / "summary.json"
     with RosProcess(["pitch-graph", "braking", "--mode", "lockstep", "--bag-dir", str(tmp_path),
                      "--summary-json", str(summary_json)], env=ros_env) as graph:

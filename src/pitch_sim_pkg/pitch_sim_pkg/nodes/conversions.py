@@ -423,7 +423,7 @@ def span_depth(span_steps: int, every_steps: int) -> int:
 
 
 def stream_qos(depth: int = STREAM_DEPTH):
-    """Reliable, volatile, keep-last ``depth``: /sprung/pitch, the state and its batches.
+    """Reliable, volatile, keep-last ``depth``: /clock, the flow-control progress, state readers.
 
     A reliable writer matches both reliable (rclpy's default) and best-effort (sensor-data)
     readers."""
