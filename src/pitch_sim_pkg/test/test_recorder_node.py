@@ -96,7 +96,9 @@ def test_step_reader_gives_the_step_of_every_vehicle_topic(step):
 
     clock = Clock()
     clock.clock.sec, clock.clock.nanosec = cv.stamp_from_step(step)
-    batch = VehicleStateBatch(samples=[VehicleState(step=max(step - 1, 0)), VehicleState(step=step)])
+    # as the vehicle sends it: the batch stamped with its last sample's time
+    batch = stamped(VehicleStateBatch(samples=[VehicleState(step=max(step - 1, 0)),
+                                               VehicleState(step=step)]))
     for msgtype, m in [("pitch_msgs_pkg/msg/SprungPitch", stamped(SprungPitch(step=step))),
                        ("pitch_msgs_pkg/msg/VehicleState", stamped(VehicleState(step=step))),
                        ("pitch_msgs_pkg/msg/VehicleStateBatch", batch),

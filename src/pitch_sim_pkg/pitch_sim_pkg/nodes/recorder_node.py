@@ -44,8 +44,9 @@ DEFAULT_EXCLUDED = ("/rosout", "/parameter_events")
 # ahead while its writer repairs a gap (a starved recorder's transport drops samples and the
 # writer resends them from its history), and the writer would drop them first. The sampled
 # topics hold the progress back by less than their period; the vehicle checks it fits the lead.
-STEP_TYPES = ("pitch_msgs_pkg/msg/SprungPitch", "pitch_msgs_pkg/msg/VehicleStateBatch")
-STAMPED_STEP_TYPES = ("pitch_msgs_pkg/msg/VehicleState", "rosgraph_msgs/msg/Clock")  # step = stamp
+# Each message's stamp is the simulation time of its last step (a batch's: its last sample's).
+VEHICLE_TYPES = ("pitch_msgs_pkg/msg/SprungPitch", "pitch_msgs_pkg/msg/VehicleStateBatch",
+                 "pitch_msgs_pkg/msg/VehicleState", "rosgraph_msgs/msg/Clock")
 
 
 def default_bag_dir() -> Path:
@@ -123,18 +124,9 @@ class TopicStats:
 
 
 def step_reader(msgtype: str) -> Callable[[bytes], int] | None:
-    """For a vehicle topic's type, a function: serialized message -> the step it ends at;
-    None for any other type (not part of the lockstep progress)."""
-    if msgtype in STAMPED_STEP_TYPES:
-        return conversions.step_of_stamped_cdr  # no deserializing: the stamp's 8 bytes
-    if msgtype == "pitch_msgs_pkg/msg/VehicleStateBatch":
-        def last_sample(data: bytes) -> int:
-            msg = bags.deserialize(data, msgtype)
-            return msg.samples[-1].step if msg.samples else -1
-        return last_sample
-    if msgtype in STEP_TYPES:
-        return lambda data: bags.deserialize(data, msgtype).step
-    return None
+    """For a vehicle topic's type, a function: serialized message -> the step it ends at (from
+    the stamp's 8 bytes, nothing deserialized); None for any other type (not in the progress)."""
+    return conversions.step_of_stamped_cdr if msgtype in VEHICLE_TYPES else None
 
 
 def build_node(writer: bags.BagWriter, topics: list[str] | None, lockstep: bool,

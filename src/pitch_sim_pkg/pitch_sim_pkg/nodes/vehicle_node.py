@@ -60,6 +60,11 @@ ENDS = ("none", "stop", "duration")
 _ROAD_MARGIN_M = cv.ROAD_COVERAGE_MARGIN_M  # a module global: read on every realtime step
 
 
+def _consumers(value: str) -> tuple[str, ...]:
+    """The `consumers` parameter ('metrics_node, recorder') as names."""
+    return tuple(c.strip() for c in value.split(",") if c.strip())
+
+
 def node_param_specs() -> list[Param]:
     """The vehicle node's own parameters (besides the vehicle's fields)."""
     return [
@@ -178,7 +183,7 @@ class VehicleNode(Node):
         self.batch_size = v["batch_size"]
         self.clock_every = v["clock_every_steps"]
         self.state_every = cv.every_steps(v["state_rate_hz"])
-        self.consumers = tuple(c.strip() for c in v["consumers"].split(",") if c.strip())
+        self.consumers = _consumers(v["consumers"])
         self.max_lead = v["max_lead_steps"]
         self.road_from_topic = v["road_input"] == "topic"
         self.brake_from_topic = v["brake_input"] == "topic"
@@ -248,7 +253,7 @@ class VehicleNode(Node):
         return params
 
     def _group_check(self, values: dict[str, Any]) -> None:
-        if values["mode"] == "lockstep" and values["consumers"].strip():
+        if values["mode"] == "lockstep" and _consumers(values["consumers"]):
             periods = {f"{name} = {values[name]:g}": steps for name, steps in (
                 ("batch_size", values["batch_size"]),
                 ("clock_every_steps", values["clock_every_steps"]),
