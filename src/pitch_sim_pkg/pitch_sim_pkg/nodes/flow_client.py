@@ -1,0 +1,64 @@
+"""The consumer side of lockstep flow control: one client for every declared consumer.
+
+A node that the vehicle waits for (metrics_node with ``consumer_name``, pitch-record --lockstep,
+the tests' listener) creates a FlowClient and calls :meth:`FlowClient.update` with the last step
+it has fully processed; the client publishes ConsumerProgress when the protocol says so
+(contract/flow.py): on news of ``every_steps`` steps, and again every PROGRESS_RESEND_S of wall
+time.
+"""
+
+from __future__ import annotations
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+from pitch_msgs_pkg.msg import ConsumerProgress
+
+from pitch_sim_pkg.contract.clock import stamp_from_step
+from pitch_sim_pkg.contract.flow import (PROGRESS_EVERY_STEPS, PROGRESS_RESEND_S, report_due,
+                                         resend_step)
+from pitch_sim_pkg.contract.topics import PROGRESS_TOPIC
+from pitch_sim_pkg.nodes.qos import control_qos
+
+
+class FlowClient:
+    """Publishes ``node``'s progress as ``consumer`` on /flow/progress.
+
+    The resend timer runs on the steady clock: it is about lost messages in wall time, and a
+    ``use_sim_time`` node whose /clock stalls (a waiting vehicle) must still resend.
+    """
+
+    def __init__(self, node: Node, consumer: str, every_steps: int = PROGRESS_EVERY_STEPS,
+                 resend_s: float = PROGRESS_RESEND_S) -> None:
+        self.every_steps = int(every_steps)
+        self.step = -1  # last step processed (-1: none yet)
+        self.reported = -1  # last step reported (-1: none yet)
+        self.sent = 0  # reports published
+        self._msg = ConsumerProgress()
+        self._msg.consumer = consumer
+        self._pub = node.create_publisher(ConsumerProgress, PROGRESS_TOPIC, control_qos())
+        self._timer = node.create_timer(resend_s, self.resend,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def update(self, step: int, every_steps: int | None = None) -> None:
+        """Everything up to ``step`` is processed; report it if it is news enough
+        (``every_steps``: a new threshold, e.g. a parameter changed at run time)."""
+        if every_steps is not None:
+            self.every_steps = int(every_steps)
+        self.step = step
+        if report_due(step, self.reported, self.every_steps):
+            self._publish(step)
+
+    def resend(self) -> None:
+        """The wall-time timer: the latest step again, news or not."""
+        step = resend_step(self.step)
+        if step is not None:
+            self._publish(step)
+
+    def _publish(self, step: int) -> None:
+        m = self._msg
+        m.last_step = step
+        m.header.stamp.sec, m.header.stamp.nanosec = stamp_from_step(step)
+        self._pub.publish(m)
+        self.reported = step
+        self.sent += 1
