@@ -1,0 +1,40 @@
+"""pitch_sim bags: rosbag2-compatible MCAP recording, repair, validation and offline reading.
+
+No rclpy here (the offline tools and the unit tests run without ROS): the MCAP container is written
+by ``mcap``'s writer, message definitions and CDR decoding come from ``rosbags``' type store, so no
+MCAP or CDR byte is handled by hand.
+
+A bag is a directory (rosbag2 layout)::
+
+    NAME/
+      metadata.yaml      rosbag2 "bagfile information" (version 9): topics, types, counts, custom_data
+      NAME_0.mcap        profile "ros2", schemas "ros2msg" (nested definitions concatenated in the
+                         ROS 2 format, so any MCAP reader decodes the custom types), channels "cdr"
+
+What a crash costs: messages go into zstd/lz4 chunks of at most ``chunk_size`` bytes and the
+writer also closes the open chunk every ``flush_interval_s`` of wall time and hands it to the OS,
+so a SIGKILL loses at most the last ``flush_interval_s`` (0.5 s by default) plus one callback.
+The file then has no summary and ``metadata.yaml`` is missing; :func:`repair` rewrites a valid
+file from every complete record and regenerates ``metadata.yaml``.
+
+The run's parameters (whatever produced the bag) are stored twice: as an MCAP metadata record
+named ``pitch_sim`` written before the first chunk (so it survives a crash) and in
+``metadata.yaml``'s ``custom_data`` (key ``pitch_sim.params``, JSON).
+
+Modules: ``schema`` (type store, CDR, BagError), ``names`` (bag names, .mcap path), ``writer``
+(BagWriter, metadata.yaml), ``inspection`` (inspect, validate, repair), ``readers`` (iter_raw,
+read_topics, vehicle_states, ...). The public API is re-exported here, so ``bags.BagWriter``
+keeps working. No rclpy in this package, and no import of nodes/.
+"""
+
+from pitch_sim_pkg.bags.names import bag_name, mcap_file_of, utc_stamp  # noqa: F401
+from pitch_sim_pkg.bags.readers import (  # noqa: F401
+    Table, find_bags, iter_raw, read_metadata_yaml, read_topics, state_topic, step_gaps,
+    vehicle_states)
+from pitch_sim_pkg.bags.inspection import BagInfo, RepairReport, inspect, repair, validate  # noqa: F401
+from pitch_sim_pkg.bags.schema import (  # noqa: F401
+    PITCH_PACKAGE, PITCH_TOPICS, STATE_TYPES, BagError, deserialize, msgdef, normalize_type,
+    offered_qos, reliable_qos, serialize, typestore)
+from pitch_sim_pkg.bags.writer import (  # noqa: F401
+    BAG_VERSION, COMPRESSIONS, DEFAULT_CHUNK_SIZE, DEFAULT_FLUSH_INTERVAL_S, MCAP_MAGIC,
+    META_RECORD, ROSBAG2_RECORD, BagWriter)
