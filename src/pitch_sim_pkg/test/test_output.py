@@ -1,4 +1,4 @@
-"""CLI output: the same rows and keys in every format, readable tables."""
+"""output.py (the tools' output): the same rows and keys in every format, readable tables."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import math
 
 import pytest
 
-from pitch_sim_pkg.cli.output import FORMATS, UsageError, render
+from pitch_sim_pkg.output import FORMATS, UsageError, render
 
 ROWS = [
     {"config": "I", "tuning": "S1", "ksf": 312300.0, "pm": 0.0, "psr": 0.90640, "note": None},

@@ -7,7 +7,7 @@ import argparse
 import pytest
 
 from pitch_sim_pkg.cli import run_cmd
-from pitch_sim_pkg.cli.output import UsageError
+from pitch_sim_pkg.output import UsageError
 from pitch_sim_pkg.core.params import ParameterError
 
 

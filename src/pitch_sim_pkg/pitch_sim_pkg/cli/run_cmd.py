@@ -34,8 +34,16 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
-from pitch_sim_pkg.cli.output import FORMATS, UsageError, emit
-from pitch_sim_pkg.launcher import die_with_parent
+from tqdm import tqdm
+
+from pitch_sim_pkg import bags
+from pitch_sim_pkg.cli import tables
+from pitch_sim_pkg.core import study
+from pitch_sim_pkg.core.params import CONFIG_NAMES, TUNING_NAMES, ParameterError
+from pitch_sim_pkg.core.road import PAPER_ROADS, road_spec
+from pitch_sim_pkg.core.study import SPEEDS_KMH, check_speed_kmh
+from pitch_sim_pkg.output import FORMATS, UsageError, emit
+from pitch_sim_pkg.procutil import die_with_parent
 
 SCENARIOS = ("ride", "braking")
 #: Domains for graph runs started here; the tests' fixture uses 1..100, so no overlap.
@@ -74,10 +82,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def cases(args: argparse.Namespace) -> list[dict[str, Any]]:
     """The selected cases: dicts of config, tuning, road, speed_kmh (validated)."""
-    from pitch_sim_pkg.core.params import CONFIG_NAMES, TUNING_NAMES
-    from pitch_sim_pkg.core.road import PAPER_ROADS, road_spec
-    from pitch_sim_pkg.core.study import SPEEDS_KMH, check_speed_kmh
-
     configs = args.config or list(CONFIG_NAMES)
     tunings = args.tuning or list(TUNING_NAMES)
     for c in configs:
@@ -109,8 +113,6 @@ def graph_options(args: argparse.Namespace) -> list[str]:
             if getattr(args, opt, None) is not None:
                 raise UsageError(f"--{opt.replace('_', '-')} is for the ride study only")
         return [] if args.duration_s is None else ["--duration-s", repr(float(args.duration_s))]
-    from pitch_sim_pkg.core import study
-
     record = args.record_s
     if args.duration_s is not None:
         if record is not None and record != args.duration_s:
@@ -193,9 +195,6 @@ def _run_case(scenario: str, case: dict, bag_dir: Path, options: list[str],
 
 
 def run(args: argparse.Namespace) -> int:
-    from pitch_sim_pkg import bags
-    from pitch_sim_pkg.cli import tables
-
     selected = cases(args)
     options = graph_options(args)
     if not (isinstance(args.jobs, int) and 1 <= args.jobs <= MAX_JOBS):
@@ -210,8 +209,6 @@ def run(args: argparse.Namespace) -> int:
     pool = DomainPool(min(args.jobs, len(selected)))
     bar = None
     if sys.stderr.isatty():
-        from tqdm import tqdm
-
         bar = tqdm(total=len(selected), desc=f"{scenario} through the graph", unit="case",
                    file=sys.stderr)
     failed: list[str] = []
@@ -248,9 +245,6 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Standalone entry (``python -m pitch_sim_pkg.cli.run_cmd ...``), same as pitch-study run."""
-    from pitch_sim_pkg import bags
-    from pitch_sim_pkg.core.params import ParameterError
-
     parser = argparse.ArgumentParser(prog="pitch-study")
     sub = parser.add_subparsers(dest="command", required=True)
     add_parser(sub)

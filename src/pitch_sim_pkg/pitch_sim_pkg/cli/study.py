@@ -14,31 +14,25 @@ and bad files print one line on stderr and exit with status 2.
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 from typing import Sequence
 
 import numpy as np
+from tqdm import tqdm
 
-from pitch_sim_pkg.cli.output import FORMATS, UsageError, emit
+from pitch_sim_pkg.cli import braking_cmd, plotting, run_cmd
 from pitch_sim_pkg.core import paper
-from pitch_sim_pkg.core.measures import cpsr_from_pm, pm_bounds, psr_from_pm, suspension_measures
-from pitch_sim_pkg.core.params import (CONFIG_NAMES, CONFIGURATIONS, TUNING_NAMES, ParameterError,
-                                       VehicleParams, load_yaml, vehicle)
+from pitch_sim_pkg.core.measures import (cpsr_from_pm, pitch_margin, pm_bounds, psr_from_pm,
+                                         suspension_measures)
+from pitch_sim_pkg.core.params import (CONFIG_NAMES, CONFIGURATIONS, TUNING_NAMES, TUNINGS,
+                                       ParameterError, VehicleParams, load_yaml, vehicle)
 from pitch_sim_pkg.core.road import PAPER_ROADS, road_spec
 from pitch_sim_pkg.core import study
+from pitch_sim_pkg.output import FORMATS, OneLineArgumentParser, UsageError, emit
 
 PROG = "pitch-study"
 #: Subcommands written in other modules: each has add_parser(subparsers) setting ``func``.
-EXTERNAL_COMMANDS: tuple[str, ...] = ("pitch_sim_pkg.cli.braking_cmd", "pitch_sim_pkg.cli.run_cmd")
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse with a one-line error (no usage dump) and exit status 2."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        print(f"{self.prog}: error: {message}", file=sys.stderr)
-        sys.exit(2)
+EXTERNAL_COMMANDS = (braking_cmd, run_cmd)
 
 
 def _common(p: argparse.ArgumentParser, vehicle_file: bool = True) -> None:
@@ -61,7 +55,6 @@ def progress_bar(total: int, desc: str):
     """A tqdm bar on stderr when it is a terminal, else a no-op (returns an object with
     update(n) and close())."""
     if sys.stderr.isatty():
-        from tqdm import tqdm
         return tqdm(total=total, desc=desc, unit="step", file=sys.stderr, leave=False)
 
     class _Null:
@@ -107,8 +100,6 @@ def cmd_measures(args) -> int:
         print(f"\n{n_bad} row(s) differ from the printed rounding; known misprints: "
               + "; ".join(f"{c} {t} {col}: {why}" for (c, t, col), why in paper.MISPRINTS.items()))
     if args.plot:
-        from pitch_sim_pkg import plotting
-
         curves = {}
         for c, cfg in CONFIGURATIONS.items():
             lo, hi = (float(b) for b in pm_bounds(cfg.D))
@@ -149,8 +140,6 @@ def cmd_ride(args) -> int:
     emit(rows, args.format, title=f"Ride rms per case ({args.method} method; SI units)"
          if args.format in ("table", "markdown") else None)
     if args.plot:
-        from pitch_sim_pkg import plotting
-
         _report_plots(plotting.plot_ride(rows, args.plot, args.method))
     return 0
 
@@ -163,8 +152,6 @@ def cmd_tables(args) -> int:
     emit(tables, args.format, title=f"Tables 4–6 recomputed ({args.method} method) beside the paper's (paper_*)"
          if args.format in ("table", "markdown") else None)
     if args.plot:
-        from pitch_sim_pkg import plotting
-
         _report_plots(plotting.plot_ride(rows, args.plot, args.method)
                       + plotting.plot_tables(tables, args.plot, args.method))
     return 0
@@ -182,9 +169,6 @@ def cmd_sweep(args) -> int:
     emit(rows, args.format, title=f"PM sweep of configuration {base.config} (frequency domain, normalized by PM = 0)"
          if args.format in ("table", "markdown") else None)
     if args.plot:
-        from pitch_sim_pkg import plotting
-        from pitch_sim_pkg.core.measures import pitch_margin
-
         marks = []
         if base.config in CONFIGURATIONS:
             marks = [{"pm": float(pitch_margin(*_rates(base.config, t), base.D)), "label": t} for t in TUNING_NAMES]
@@ -193,8 +177,6 @@ def cmd_sweep(args) -> int:
 
 
 def _rates(config: str, tuning: str) -> tuple[float, float]:
-    from pitch_sim_pkg.core.params import TUNINGS
-
     return TUNINGS[config][tuning]
 
 
@@ -204,9 +186,9 @@ def _report_plots(paths: Sequence[str]) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog=PROG, description="Suspension measures, random-road ride study and PM sweep of "
+    parser = OneLineArgumentParser(prog=PROG, description="Suspension measures, random-road ride study and PM sweep of "
                                             "Cao, Rakheja & Su (2008), Part I.")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineArgumentParser)
     sub.required = True
 
     p = sub.add_parser("measures", help="Tables 1–3 recomputed beside the printed values")
@@ -237,17 +219,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--points", type=int, default=41, help="number of PM values (default 41)")
     p.set_defaults(func=cmd_sweep)
 
-    for modname in EXTERNAL_COMMANDS:
-        try:
-            mod = importlib.import_module(modname)
-        except ModuleNotFoundError as exc:
-            if exc.name == modname:
-                continue  # not written yet: skipped silently
-            print(f"{PROG}: warning: {modname} unavailable: {exc}", file=sys.stderr)
-            continue
-        except Exception as exc:  # a broken optional subcommand must not take the others down
-            print(f"{PROG}: warning: {modname} unavailable: {exc}", file=sys.stderr)
-            continue
+    for mod in EXTERNAL_COMMANDS:
         mod.add_parser(sub)
     return parser
 

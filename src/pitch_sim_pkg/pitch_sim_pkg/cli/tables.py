@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import math
 import os
 import sys
@@ -31,9 +32,20 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from pitch_sim_pkg import bags
-from pitch_sim_pkg.cli.output import FORMATS, OneLineArgumentParser, UsageError, emit, render
-from pitch_sim_pkg.core.params import ParameterError, VehicleParams, vehicle
-from pitch_sim_pkg.nodes import conversions
+from pitch_sim_pkg.cli.plotting import plot_ride_vs_speed
+from pitch_sim_pkg.cli.plotting_braking import plot_fig12
+from pitch_sim_pkg.contract.clock import STEP_S
+from pitch_sim_pkg.core import measures
+from pitch_sim_pkg.core.braking_sim import braking_metrics
+from pitch_sim_pkg.core.braking_study import ROW_KEYS
+from pitch_sim_pkg.core.measures import pitch_margin
+from pitch_sim_pkg.core.params import TUNING_NAMES, ParameterError, VehicleParams, vehicle
+from pitch_sim_pkg.core.ride_measures import ride_metrics_from_samples
+from pitch_sim_pkg.core.road import PAPER_ROADS, ROAD_ALIASES
+from pitch_sim_pkg.core.study import RIDE_KEYS, SPEEDS_KMH, tables_rows
+# owned by the parameter-schema work (issue 13 part 3): the one import of nodes/ left here
+from pitch_sim_pkg.nodes.ros_params import vehicle_from_values
+from pitch_sim_pkg.output import FORMATS, OneLineArgumentParser, UsageError, emit, render
 
 SECTIONS = ("ride", "tables", "braking")
 BRAKE_TYPE = "pitch_msgs_pkg/msg/BrakeCommand"
@@ -56,8 +68,6 @@ class RunSpec:
 
 def _paper_road_name(name: str) -> str:
     """"B" -> "medium" (the paper's names, as pitch-study's rows use them); others unchanged."""
-    from pitch_sim_pkg.core.road import ROAD_ALIASES
-
     back = {cls: paper for paper, cls in ROAD_ALIASES.items()}
     return back.get(name.upper(), name) if len(name) == 1 else name
 
@@ -83,8 +93,6 @@ def run_spec(info: bags.BagInfo) -> RunSpec:
         if isinstance(veh, Mapping):
             params = VehicleParams.from_dict(dict(veh))
         elif vnode:
-            from pitch_sim_pkg.nodes.ros_params import vehicle_from_values
-
             params = vehicle_from_values(vnode)
         elif raw.get("config") and raw.get("tuning"):
             params = vehicle(str(raw["config"]), str(raw["tuning"]))
@@ -132,14 +140,10 @@ def _demand_from_bag(bag: Path, info: bags.BagInfo) -> float | None:
 
 def ride_row(spec: RunSpec, states: Mapping[str, np.ndarray]) -> dict[str, Any]:
     """A ride row (pitch-study ride's keys) from a bag's vehicle-state samples."""
-    from pitch_sim_pkg.core.measures import pitch_margin
-    from pitch_sim_pkg.core.ride_measures import ride_metrics_from_samples
-    from pitch_sim_pkg.core.study import RIDE_KEYS
-
     # The window of ride_sim.simulate_batch: samples k = warmup/dt .. (warmup + duration)/dt − 1
     # (the run's last sample, k = (warmup + duration)/dt, is not measured).
     step = np.asarray(states["step"], dtype=np.int64)
-    dt = conversions.STEP_S
+    dt = STEP_S
     k0 = int(round(spec.warmup_s / dt))
     sel = step >= k0
     if spec.duration_s is not None:
@@ -159,10 +163,6 @@ def ride_row(spec: RunSpec, states: Mapping[str, np.ndarray]) -> dict[str, Any]:
 
 def braking_row(spec: RunSpec, states: Mapping[str, np.ndarray], demand_time_s: float) -> dict:
     """A braking row (pitch-study braking's keys) from a bag's vehicle-state samples."""
-    from pitch_sim_pkg.core import measures
-    from pitch_sim_pkg.core.braking_sim import braking_metrics
-    from pitch_sim_pkg.core.braking_study import ROW_KEYS
-
     p = spec.params
     t = np.asarray(states["stamp_ns"], dtype=np.int64) * 1e-9  # exact k·1 ms from integer ns
     m = braking_metrics(t, *(np.asarray(states[k], float) for k in (
@@ -217,10 +217,6 @@ def rows_from_bags(paths: Sequence[str | os.PathLike]) -> BagResults:
 def tables_from_rows(ride_rows: Sequence[dict]) -> tuple[list[dict], list[str]]:
     """Tables 4–6 rows for each configuration whose cases are complete, and one line per
     (configuration, tuning) saying which cases are missing for a complete table."""
-    from pitch_sim_pkg.core.params import TUNING_NAMES
-    from pitch_sim_pkg.core.road import PAPER_ROADS
-    from pitch_sim_pkg.core.study import SPEEDS_KMH, tables_rows
-
     needed = {(r, float(v)) for r in PAPER_ROADS for v in SPEEDS_KMH}
     have: dict[tuple[str, str], set] = {}
     for r in ride_rows:
@@ -258,46 +254,10 @@ def _plot(results: BagResults, directory: str) -> list[str]:
         raise UsageError(f"--plot {directory!r} exists and is not a directory")
     os.makedirs(directory, exist_ok=True)
     if results.braking:
-        from pitch_sim_pkg.plotting_braking import plot_fig12
-
         written.append(plot_fig12(results.braking, os.path.join(directory, "fig12_from_bags.png")))
     if results.ride:
-        try:
-            from pitch_sim_pkg import plotting_ride  # the ride engineer's module, if present
-        except ImportError:
-            plotting_ride = None
-        fn = getattr(plotting_ride, "plot_rms_vs_speed", None) if plotting_ride else None
-        if fn is not None:
-            written.append(fn(results.ride, os.path.join(directory, "ride_from_bags.png")))
-        else:
-            written.append(_plot_ride_basic(results.ride, os.path.join(directory,
-                                                                       "ride_from_bags.png")))
+        written.append(plot_ride_vs_speed(results.ride, os.path.join(directory, "ride_from_bags.png")))
     return written
-
-
-def _plot_ride_basic(rows: Sequence[dict], path: str) -> str:
-    """rms vertical and pitch acceleration vs speed per (config, tuning, road)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    groups: dict[tuple, list[dict]] = {}
-    for r in rows:
-        groups.setdefault((r["config"], r["tuning"], r["road"]), []).append(r)
-    for (c, t, road), rs in groups.items():
-        rs = sorted(rs, key=lambda r: r["speed_kmh"])
-        v = [r["speed_kmh"] for r in rs]
-        axes[0].plot(v, [r["rms_vertical"] for r in rs], "o-", label=f"{c} {t} {road}")
-        axes[1].plot(v, [r["rms_pitch_accel"] for r in rs], "o-", label=f"{c} {t} {road}")
-    axes[0].set(xlabel="speed (km/h)", ylabel="rms vertical acceleration (m/s²)")
-    axes[1].set(xlabel="speed (km/h)", ylabel="rms pitch acceleration (rad/s²)")
-    axes[1].legend(fontsize=6)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -324,8 +284,6 @@ def run(args: argparse.Namespace) -> int:
             print(line, file=sys.stderr)
     chosen = [args.section] if args.section else [s for s in SECTIONS if sections[s]]
     if args.format == "json" and not args.section:
-        import json
-
         # One object of sections; each section is exactly pitch-study's JSON list of rows.
         print(json.dumps({s: json.loads(render(sections[s], "json")) for s in chosen}, indent=1))
     else:
