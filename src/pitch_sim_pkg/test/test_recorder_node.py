@@ -6,8 +6,12 @@ import json
 from pathlib import Path
 
 import pytest
+from pitch_msgs_pkg.msg import RideMetrics, SprungPitch, VehicleState, VehicleStateBatch
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
 
 from pitch_sim_pkg import bags
+from pitch_sim_pkg.contract.clock import stamp_from_step
 from pitch_sim_pkg.nodes import recorder_node as rn
 
 
@@ -49,13 +53,6 @@ def test_topic_stats_from_sequence_numbers():
     assert unknown.received == 1 and unknown.published() is None
 
 
-def test_message_class():
-    from pitch_msgs_pkg.msg import VehicleStateBatch
-
-    assert rn.message_class("pitch_msgs_pkg/msg/VehicleStateBatch") is VehicleStateBatch
-    assert rn.message_class("pitch_msgs_pkg/VehicleStateBatch") is VehicleStateBatch
-
-
 @pytest.mark.parametrize("argv, words", [
     (["--params-json", "/nonexistent/p.json", "-o", "/tmp/x_never"], "--params-json"),
     (["--duration-s", "0"], "--duration-s 0"),
@@ -83,19 +80,13 @@ def test_repair_command_on_a_truncated_copy(tmp_path, capsys):
 @pytest.mark.parametrize("step", [0, 7, 1234, 123_456_789])
 def test_step_reader_gives_the_step_of_every_vehicle_topic(step):
     # The bytes the recorder gets (rclpy's own serialization), for each topic it counts.
-    from pitch_msgs_pkg.msg import RideMetrics, SprungPitch, VehicleState, VehicleStateBatch
-    from rclpy.serialization import serialize_message
-    from rosgraph_msgs.msg import Clock
-
-    from pitch_sim_pkg.nodes import conversions as cv
-
     def stamped(m):
-        m.header.stamp.sec, m.header.stamp.nanosec = cv.stamp_from_step(step)
+        m.header.stamp.sec, m.header.stamp.nanosec = stamp_from_step(step)
         m.header.frame_id = "sprung_cg"  # a string before `step`: the stamp does not move
         return m
 
     clock = Clock()
-    clock.clock.sec, clock.clock.nanosec = cv.stamp_from_step(step)
+    clock.clock.sec, clock.clock.nanosec = stamp_from_step(step)
     # as the vehicle sends it: the batch stamped with its last sample's time
     batch = stamped(VehicleStateBatch(samples=[VehicleState(step=max(step - 1, 0)),
                                                VehicleState(step=step)]))

@@ -13,9 +13,9 @@ FIXTURES = Path(__file__).resolve().parents[3] / "bags" / "fixtures"
 
 
 def test_durability_follows_the_recorded_qos():
-    assert rp._qos_for([{"durability": "transient_local"}]).durability == DurabilityPolicy.TRANSIENT_LOCAL
-    assert rp._qos_for([{"durability": "volatile"}]).durability == DurabilityPolicy.VOLATILE
-    assert rp._qos_for(None).durability == DurabilityPolicy.VOLATILE
+    assert rp.qos_for([{"durability": "transient_local"}]).durability == DurabilityPolicy.TRANSIENT_LOCAL
+    assert rp.qos_for([{"durability": "volatile"}]).durability == DurabilityPolicy.VOLATILE
+    assert rp.qos_for(None).durability == DurabilityPolicy.VOLATILE
 
 
 @pytest.mark.parametrize("argv, words", [

@@ -32,8 +32,14 @@ from std_srvs.srv import Trigger
 
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.contract.clock import stamp_to_s
+from pitch_sim_pkg.contract.qos import EVENT_DEPTH
+from pitch_sim_pkg.contract.topics import (BRAKE_DEMAND_SERVICE, BRAKE_DEMAND_TOPIC, BRAKE_TOPIC,
+                                           STATE_TOPIC)
+from pitch_sim_pkg.contract.validate import first_nonfinite
+from pitch_sim_pkg.nodes.messages import fill_brake_command
+from pitch_sim_pkg.nodes.qos import latched_qos, stream_qos
 from pitch_sim_pkg.nodes.runner import spin_node
-from pitch_sim_pkg.nodes import conversions as cv
 from pitch_sim_pkg.nodes.ros_params import NodeParameters, Param
 
 #: front_share value meaning "the vehicle's static tire-load split" (a ROS parameter cannot be None).
@@ -99,10 +105,10 @@ class BrakeNode(Node):
         self.valid_until = -math.inf
         self.msg = BrakeCommand()
         # A late subscriber gets the history too; the vehicle's depth-1 reader keeps the newest.
-        self.pub = self.create_publisher(BrakeCommand, cv.BRAKE_TOPIC, cv.latched_qos(cv.EVENT_DEPTH))
-        self.create_subscription(VehicleState, cv.STATE_TOPIC, self._on_state, cv.stream_qos(10))
-        self.create_subscription(Empty, cv.BRAKE_DEMAND_TOPIC, self._on_demand_msg, 10)
-        self.create_service(Trigger, cv.BRAKE_DEMAND_SERVICE, self._on_trigger)
+        self.pub = self.create_publisher(BrakeCommand, BRAKE_TOPIC, latched_qos(EVENT_DEPTH))
+        self.create_subscription(VehicleState, STATE_TOPIC, self._on_state, stream_qos(10))
+        self.create_subscription(Empty, BRAKE_DEMAND_TOPIC, self._on_demand_msg, 10)
+        self.create_service(Trigger, BRAKE_DEMAND_SERVICE, self._on_trigger)
         # a wall-clock timer, also under use_sim_time (the lease is renewed on sim time)
         self.create_timer(self.prm.values["republish_period_s"], self.publish,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -122,12 +128,12 @@ class BrakeNode(Node):
 
     def _on_state(self, msg: VehicleState) -> None:
         f, r = msg.tire_load_static_front, msg.tire_load_static_rear
-        bad = cv.first_nonfinite(msg, ("tire_load_static_front", "tire_load_static_rear"))
+        bad = first_nonfinite(msg, ("tire_load_static_front", "tire_load_static_rear"))
         if bad is not None:
             self.get_logger().error(f"ignoring a vehicle state with {bad[0]} = {bad[1]:g} N "
                                     "(must be finite)", throttle_duration_sec=1.0)
             return
-        t = cv.stamp_to_s(msg.header.stamp)
+        t = stamp_to_s(msg.header.stamp)
         if t < self.sim_time - 1.0:  # the simulation restarted
             self.valid_until = -math.inf
         self.sim_time = t
@@ -163,7 +169,7 @@ class BrakeNode(Node):
 
     def publish(self) -> None:
         self.valid_until = self.sim_time + self.prm.values["lease_s"]
-        cv.fill_brake_command(self.msg, self.act, self.sim_time, self.valid_until, self.static_share)
+        fill_brake_command(self.msg, self.act, self.sim_time, self.valid_until, self.static_share)
         self.pub.publish(self.msg)
 
 

@@ -25,16 +25,21 @@ from collections import deque
 from itertools import repeat
 from typing import Any
 
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from pitch_msgs_pkg.msg import ConsumerProgress, RideMetrics, SprungPitch, VehicleStateBatch
+from pitch_msgs_pkg.msg import RideMetrics, SprungPitch, VehicleStateBatch
 
-from pitch_sim_pkg.cli.output import json_safe, render
+from pitch_sim_pkg.contract.clock import STEP_S
+from pitch_sim_pkg.contract.qos import EVENT_DEPTH
+from pitch_sim_pkg.contract.topics import METRICS_TOPIC, PITCH_TOPIC, STATE_BATCH_TOPIC
+from pitch_sim_pkg.contract.validate import first_nonfinite
 from pitch_sim_pkg.core.online_stats import OnlineBrakingStats, OnlineRideStats
+from pitch_sim_pkg.nodes.flow_client import FlowClient
+from pitch_sim_pkg.nodes.messages import fill_ride_statistics
+from pitch_sim_pkg.nodes.qos import latched_qos
 from pitch_sim_pkg.nodes.runner import spin_node
-from pitch_sim_pkg.nodes import conversions as cv
 from pitch_sim_pkg.nodes.ros_params import NodeParameters, Param
+from pitch_sim_pkg.output import json_safe, render
 
 
 def param_specs() -> list[Param]:
@@ -72,7 +77,7 @@ class MetricsNode(Node):
         self.prm.check_all()
         v = self.prm.values
         self.window_s = v["window_s"]
-        self.warmup_steps = int(round(v["warmup_s"] / cv.STEP_S))
+        self.warmup_steps = int(round(v["warmup_s"] / STEP_S))
         self.ride: OnlineRideStats | None = None  # built at the first sample (geometry, loads)
         self.brake = OnlineBrakingStats(v["stop_speed_mps"])
         self.pitch_from_topic = v["pitch_source"] == "topic"
@@ -80,7 +85,6 @@ class MetricsNode(Node):
         self.next_step = 0
         self.samples_missed = 0
         self.last_step = -1
-        self.last_acked = -1
         self.stale_road = 0
         self.stale_brake = 0
         self.stale_flags_seen = 0
@@ -94,17 +98,13 @@ class MetricsNode(Node):
         self.next_publish_step = 0
         self.next_log_step = 0
         self.msg = RideMetrics()
-        self.pub = self.create_publisher(RideMetrics, cv.METRICS_TOPIC, cv.latched_qos(cv.EVENT_DEPTH))
-        self.pub_progress = self.create_publisher(ConsumerProgress, cv.PROGRESS_TOPIC, cv.control_qos(10))
+        self.pub = self.create_publisher(RideMetrics, METRICS_TOPIC, latched_qos(EVENT_DEPTH))
         # Transient local + deep queue: a lockstep vehicle's history reaches a late subscriber.
-        self.create_subscription(VehicleStateBatch, cv.STATE_BATCH_TOPIC, self._on_batch,
-                                 cv.latched_qos(2000))
+        self.create_subscription(VehicleStateBatch, STATE_BATCH_TOPIC, self._on_batch,
+                                 latched_qos(2000))
         if self.pitch_from_topic:
-            self.create_subscription(SprungPitch, cv.PITCH_TOPIC, self._on_pitch, cv.latched_qos(20000))
-        if self.consumer:
-            self.progress = ConsumerProgress()
-            self.progress.consumer = self.consumer
-            self.create_timer(0.1, self._ack_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.create_subscription(SprungPitch, PITCH_TOPIC, self._on_pitch, latched_qos(20000))
+        self.flow = FlowClient(self, self.consumer, v["ack_every_steps"]) if self.consumer else None
 
     # --- samples ------------------------------------------------------------------------------
     def _on_pitch(self, msg: SprungPitch) -> None:
@@ -148,7 +148,7 @@ class MetricsNode(Node):
         from /sprung/pitch, or None (pitch_source = topic only)."""
         ride = self.ride
         brake = self.brake
-        dt = cv.STEP_S
+        dt = STEP_S
         every = max(1, int(round(1.0 / (self.prm.values["publish_rate_hz"] * dt))))
         for s, got in zip(samples, pitches):
             step = s.step
@@ -201,8 +201,8 @@ class MetricsNode(Node):
                 self.publish(s.header.stamp)
             if step >= self.next_log_step:
                 self._log_progress(s)
-        if self.consumer and self.last_step - self.last_acked >= self.prm.values["ack_every_steps"]:
-            self._ack()
+        if self.flow is not None:
+            self.flow.update(self._processed(), self.prm.values["ack_every_steps"])
 
     def _processed(self) -> int:
         """Last step fully received: with pitch_source = topic, also on /sprung/pitch (the
@@ -210,19 +210,6 @@ class MetricsNode(Node):
         if self.pitch_from_topic:
             return min(self.last_step, self.last_pitch_step)
         return self.last_step
-
-    def _ack(self) -> None:
-        self.progress.last_step = max(self._processed(), 0)
-        self.progress.header.stamp.sec, self.progress.header.stamp.nanosec = cv.stamp_from_step(self.progress.last_step)
-        self.pub_progress.publish(self.progress)
-        self.last_acked = self.last_step
-
-    def _ack_timer(self) -> None:
-        # Re-sent every period even without news: an ack published before the vehicle's
-        # subscription matched is lost, and a waiting vehicle would wait forever.
-        self.progress.last_step = max(self._processed(), 0)
-        self.pub_progress.publish(self.progress)
-        self.last_acked = self.last_step
 
     def _new_run(self) -> None:
         """Statistics from scratch (the vehicle restarted); samples_missed keeps counting."""
@@ -238,10 +225,10 @@ class MetricsNode(Node):
         if period <= 0:
             self.next_log_step = 1 << 62
             return
-        self.next_log_step = s.step + max(1, int(round(period / cv.STEP_S)))
+        self.next_log_step = s.step + max(1, int(round(period / STEP_S)))
         c = self.ride.cumulative() if self.ride is not None else {}
         self.get_logger().info(
-            f"t = {s.step * cv.STEP_S:6.2f} s  V = {s.speed:6.2f} m/s  pitch = {s.pitch:+.5f} rad  "
+            f"t = {s.step * STEP_S:6.2f} s  V = {s.speed:6.2f} m/s  pitch = {s.pitch:+.5f} rad  "
             f"peak pitch = {c.get('peak_pitch', math.nan):.5f} rad  peak travel f/r = "
             f"{c.get('peak_travel_front', math.nan):.4f}/{c.get('peak_travel_rear', math.nan):.4f} m"
             + (f"  stale road/brake = {s.stale_road_steps}/{s.stale_brake_steps}"
@@ -253,8 +240,8 @@ class MetricsNode(Node):
             return
         m = self.msg
         m.header.stamp = stamp
-        cv.fill_ride_statistics(m.window, self.ride.windowed())
-        cv.fill_ride_statistics(m.cumulative, self.ride.cumulative())
+        fill_ride_statistics(m.window, self.ride.windowed())
+        fill_ride_statistics(m.cumulative, self.ride.cumulative())
         m.window_length = self.window_s
         b = self.brake
         m.max_decel = b.max_decel_run
@@ -269,7 +256,7 @@ class MetricsNode(Node):
         """The run's final measures: ride (since start), braking, input health."""
         ride = self.ride.cumulative() if self.ride is not None else {}
         out: dict[str, Any] = {"samples": ride.get("sample_count", 0),
-                               "sim_time_s": (self.last_step * cv.STEP_S) if self.last_step >= 0 else 0.0,
+                               "sim_time_s": (self.last_step * STEP_S) if self.last_step >= 0 else 0.0,
                                "samples_missed": self.samples_missed,
                                "stale_road_steps": self.stale_road,
                                "stale_brake_steps": self.stale_brake}
@@ -328,7 +315,7 @@ PITCH_WAIT_STEPS = 10_000
 def _sample_problem(s: Any) -> str | None:
     """Why a VehicleState sample is unusable (one phrase naming the value), else None: finite
     measures, positive geometry and static loads."""
-    bad = cv.first_nonfinite(s, _SAMPLE_FIELDS)
+    bad = first_nonfinite(s, _SAMPLE_FIELDS)
     if bad is not None:
         return f"{bad[0]} = {bad[1]:g} (must be finite)"
     for f in ("cg_to_front", "cg_to_rear", "tire_load_static_front", "tire_load_static_rear"):
@@ -336,11 +323,6 @@ def _sample_problem(s: Any) -> str | None:
         if not (math.isfinite(v) and v > 0):
             return f"{f} = {v:g} (must be finite and > 0)"
     return None
-
-
-def _sample_ok(s: Any) -> bool:
-    """A usable VehicleState sample: finite measures, positive geometry and static loads."""
-    return _sample_problem(s) is None
 
 
 def main(args: list[str] | None = None) -> None:

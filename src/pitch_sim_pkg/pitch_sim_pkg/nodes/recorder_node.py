@@ -20,7 +20,6 @@ vehicle never outruns it and no writer drops a sample the recorder has not got.
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import os
 import signal
@@ -29,24 +28,23 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
-from pitch_sim_pkg import bags
-from pitch_sim_pkg.cli.output import OneLineArgumentParser
-from pitch_sim_pkg.nodes import conversions
+import rclpy
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
 
-# Flow-control topic of lockstep mode (shared with vehicle_node and metrics_node).
-PROGRESS_TOPIC = conversions.PROGRESS_TOPIC
-PROGRESS_TYPE = conversions.GRAPH_TOPICS[PROGRESS_TOPIC]
-READER_DEPTH = 20_000  # messages per topic the reader may hold unread
-# Never recorded by default: ROS infrastructure and the flow-control chatter itself.
+from pitch_sim_pkg import bags
+from pitch_sim_pkg.contract import qos as qos_intents
+from pitch_sim_pkg.contract.clock import step_of_stamped_cdr
+from pitch_sim_pkg.contract.topics import PROGRESS_TOPIC, PROGRESS_TYPE, VEHICLE_TYPES
+from pitch_sim_pkg.nodes.flow_client import FlowClient
+from pitch_sim_pkg.nodes.messages import message_class
+from pitch_sim_pkg.nodes.qos import is_durable, profile
+from pitch_sim_pkg.nodes.runner import WithMessageInfo, make_executor
+from pitch_sim_pkg.output import OneLineArgumentParser
+
+# Never recorded by default: ROS infrastructure (the flow-control chatter is left out by type).
 DEFAULT_EXCLUDED = ("/rosout", "/parameter_events")
-# The vehicle's topics: the recorder's lockstep progress is the last step written on all of
-# them. Every one counts, the sampled ones too: a topic left out could run more than the lead
-# ahead while its writer repairs a gap (a starved recorder's transport drops samples and the
-# writer resends them from its history), and the writer would drop them first. The sampled
-# topics hold the progress back by less than their period; the vehicle checks it fits the lead.
-# Each message's stamp is the simulation time of its last step (a batch's: its last sample's).
-VEHICLE_TYPES = ("pitch_msgs_pkg/msg/SprungPitch", "pitch_msgs_pkg/msg/VehicleStateBatch",
-                 "pitch_msgs_pkg/msg/VehicleState", "rosgraph_msgs/msg/Clock")
 
 
 def default_bag_dir() -> Path:
@@ -77,12 +75,6 @@ def load_params_json(path: str | None) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise bags.BagError(f"--params-json {path}: expected a JSON object, got {type(data).__name__}")
     return data
-
-
-def message_class(msgtype: str):
-    """The rclpy message class of 'pkg/msg/Name'."""
-    pkg, kind, name = bags.normalize_type(msgtype).split("/")
-    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
 
 
 class TopicStats:
@@ -126,126 +118,92 @@ class TopicStats:
 def step_reader(msgtype: str) -> Callable[[bytes], int] | None:
     """For a vehicle topic's type, a function: serialized message -> the step it ends at (from
     the stamp's 8 bytes, nothing deserialized); None for any other type (not in the progress)."""
-    return conversions.step_of_stamped_cdr if msgtype in VEHICLE_TYPES else None
+    return step_of_stamped_cdr if msgtype in VEHICLE_TYPES else None
 
 
-def build_node(writer: bags.BagWriter, topics: list[str] | None, lockstep: bool,
-               consumer: str, discovery_period_s: float = 0.1):
-    """The recorder Node (rclpy imported here so the module's helpers stay usable without ROS)."""
-    from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+class Recorder(Node):
+    """Subscribes to the graph's topics raw and writes every message into the bag.
 
-    from pitch_sim_pkg.nodes.runner import WithMessageInfo
+    ``topics``: exactly these (None: every pitch_sim topic, discovered as they appear);
+    ``lockstep``: report the progress as ``consumer`` (the last step written on every vehicle
+    topic, contract/topics.py VEHICLE_TYPES).
+    """
 
-    # A deep reader queue: in lockstep the vehicle may burst max_lead_steps (2000) steps ahead
-    # before it waits for our progress; a queue shorter than that would overwrite unread samples.
-    qos = QoSProfile(depth=READER_DEPTH, history=HistoryPolicy.KEEP_LAST,
-                     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-    # Latched topics (road, brake command): a transient-local reader gets what was published
-    # before the recorder started; it matches transient-local writers only, so it is used when
-    # every writer of the topic offers it (as rosbag2 does).
-    latched = QoSProfile(depth=READER_DEPTH, history=HistoryPolicy.KEEP_LAST,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    def __init__(self, writer: bags.BagWriter, topics: list[str] | None, lockstep: bool,
+                 consumer: str, discovery_period_s: float = 0.1) -> None:
+        super().__init__("recorder")
+        self.writer = writer
+        self.wanted = set(topics) if topics else None
+        self.stats: dict[str, TopicStats] = {}
+        self.subs: dict[str, Any] = {}
+        self.last_step: dict[str, int] = {}
+        self.flow = FlowClient(self, consumer) if lockstep else None
+        self.create_timer(discovery_period_s, self.discover)
+        self.create_timer(0.1, self.writer.flush_if_due)
+        self.discover()
 
-    class Recorder(Node):
-        """Subscribes to the graph's topics raw and writes every message into the bag."""
+    def _records(self, name: str, msgtype: str) -> bool:
+        """Whether a discovered topic is recorded: exactly --topics if given, else pitch_sim's."""
+        if self.wanted is not None:
+            return name in self.wanted
+        if name in DEFAULT_EXCLUDED or msgtype == PROGRESS_TYPE:
+            return False
+        return msgtype.startswith(bags.PITCH_PACKAGE + "/") or name in bags.PITCH_TOPICS
 
-        def __init__(self) -> None:
-            super().__init__("recorder")
-            self.writer = writer
-            self.wanted = set(topics) if topics else None
-            self.stats: dict[str, TopicStats] = {}
-            self.subs: dict[str, Any] = {}
-            self.last_step: dict[str, int] = {}
-            self.reported_step = -1
-            self.consumer = consumer
-            self.progress_pub = None
-            if lockstep:
-                from pitch_msgs_pkg.msg import ConsumerProgress
+    def discover(self) -> None:
+        for name, types in self.get_topic_names_and_types():
+            if name in self.subs or not types:
+                continue
+            msgtype = bags.normalize_type(types[0])
+            if not self._records(name, msgtype):
+                continue
+            infos = self.get_publishers_info_by_topic(name)
+            if not infos:
+                continue  # a subscriber only so far: wait for a writer to learn its QoS
+            # Latched topics (road, brake command): a transient-local reader gets what was
+            # published before the recorder started; it matches transient-local writers only,
+            # so it is used when every writer of the topic offers it (as rosbag2 does). The
+            # deep queue: a lockstep vehicle may burst max_lead_steps ahead of our progress.
+            durable = all(is_durable(i.qos_profile) for i in infos)
+            reader = qos_intents.offered(durable, qos_intents.RECORDER_DEPTH)
+            offered = qos_intents.offered(durable, qos_intents.REPLAY_DEPTH)
+            try:
+                cls = message_class(msgtype)
+                self.writer.add_topic(name, msgtype, qos=[bags.offered_qos(offered)])
+            except (ImportError, AttributeError, bags.BagError) as exc:
+                self.get_logger().warning(f"not recording {name} [{msgtype}]: {exc}")
+                self.subs[name] = None
+                continue
+            self.stats[name] = TopicStats()
+            self.subs[name] = self.create_subscription(
+                cls, name, self._callback(name, msgtype), profile(reader), raw=True)
+            print(f"pitch-record: recording {name} [{msgtype}]", flush=True)
 
-                self._progress_cls = ConsumerProgress
-                self.progress_pub = self.create_publisher(ConsumerProgress, PROGRESS_TOPIC,
-                                                          conversions.control_qos(100))
-                # the flow-control contract (conversions): news at most every ~100 steps, and
-                # the latest again every 0.1 s (the last steps of a run, an ack lost pre-match)
-                self.create_timer(conversions.PROGRESS_RESEND_S,
-                                  lambda: self.report_progress(resend=True))
-            self.create_timer(discovery_period_s, self.discover)
-            self.create_timer(0.1, self.writer.flush_if_due)
-            self.discover()
+    def _callback(self, topic: str, msgtype: str) -> WithMessageInfo:
+        write = self.writer.write
+        stats = self.stats[topic]
+        step_of = step_reader(msgtype) if self.flow is not None else None
 
-        def discover(self) -> None:
-            for name, types in self.get_topic_names_and_types():
-                if name in self.subs or not types:
-                    continue
-                msgtype = bags.normalize_type(types[0])
-                if self.wanted is not None:
-                    if name not in self.wanted:
-                        continue
-                elif (name in DEFAULT_EXCLUDED or msgtype == PROGRESS_TYPE
-                      or not (msgtype.startswith(bags.PITCH_PACKAGE + "/")
-                              or name in bags.PITCH_TOPICS)):
-                    continue
-                infos = self.get_publishers_info_by_topic(name)
-                if not infos:
-                    continue  # a subscriber only so far: wait for a writer to learn its QoS
-                durable = all(
-                    i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
-                offered = dict(bags.reliable_qos(),
-                               durability="transient_local" if durable else "volatile")
-                try:
-                    cls = message_class(msgtype)
-                    self.writer.add_topic(name, msgtype, qos=[offered])
-                except (ImportError, AttributeError, bags.BagError) as exc:
-                    self.get_logger().warning(f"not recording {name} [{msgtype}]: {exc}")
-                    self.subs[name] = None
-                    continue
-                self.stats[name] = TopicStats()
-                self.subs[name] = self.create_subscription(
-                    cls, name, self._callback(name, msgtype), latched if durable else qos,
-                    raw=True)
-                print(f"pitch-record: recording {name} [{msgtype}]", flush=True)
+        def on_message(data: bytes, info: Any) -> None:
+            write(topic, data, time.time_ns())
+            if not stats.received:
+                print(f"pitch-record: first message on {topic}", flush=True)
+            stats.note(info)
+            if step_of is not None:
+                self.last_step[topic] = max(step_of(data), self.last_step.get(topic, -1))
+                # Everything up to the slowest vehicle topic's last step is in the bag.
+                self.flow.update(min(self.last_step.values()))
 
-        def _callback(self, topic: str, msgtype: str):
-            write = self.writer.write
-            stats = self.stats[topic]
-            step_of = step_reader(msgtype) if self.progress_pub is not None else None
+        return WithMessageInfo(on_message)
 
-            def on_message(data: bytes, info: Any) -> None:
-                write(topic, data, time.time_ns())
-                if not stats.received:
-                    print(f"pitch-record: first message on {topic}", flush=True)
-                stats.note(info)
-                if step_of is not None:
-                    self.last_step[topic] = max(step_of(data), self.last_step.get(topic, -1))
-                    self.report_progress()
-
-            return WithMessageInfo(on_message)
-
-        def report_progress(self, resend: bool = False) -> None:
-            if not self.last_step:
-                return
-            # Everything up to the slowest vehicle topic's last step is in the bag.
-            step = min(self.last_step.values())
-            if step >= self.reported_step + conversions.PROGRESS_EVERY_STEPS or resend:
-                self.reported_step = step
-                msg = self._progress_cls()
-                msg.header.stamp = self.get_clock().now().to_msg()
-                msg.consumer = self.consumer
-                msg.last_step = int(step)
-                self.progress_pub.publish(msg)
-
-        def summary(self) -> dict[str, dict[str, int | None]]:
-            out = {}
-            for name, st in sorted(self.stats.items()):
-                pub = st.published()
-                out[name] = {"received": st.received, "published": pub,
-                             "lost": None if pub is None else pub - st.received,
-                             "published_before_first": st.published_before_first()}
-            return out
-
-    return Recorder()
+    def summary(self) -> dict[str, dict[str, int | None]]:
+        out = {}
+        for name, st in sorted(self.stats.items()):
+            pub = st.published()
+            out[name] = {"received": st.received, "published": pub,
+                         "lost": None if pub is None else pub - st.received,
+                         "published_before_first": st.published_before_first()}
+        return out
 
 
 def _drain(executor, idle_s: float = 0.3, limit_s: float = 5.0) -> None:
@@ -262,11 +220,6 @@ def _drain(executor, idle_s: float = 0.3, limit_s: float = 5.0) -> None:
 
 
 def record(args: argparse.Namespace) -> int:
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
-    from pitch_sim_pkg.nodes.runner import make_executor
-
     params = load_params_json(args.params_json)
     path = resolve_output(args.output)
     writer = bags.BagWriter(path, compression=args.compression, chunk_size=args.chunk_size,
@@ -282,7 +235,7 @@ def record(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     node = None
     try:
-        node = build_node(writer, args.topics, args.lockstep, args.consumer)
+        node = Recorder(writer, args.topics, args.lockstep, args.consumer)
         executor = make_executor()
         executor.add_node(node)
         print(f"pitch-record: bag {path}", flush=True)
@@ -341,8 +294,6 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from rclpy.utilities import remove_ros_args
-
     raw = list(sys.argv if argv is None else ["pitch-record", *argv])
     ros_args = raw
     args = make_parser().parse_args(remove_ros_args(raw)[1:])

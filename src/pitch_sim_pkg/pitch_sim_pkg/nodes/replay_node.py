@@ -25,20 +25,27 @@ import sys
 import time
 from typing import Any
 
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.utilities import remove_ros_args
+from rosgraph_msgs.msg import Clock
+
 from pitch_sim_pkg import bags
-from pitch_sim_pkg.cli.output import OneLineArgumentParser
-from pitch_sim_pkg.nodes import conversions
-from pitch_sim_pkg.nodes.recorder_node import message_class
+from pitch_sim_pkg.contract import qos as qos_intents
+from pitch_sim_pkg.contract.topics import CLOCK_TOPIC
+from pitch_sim_pkg.nodes.messages import message_class
+from pitch_sim_pkg.nodes.qos import profile
+from pitch_sim_pkg.output import OneLineArgumentParser
 
 
-def _qos_for(info_qos: list | None):
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-    durable = bool(info_qos) and all(q.get("durability") == "transient_local" for q in info_qos)
-    return QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL if durable
-                      else DurabilityPolicy.VOLATILE)
+def qos_for(offered: list | None) -> QoSProfile:
+    """The writer QoS of a replayed topic: transient local when every profile its recorder saw
+    offered is (metadata.yaml), else volatile; reliable, keep-last REPLAY_DEPTH."""
+    durable = bool(offered) and all(q.get("durability") == qos_intents.TRANSIENT_LOCAL
+                                    for q in offered)
+    return profile(qos_intents.offered(durable, qos_intents.REPLAY_DEPTH))
 
 
 def _offered_qos(bag_info: bags.BagInfo) -> dict[str, list]:
@@ -55,10 +62,68 @@ def _offered_qos(bag_info: bags.BagInfo) -> dict[str, list]:
     return out
 
 
-def replay(args: argparse.Namespace) -> int:
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
+class Replay(Node):
+    """Publishes the chosen topics of a validated bag as recorded (serialized bytes, original
+    spacing / ``rate``), and ``/clock`` from the message stamps when ``own_clock``."""
 
+    def __init__(self, info: bags.BagInfo, topics: list[str], own_clock: bool) -> None:
+        super().__init__("replay")
+        self.info = info
+        self.topics = topics
+        qos_of = _offered_qos(info)
+        self.pubs: dict[str, Any] = {
+            t: self.create_publisher(message_class(info.topics[t]), t, qos_for(qos_of.get(t)))
+            for t in topics}
+        self.clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, qos_for(None)) if own_clock else None
+        self.clock_msg = Clock()
+        self.store = bags.typestore()
+        self.has_stamp = {t: any(f[0] == "header" for f in self.store.fielddefs.get(
+            info.topics[t], ([], []))[1]) for t in topics}
+        self.published = 0
+
+    def wait_subscribers(self, timeout_s: float) -> None:
+        """Spin until every replayed data topic has a subscriber, at most ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        data_pubs = [p for t, p in self.pubs.items() if t != CLOCK_TOPIC]
+        while any(p.get_subscription_count() == 0 for p in data_pubs):
+            if time.monotonic() > deadline:
+                missing = [t for t, p in self.pubs.items() if p.get_subscription_count() == 0]
+                self.get_logger().warning(f"no subscriber on {', '.join(missing)} after "
+                                          f"{timeout_s} s; replaying anyway")
+                return
+            rclpy.spin_once(self, timeout_sec=0.05)
+
+    def play(self, start_ns: int, rate: float) -> None:
+        """One pass over the bag from log time ``start_ns``, ``rate`` times as fast as recorded."""
+        t0_wall = time.monotonic()
+        last_clock = None
+        for topic, msgtype, log_ns, data in bags.iter_raw(self.info.path, self.topics):
+            if log_ns < start_ns:
+                continue
+            due = t0_wall + (log_ns - start_ns) * 1e-9 / rate
+            wait = due - time.monotonic()
+            if wait > 0.002:
+                time.sleep(wait - 0.001)
+            while time.monotonic() < due:
+                pass  # the last millisecond: spin for timing
+            if self.clock_pub is not None and self.has_stamp[topic]:
+                stamp = self.store.deserialize_cdr(data, msgtype).header.stamp
+                key = (stamp.sec, stamp.nanosec)
+                if last_clock is None or key > last_clock:  # never backwards
+                    self.clock_msg.clock.sec, self.clock_msg.clock.nanosec = key
+                    self.clock_pub.publish(self.clock_msg)
+                    last_clock = key
+            self.pubs[topic].publish(data)
+            self.published += 1
+
+    def linger(self, seconds: float = 1.0) -> None:
+        """Let reliable readers fetch the last samples before the publishers go away."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            rclpy.spin_once(self, timeout_sec=0.05)
+
+
+def replay(args: argparse.Namespace) -> int:
     info = bags.validate(args.bag)
     topics = sorted(info.topics)
     if args.topics:
@@ -70,69 +135,22 @@ def replay(args: argparse.Namespace) -> int:
     duration = info.duration_s
     if args.start >= duration and duration > 0:
         raise bags.BagError(f"--start {args.start} s is past the end of the bag ({duration:.3f} s)")
-    qos_of = _offered_qos(info)
     try:
         with rclpy.init(args=args.ros_args):
-            node = rclpy.create_node("replay")
-            pubs: dict[str, Any] = {}
-            for t in topics:
-                pubs[t] = node.create_publisher(message_class(info.topics[t]), t,
-                                                _qos_for(qos_of.get(t)))
-            clock_pub = None
-            own_clock = not args.no_clock and conversions.CLOCK_TOPIC not in topics
-            if own_clock:
-                from rosgraph_msgs.msg import Clock
-
-                clock_pub = node.create_publisher(Clock, conversions.CLOCK_TOPIC, _qos_for(None))
-                clock_msg = Clock()
+            node = Replay(info, topics, own_clock=not args.no_clock and CLOCK_TOPIC not in topics)
             if args.wait_subscribers:
-                deadline = time.monotonic() + args.wait_timeout_s
-                data_pubs = [p for t, p in pubs.items() if t != conversions.CLOCK_TOPIC]
-                while any(p.get_subscription_count() == 0 for p in data_pubs):
-                    if time.monotonic() > deadline:
-                        missing = [t for t, p in pubs.items() if p.get_subscription_count() == 0]
-                        node.get_logger().warning(
-                            f"no subscriber on {', '.join(missing)} after "
-                            f"{args.wait_timeout_s} s; replaying anyway")
-                        break
-                    rclpy.spin_once(node, timeout_sec=0.05)
+                node.wait_subscribers(args.wait_timeout_s)
             print(f"pitch-replay: {info.path}: {sum(info.counts[t] for t in topics)} messages on "
                   f"{len(topics)} topics, {duration:.3f} s at rate {args.rate:g}", flush=True)
-            store = bags.typestore()
-            has_stamp = {t: any(f[0] == "header" for f in store.fielddefs.get(
-                info.topics[t], ([], []))[1]) for t in topics}
             start_ns = info.start_ns + int(args.start * 1e9)
             passes = 0
-            published = 0
             while True:
-                t0_wall = time.monotonic()
-                last_clock = None
-                for topic, msgtype, log_ns, data in bags.iter_raw(info.path, topics):
-                    if log_ns < start_ns:
-                        continue
-                    due = t0_wall + (log_ns - start_ns) * 1e-9 / args.rate
-                    wait = due - time.monotonic()
-                    if wait > 0.002:
-                        time.sleep(wait - 0.001)
-                    while time.monotonic() < due:
-                        pass  # the last millisecond: spin for timing
-                    if clock_pub is not None and has_stamp[topic]:
-                        stamp = store.deserialize_cdr(data, msgtype).header.stamp
-                        key = (stamp.sec, stamp.nanosec)
-                        if last_clock is None or key > last_clock:  # never backwards
-                            clock_msg.clock.sec, clock_msg.clock.nanosec = key
-                            clock_pub.publish(clock_msg)
-                            last_clock = key
-                    pubs[topic].publish(data)
-                    published += 1
+                node.play(start_ns, args.rate)
                 passes += 1
                 if not args.loop:
                     break
-            # Let reliable readers fetch the last samples before the publishers go away.
-            end = time.monotonic() + 1.0
-            while time.monotonic() < end:
-                rclpy.spin_once(node, timeout_sec=0.05)
-            print(f"pitch-replay: published {published} messages ({passes} pass"
+            node.linger()
+            print(f"pitch-replay: published {node.published} messages ({passes} pass"
                   f"{'es' if passes != 1 else ''})", flush=True)
             node.destroy_node()
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -157,8 +175,6 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from rclpy.utilities import remove_ros_args
-
     raw = list(sys.argv if argv is None else ["pitch-replay", *argv])
     args = make_parser().parse_args(remove_ros_args(raw)[1:])
     args.ros_args = raw

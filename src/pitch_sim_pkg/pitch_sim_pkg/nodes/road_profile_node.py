@@ -26,8 +26,10 @@ from pitch_msgs_pkg.msg import RoadProfile, VehicleState
 
 from pitch_sim_pkg.core import road as rd
 from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.contract.topics import ROAD_TOPIC, STATE_TOPIC
+from pitch_sim_pkg.nodes.messages import fill_road_segment
+from pitch_sim_pkg.nodes.qos import latched_qos, stream_qos
 from pitch_sim_pkg.nodes.runner import spin_node
-from pitch_sim_pkg.nodes import conversions as cv
 from pitch_sim_pkg.nodes.ros_params import NodeParameters, Param
 
 #: A vehicle position this far behind the last one means a new run (m).
@@ -110,8 +112,8 @@ class RoadProfileNode(Node):
         self.n_samples = self.road.elevation.size
         self.n_segments = int(math.ceil((self.n_samples - 1) / self.seg_n))
         depth = int(math.ceil(v["look_ahead_m"] / (self.seg_n * self.road.spacing))) + 4
-        self.pub = self.create_publisher(RoadProfile, cv.ROAD_TOPIC, cv.latched_qos(depth))
-        self.create_subscription(VehicleState, cv.STATE_TOPIC, self._on_state, cv.stream_qos(10))
+        self.pub = self.create_publisher(RoadProfile, ROAD_TOPIC, latched_qos(depth))
+        self.create_subscription(VehicleState, STATE_TOPIC, self._on_state, stream_qos(10))
         self.next_segment = 0
         self.rear = 0.0
         self.said_end = False
@@ -148,7 +150,7 @@ class RoadProfileNode(Node):
             if road.start_distance + i0 * road.spacing > horizon:
                 break
             i1 = min(i0 + n, self.n_samples - 1)
-            cv.fill_road_segment(self.msg, road, i0, i1, j, self.label, self.gd_n0, self.waviness)
+            fill_road_segment(self.msg, road, i0, i1, j, self.label, self.gd_n0, self.waviness)
             self.pub.publish(self.msg)
             self.next_segment += 1
         if self.next_segment >= self.n_segments and not self.said_end and horizon > road.end_distance:
