@@ -25,8 +25,10 @@ def listen(argv: list[str] | None = None) -> int:
     from rclpy.executors import ExternalShutdownException
     from rclpy.qos import qos_profile_sensor_data
 
-    from pitch_msgs_pkg.msg import ConsumerProgress, SprungPitch
-    from pitch_sim_pkg.nodes import conversions as cv
+    from pitch_msgs_pkg.msg import SprungPitch
+    from pitch_sim_pkg.contract.topics import PITCH_TOPIC
+    from pitch_sim_pkg.nodes.flow_client import FlowClient
+    from pitch_sim_pkg.nodes.qos import latched_qos
 
     p = argparse.ArgumentParser()
     p.add_argument("--qos", choices=("default", "sensor", "consumer"), default="default")
@@ -55,11 +57,9 @@ def listen(argv: list[str] | None = None) -> int:
         elif a.qos == "sensor":
             qos = qos_profile_sensor_data
         else:
-            qos = cv.latched_qos(50000)
-        pub = node.create_publisher(ConsumerProgress, cv.PROGRESS_TOPIC, cv.control_qos(10)) if a.consumer else None
-        prog = ConsumerProgress()
-        prog.consumer = a.consumer
-        last_ack = [-1]
+            qos = latched_qos(50000)
+        # a declared lockstep consumer reports as every pitch_sim consumer does (one client)
+        flow = FlowClient(node, a.consumer) if a.consumer else None
         now = time.time_ns
 
         def on_msg(m: SprungPitch) -> None:
@@ -69,18 +69,10 @@ def listen(argv: list[str] | None = None) -> int:
             rate.append(m.pitch_rate)
             accel.append(m.pitch_accel)
             stamp_ns.append(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)
-            if pub is not None and m.step - last_ack[0] >= cv.PROGRESS_EVERY_STEPS:
-                prog.last_step = m.step
-                pub.publish(prog)
-                last_ack[0] = m.step
+            if flow is not None:
+                flow.update(m.step)
 
-        def resend() -> None:
-            if pub is not None:
-                prog.last_step = max(steps[-1], 0) if steps else 0
-                pub.publish(prog)
-
-        sub = node.create_subscription(SprungPitch, cv.PITCH_TOPIC, on_msg, qos)
-        node.create_timer(cv.PROGRESS_RESEND_S, resend)
+        sub = node.create_subscription(SprungPitch, PITCH_TOPIC, on_msg, qos)
         matched_at = None
         # One persistent executor: rclpy.spin_once(node) adds and removes the node on every
         # call, which costs more than a message and makes a 1 kHz reader fall behind.
