@@ -30,22 +30,23 @@ def test_every_layer_contract_is_kept():
     assert "0 broken" in done.stdout
 
 
-def test_a_cli_module_importing_nodes_breaks_the_contracts(tmp_path):
+def _lint_a_copy_with(tmp_path: Path, module: str, line: str) -> subprocess.CompletedProcess:
+    """lint-imports on a copy of the package whose ``module`` (a path below it) ends with ``line``."""
     copy = tmp_path / "pitch_sim_pkg"
     shutil.copytree(PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__"))
-    tables = copy / "cli" / "tables.py"
-    tables.write_text(tables.read_text() + "\nimport pitch_sim_pkg.nodes  # noqa: E402\n")
-    done = _lint_imports(tmp_path, pythonpath=tmp_path)
+    path = copy / module
+    path.write_text(path.read_text() + f"\n{line}  # noqa: E402,F401\n")
+    return _lint_imports(tmp_path, pythonpath=tmp_path)
+
+
+def test_a_cli_module_importing_nodes_breaks_the_contracts(tmp_path):
+    done = _lint_a_copy_with(tmp_path, "cli/tables.py", "import pitch_sim_pkg.nodes")
     assert done.returncode != 0
     assert "pitch_sim_pkg.cli.tables -> pitch_sim_pkg.nodes" in done.stdout, done.stdout[-3000:]
     assert "2 broken" in done.stdout  # the layers and the nodes|cli independence
 
 
 def test_core_importing_rclpy_breaks_the_ros_free_contract(tmp_path):
-    copy = tmp_path / "pitch_sim_pkg"
-    shutil.copytree(PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__"))
-    road = copy / "core" / "road.py"
-    road.write_text(road.read_text() + "\nimport rclpy  # noqa: E402,F401\n")
-    done = _lint_imports(tmp_path, pythonpath=tmp_path)
+    done = _lint_a_copy_with(tmp_path, "core/road.py", "import rclpy")
     assert done.returncode != 0
     assert "pitch_sim_pkg.core.road -> rclpy" in done.stdout, done.stdout[-3000:]
