@@ -33,7 +33,6 @@ class FlowClient:
         self.every_steps = int(every_steps)
         self.step = -1  # last step processed (-1: none yet)
         self.reported = -1  # last step reported (-1: none yet)
-        self.sent = 0  # reports published
         self._msg = ConsumerProgress()
         self._msg.consumer = consumer
         self._pub = node.create_publisher(ConsumerProgress, PROGRESS_TOPIC, control_qos())
@@ -61,4 +60,3 @@ class FlowClient:
         m.header.stamp.sec, m.header.stamp.nanosec = stamp_from_step(step)
         self._pub.publish(m)
         self.reported = step
-        self.sent += 1
