@@ -14,7 +14,7 @@ NODES = ("vehicle_node", "road_profile_node", "brake_node", "metrics_node")
 
 
 def _specs():
-    from pitch_sim_pkg.launcher import node_specs
+    from pitch_sim_pkg.contract.parameters import node_specs
 
     return node_specs()
 
@@ -23,7 +23,8 @@ def bad_values(p):
     """Bad values for one Param spec (at least one per parameter)."""
     out = []
     if p.kind == "float":
-        out.append(math.nan)
+        if not p.absent:  # NaN is the sentinel of a parameter with an "absent" meaning
+            out.append(math.nan)
         if math.isfinite(p.lo):
             out.append(p.lo if p.lo_open else p.lo - 1.0)
         elif math.isfinite(p.hi):

@@ -84,3 +84,14 @@ def test_suspension_measures_of_a_paper_vehicle():
     s = m.suspension_measures(vehicle("II", "S1"))
     assert s["pm"] == pytest.approx(0.0) and s["psr"] == pytest.approx(1.0) and s["cpsr"] == pytest.approx(1.0)
     assert s["f_front_hz"] == pytest.approx(s["f_rear_hz"])  # even load, equal springs
+
+
+@pytest.mark.parametrize("config, tuning, pm", [("I", "S1", 0.1), ("II", "S4", -0.2), ("III", "S2", 0.0)])
+def test_with_pitch_margin_keeps_kb_and_d_and_gives_that_pm(config, tuning, pm):
+    base = vehicle(config, tuning)
+    v = m.with_pitch_margin(base, pm)
+    assert float(m.pitch_margin(v.ksf, v.ksr, v.D)) == pytest.approx(pm, abs=1e-12)
+    assert v.kb == pytest.approx(base.kb, rel=1e-12) and v.D == base.D and v.tuning == "custom"
+    lo, hi = m.pm_bounds(base.D)
+    with pytest.raises(ParameterError, match="PM = .* is out of range"):
+        m.with_pitch_margin(base, float(hi) + 0.01)

@@ -108,3 +108,29 @@ def test_check_value_agrees_with_the_published_ranges(name, value):
         assert not accepted
     elif lo < value < hi:
         assert accepted
+
+
+@pytest.mark.parametrize("rng, good, bad, text", [
+    (vp.FieldRange("s", 0.0, True), (0.0, 3.0), (-1.0, math.inf, math.nan), "must be finite and >= 0"),
+    (vp.FieldRange("s", 0.0, True, math.inf, True), (0.0, math.inf), (-1.0, -math.inf), "must be >= 0"),
+    (vp.FieldRange("-", 0.0, True, 1.0, True), (0.0, 1.0), (1.5, -0.1), "must be in [0, 1]"),
+    (vp.FieldRange("m/s", 0.0, False), (1e-9,), (0.0,), "must be finite and > 0")])
+def test_field_range_check_names_value_unit_and_range(rng, good, bad, text):
+    for v in good:
+        assert vp.check_field("x", v, rng) == v
+    for v in bad:
+        with pytest.raises(ParameterError, match=r"^x = \S+ " + rng.unit.replace("-", r"\-")):
+            vp.check_field("x", v, rng)
+    if bad[0] == bad[0]:  # not NaN: the range sentence
+        with pytest.raises(ParameterError, match=text.replace("[", r"\[").replace("]", r"\]")):
+            vp.check_field("x", bad[0], rng)
+    with pytest.raises(ParameterError, match="not a number"):
+        vp.check_field("x", "1", rng)
+
+
+def test_none_only_where_the_field_says_what_it_means():
+    assert vp.check_field("x", None, vp.FieldRange(absent="derived")) is None
+    with pytest.raises(ParameterError):
+        vp.check_field("x", None, vp.FieldRange())
+    assert vp.field_range("csf").absent and not vp.field_range("ksf").absent
+    assert vp.field_range("D") == vp.FieldRange("-", -1.0, False, 1.0, False)

@@ -32,6 +32,7 @@ import numpy as np
 
 from pitch_sim_pkg import bags
 from pitch_sim_pkg.cli.output import FORMATS, OneLineArgumentParser, UsageError, emit, render
+from pitch_sim_pkg.contract.parameters import METRICS_NODE, defaults, vehicle_from_values
 from pitch_sim_pkg.core.params import ParameterError, VehicleParams, vehicle
 from pitch_sim_pkg.nodes import conversions
 
@@ -66,7 +67,7 @@ def run_spec(info: bags.BagInfo) -> RunSpec:
     """The RunSpec of a bag; BagError if the bag does not say what produced it.
 
     Reads what ``pitch-graph`` stores (``{"scenario", "mode", "params": {node: {param: value}}}``:
-    the vehicle from vehicle_node's values via ``ros_params.vehicle_from_values``, the road from
+    the vehicle from vehicle_node's values via ``contract.parameters.vehicle_from_values``, the road from
     road_profile_node, the demand time from brake_node), or a flat form (``scenario``,
     ``vehicle`` = VehicleParams.to_dict(), ``road``, ``speed_kmh``, ``demand_time_s``,
     ``warmup_s``, ``duration_s`` = the measured seconds after the warm-up) written by tools and
@@ -83,8 +84,6 @@ def run_spec(info: bags.BagInfo) -> RunSpec:
         if isinstance(veh, Mapping):
             params = VehicleParams.from_dict(dict(veh))
         elif vnode:
-            from pitch_sim_pkg.nodes.ros_params import vehicle_from_values
-
             params = vehicle_from_values(vnode)
         elif raw.get("config") and raw.get("tuning"):
             params = vehicle(str(raw["config"]), str(raw["tuning"]))
@@ -100,14 +99,14 @@ def run_spec(info: bags.BagInfo) -> RunSpec:
     demand = raw.get("demand_time_s", nodes.get("brake_node", {}).get("demand_time_s"))
     if demand is not None and not math.isfinite(float(demand)):
         demand = None
-    stop_speed = raw.get("stop_speed_mps", vnode.get(
-        "stop_speed_mps", nodes.get("metrics_node", {}).get("stop_speed_mps", 1.0)))
+    metrics = defaults(METRICS_NODE, nodes.get(METRICS_NODE, {}))  # the node's, where not stored
+    stop_speed = raw.get("stop_speed_mps", vnode.get("stop_speed_mps", metrics["stop_speed_mps"]))
     kind = "braking" if "brak" in scenario else "ride" if "ride" in scenario else ""
     if not kind:
         kind = "braking" if demand is not None else "ride"
     # The warm-up is the metrics node's (pitch-graph --study-road sets it); the vehicle's
     # duration_s counts from t = 0, so the measured record is what follows the warm-up.
-    warmup = float(raw.get("warmup_s", nodes.get("metrics_node", {}).get("warmup_s", 0.0)))
+    warmup = float(raw.get("warmup_s", metrics["warmup_s"]))
     duration = (float(raw["duration_s"]) if "duration_s" in raw else
                 float(vnode["duration_s"]) - warmup if "duration_s" in vnode else None)
     return RunSpec(scenario=kind, params=params, road=_paper_road_name(str(road)),

@@ -15,9 +15,9 @@ same one-line ``ParameterError``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-from pitch_sim_pkg.core.params import ParameterError, VehicleParams
+from pitch_sim_pkg.core.params import FieldRange, VehicleParams, check_fields, field_meta
 
 # Phase numbers: the same values as the PHASE_* constants of pitch_msgs/BrakeCommand.msg.
 PHASE_IDLE = 0  # no demand yet (or never)
@@ -26,62 +26,36 @@ PHASE_RISE = 2  # pressure rising linearly
 PHASE_HOLD = 3  # pressure held at its target
 
 
-def _number(name: str, value: object, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{name} = {value!r} is not a number ({unit})")
-    v = float(value)
-    if math.isnan(v):
-        raise ParameterError(f"{name} = nan {unit} is not a number")
-    return v
+_INF = math.inf
 
 
 @dataclass(frozen=True)
 class BrakeActuation:
     """Treadle-pressure program and brake-torque gain (validated on construction).
 
-    Parameters
-    ----------
-    demand_time_s : time of the brake demand (s), finite and >= 0; ``math.inf`` or ``None`` means
-        never brake.
-    reaction_lag_s : driver reaction + system lag before pressure builds (s), >= 0.
-    rise_time_s : duration of the linear pressure rise (s), > 0.
-    target_pressure_kpa : held treadle pressure (kPa), >= 0.
-    torque_gain_nm_per_kpa : total brake torque per unit pressure (N m/kPa), >= 0, finite.
-    front_share : fraction of the total torque on the front axle, in [0, 1]; ``None`` = the static
-        tire-load split Fzf,static / (Fzf,static + Fzr,static).
+    Each field's unit, allowed range and description are its metadata (``core.params.FieldRange``):
+    the node's parameters, ``pitch-study braking``'s options and the docs are derived from them.
+    ``demand_time_s`` ``math.inf`` or ``None`` means never brake; ``front_share`` ``None`` = the
+    static tire-load split Fzf,static / (Fzf,static + Fzr,static).
     """
 
-    demand_time_s: float | None = 0.0
-    reaction_lag_s: float = 0.75
-    rise_time_s: float = 0.25
-    target_pressure_kpa: float = 172.0
-    torque_gain_nm_per_kpa: float = 98.2
-    front_share: float | None = None
+    demand_time_s: float | None = field(default=0.0, metadata=field_meta(
+        "simulation time of the brake demand; inf: no demand (only on request)",
+        FieldRange("s", 0.0, True, _INF, True, absent="never brake")))
+    reaction_lag_s: float = field(default=0.75, metadata=field_meta(
+        "driver reaction + system lag before the pressure rises", FieldRange("s", 0.0, True)))
+    rise_time_s: float = field(default=0.25, metadata=field_meta(
+        "duration of the linear pressure rise", FieldRange("s", 0.0, False)))
+    target_pressure_kpa: float = field(default=172.0, metadata=field_meta(
+        "held treadle pressure", FieldRange("kPa", 0.0, True)))
+    torque_gain_nm_per_kpa: float = field(default=98.2, metadata=field_meta(
+        "total brake torque per unit treadle pressure", FieldRange("N m/kPa", 0.0, True)))
+    front_share: float | None = field(default=None, metadata=field_meta(
+        "front axle share of the brake torque", FieldRange(
+            "-", 0.0, True, 1.0, True, absent="the vehicle's static tire-load split")))
 
     def __post_init__(self) -> None:
-        if self.demand_time_s is not None:
-            d = _number("demand_time_s", self.demand_time_s, "s")
-            if d < 0.0 or d == -math.inf:
-                raise ParameterError(
-                    f"demand_time_s = {d:g} s is out of range: must be >= 0 (inf or None: never)")
-        lag = _number("reaction_lag_s", self.reaction_lag_s, "s")
-        if not (math.isfinite(lag) and lag >= 0.0):
-            raise ParameterError(f"reaction_lag_s = {lag:g} s is out of range: must be finite and >= 0")
-        rise = _number("rise_time_s", self.rise_time_s, "s")
-        if not (math.isfinite(rise) and rise > 0.0):
-            raise ParameterError(f"rise_time_s = {rise:g} s is out of range: must be finite and > 0")
-        p = _number("target_pressure_kpa", self.target_pressure_kpa, "kPa")
-        if not (math.isfinite(p) and p >= 0.0):
-            raise ParameterError(
-                f"target_pressure_kpa = {p:g} kPa is out of range: must be finite and >= 0")
-        k = _number("torque_gain_nm_per_kpa", self.torque_gain_nm_per_kpa, "N m/kPa")
-        if not (math.isfinite(k) and k >= 0.0):
-            raise ParameterError(
-                f"torque_gain_nm_per_kpa = {k:g} N m/kPa is out of range: must be finite and >= 0")
-        if self.front_share is not None:
-            s = _number("front_share", self.front_share, "-")
-            if not 0.0 <= s <= 1.0:
-                raise ParameterError(f"front_share = {s:g} is out of range: must be in [0, 1] (or None)")
+        check_fields(self)
 
     @property
     def brakes(self) -> bool:

@@ -41,12 +41,13 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
-from pitch_sim_pkg.core.params import ParameterError, VehicleParams
+from pitch_sim_pkg.core.params import (FieldRange, ParameterError, VehicleParams, check_fields,
+                                      field_meta)
 
 # --- state layout (12 floats): positions and rates of the 7 DOF; wheel angles are not needed ---
 IX = 0  # x: distance travelled (m)
@@ -96,31 +97,22 @@ class BrakingOptions:
         wheels are locked (m/s), >= 0; it ends the exponential creep of a regularized slip.
     """
 
-    gravity_term: bool = False
-    slip_floor_mps: float | None = None
-    min_slip_floor_mps: float = 1.0
-    stop_speed_mps: float = 1.0
-    standstill_speed_mps: float = 1e-3
+    gravity_term: bool = field(default=False, metadata={
+        "doc": "add ms*g*phi to the longitudinal equation (MODEL.md)"})
+    slip_floor_mps: float | None = field(default=None, metadata=field_meta(
+        "slip-regularization floor speed v_floor", FieldRange(
+            "m/s", 0.0, True, absent="automatic (auto_slip_floor)")))
+    min_slip_floor_mps: float = field(default=1.0, metadata=field_meta(
+        "lower bound of the automatic slip floor", FieldRange("m/s", 0.0, True)))
+    stop_speed_mps: float = field(default=1.0, metadata=field_meta(
+        "a stop ends at the first sample below this speed", FieldRange("m/s", 0.0, False)))
+    standstill_speed_mps: float = field(default=1e-3, metadata=field_meta(
+        "with a brake torque on, a speed below this is snapped to rest", FieldRange("m/s", 0.0, True)))
 
     def __post_init__(self) -> None:
         if not isinstance(self.gravity_term, bool):
             raise ParameterError(f"gravity_term = {self.gravity_term!r} must be true or false")
-        if self.slip_floor_mps is not None:
-            _check_nonneg("slip_floor_mps", self.slip_floor_mps, "m/s")
-        _check_nonneg("min_slip_floor_mps", self.min_slip_floor_mps, "m/s")
-        _check_nonneg("standstill_speed_mps", self.standstill_speed_mps, "m/s")
-        v = _check_nonneg("stop_speed_mps", self.stop_speed_mps, "m/s")
-        if v <= 0.0:
-            raise ParameterError(f"stop_speed_mps = {v:g} m/s is out of range: must be > 0")
-
-
-def _check_nonneg(name: str, value: object, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{name} = {value!r} is not a number ({unit})")
-    v = float(value)
-    if not (math.isfinite(v) and v >= 0.0):
-        raise ParameterError(f"{name} = {v:g} {unit} is out of range: must be finite and >= 0")
-    return v
+        check_fields(self)
 
 
 # RK4's stability interval on the negative real axis is (−2.785, 0); the automatic floor keeps

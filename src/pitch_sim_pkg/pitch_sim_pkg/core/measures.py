@@ -120,6 +120,16 @@ def spring_rates_for_pm(kb, D, pm) -> tuple[np.ndarray, np.ndarray]:
     return np.maximum(ksf, 0.0), np.maximum(ksr, 0.0)
 
 
+def with_pitch_margin(params: VehicleParams, pm: float) -> VehicleParams:
+    """``params`` with the spring rates that give pitch margin ``pm`` (-) at the same bump
+    stiffness kb and load distribution D (:func:`spring_rates_for_pm`; tuning "custom").
+
+    The one place a "vehicle with this PM" is made (vehicle node, launcher, pitch-tables);
+    ParameterError with the allowed interval when ``pm`` is out of bounds."""
+    ksf, ksr = spring_rates_for_pm(params.kb, params.D, pm)
+    return params.replace(ksf=float(ksf), ksr=float(ksr), tuning="custom")
+
+
 def unconnected_stiffness_matrix(ksf, ksr, Lf, Lr) -> np.ndarray:
     """Body stiffness matrix (2×2, coordinates [zs, φ]) of two independent springs (Eq. 3).
 

@@ -280,6 +280,70 @@ def _range_text(lo: float, lo_inc: bool, hi: float, hi_inc: bool) -> str:
     return f"must be in {'[' if lo_inc else '('}{lo:g}, {hi:g}{']' if hi_inc else ')'}"
 
 
+@dataclass(frozen=True)
+class FieldRange:
+    """The allowed values of one numeric dataclass field: ``lo``/``hi`` with inclusive flags.
+
+    An excluded infinite bound means "finite"; ``hi = inf`` included allows +inf (e.g. "never").
+    ``absent`` (not empty) says what ``None`` means for the field (then None is allowed)."""
+
+    unit: str = "-"
+    lo: float = -math.inf
+    lo_inc: bool = False
+    hi: float = math.inf
+    hi_inc: bool = False
+    absent: str = ""
+
+
+def field_meta(doc: str, rng: FieldRange) -> dict[str, Any]:
+    """Dataclass field metadata: the description and the allowed values (read by the core's
+    own check, :func:`check_fields`, and by the parameter schema of the nodes and CLIs)."""
+    return {"doc": doc, "range": rng}
+
+
+def range_text(r: FieldRange) -> str:
+    """'>= 0', 'finite and > 0', 'in [0, 1]', ... for error messages and docs."""
+    if r.hi == math.inf:
+        text = f"{'>=' if r.lo_inc else '>'} {r.lo:g}"
+        return text if r.hi_inc else "finite and " + text
+    if r.lo == -math.inf:
+        return f"{'<=' if r.hi_inc else '<'} {r.hi:g}"
+    return f"in {'[' if r.lo_inc else '('}{r.lo:g}, {r.hi:g}{']' if r.hi_inc else ')'}"
+
+
+def check_field(name: str, value: Any, r: FieldRange) -> float | None:
+    """``value`` as a float if ``r`` allows it (None if absent and allowed); else ParameterError
+    with one line naming the value, the unit and the range."""
+    if value is None and r.absent:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{name} = {value!r} is not a number ({r.unit})")
+    v = float(value)
+    if math.isnan(v):
+        raise ParameterError(f"{name} = nan {r.unit} is not a number")
+    ok = (v >= r.lo if r.lo_inc else v > r.lo) and (v <= r.hi if r.hi_inc else v < r.hi)
+    if not ok:
+        extra = f" (or None: {r.absent})" if r.absent else ""
+        raise ParameterError(f"{name} = {v:g} {r.unit} is out of range: must be {range_text(r)}{extra}")
+    return v
+
+
+def check_fields(obj: Any) -> None:
+    """Check every field of dataclass ``obj`` that has a :class:`FieldRange` in its metadata."""
+    for f in fields(obj):
+        r = f.metadata.get("range")
+        if r is not None:
+            check_field(f.name, getattr(obj, f.name), r)
+
+
+def field_range(name: str) -> FieldRange:
+    """The allowed values of numeric VehicleParams field ``name`` (``_RANGES``) as a FieldRange;
+    csf/csr may be None (from damping_ratio)."""
+    lo, lo_inc, hi, hi_inc, unit = _RANGES[name]
+    return FieldRange(unit, lo, lo_inc, hi, hi_inc,
+                      absent="from damping_ratio" if name in _OPTIONAL else "")
+
+
 def check_value(name: str, value: Any) -> None:
     """Raise ParameterError if ``value`` is not allowed for field ``name`` (one field alone)."""
     if name in _LABELS:

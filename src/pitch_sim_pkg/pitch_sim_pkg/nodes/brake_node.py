@@ -20,8 +20,8 @@ to now). A demand while already braking changes nothing: the service answers
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from typing import Any
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -30,58 +30,15 @@ from pitch_msgs_pkg.msg import BrakeCommand, VehicleState
 from std_msgs.msg import Empty
 from std_srvs.srv import Trigger
 
-from pitch_sim_pkg.core.brake_actuation import BrakeActuation
-from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.contract.parameters import actuation_from_values, brake_node_specs
+from pitch_sim_pkg.contract.schema import Param
 from pitch_sim_pkg.nodes.runner import spin_node
 from pitch_sim_pkg.nodes import conversions as cv
-from pitch_sim_pkg.nodes.ros_params import NodeParameters, Param
-
-#: front_share value meaning "the vehicle's static tire-load split" (a ROS parameter cannot be None).
-STATIC_SPLIT = -1.0
-
-
-def _check_demand(value: float) -> None:
-    if value < 0.0:
-        raise ParameterError(f"demand_time_s = {value:g} s is out of range: must be >= 0 (inf: no demand)")
-
-
-def _check_share(value: float) -> None:
-    if value != STATIC_SPLIT and not 0.0 <= value <= 1.0:
-        raise ParameterError(f"front_share = {value:g} is out of range: must be in [0, 1], "
-                             "or -1 for the static tire-load split")
-
+from pitch_sim_pkg.nodes.ros_params import NodeParameters
 
 def param_specs() -> list[Param]:
-    """The brake node's parameters."""
-    return [
-        Param("demand_time_s", 0.0, "simulation time of the brake demand; inf: only on request",
-              unit="s", check=_check_demand),
-        Param("reaction_lag_s", 0.75, "driver reaction + system lag before the pressure rises",
-              unit="s", lo=0.0, hi=60.0),
-        Param("rise_time_s", 0.25, "duration of the linear pressure rise", unit="s", lo=0.0,
-              hi=60.0, lo_open=True),
-        Param("target_pressure_kpa", 172.0, "held treadle pressure", unit="kPa", lo=0.0, hi=1e4),
-        Param("torque_gain_nm_per_kpa", 98.2, "total brake torque per unit treadle pressure",
-              unit="N m/kPa", lo=0.0, hi=1e4),
-        Param("front_share", STATIC_SPLIT, "front axle share of the brake torque; -1: the "
-              "vehicle's static tire-load split", check=_check_share),
-        Param("lease_s", 1.0, "simulation time a command stays valid beyond the latest vehicle "
-              "time seen (valid_until)", unit="s", lo=0.0, hi=3600.0, lo_open=True),
-        Param("republish_period_s", 0.2, "wall-clock period of re-publishing the command",
-              unit="s", lo=0.0, hi=60.0, lo_open=True, runtime=False),
-    ]
-
-
-def actuation_from_values(v: dict[str, Any]) -> BrakeActuation:
-    """The core's BrakeActuation for the node's parameter values (validated by the core)."""
-    demand = v["demand_time_s"]
-    share = v["front_share"]
-    return BrakeActuation(
-        demand_time_s=None if math.isinf(demand) else demand,
-        reaction_lag_s=v["reaction_lag_s"], rise_time_s=v["rise_time_s"],
-        target_pressure_kpa=v["target_pressure_kpa"],
-        torque_gain_nm_per_kpa=v["torque_gain_nm_per_kpa"],
-        front_share=None if share == STATIC_SPLIT else share)
+    """The brake node's parameters (contract.parameters: BrakeActuation's fields, the lease)."""
+    return brake_node_specs()
 
 
 class BrakeNode(Node):
@@ -93,7 +50,7 @@ class BrakeNode(Node):
                                   on_change=self._on_change)
         self.prm.check_all()
         self.requested_demand: float | None = None  # a demand "now" overrides demand_time_s
-        self.act = actuation_from_values(self.prm.values)
+        self.act = self.prm.built  # the BrakeActuation of the parameters, built by the check
         self.sim_time = 0.0  # latest simulation time seen (s)
         self.static_share: float | None = None
         self.valid_until = -math.inf
@@ -114,10 +71,9 @@ class BrakeNode(Node):
             f"{self.act.target_pressure_kpa:g} kPa, {self.act.torque_gain_nm_per_kpa:g} N m/kPa")
 
     def _on_change(self, names: list[str]) -> None:
-        v = dict(self.prm.values)
+        self.act = self.prm.built
         if self.requested_demand is not None:
-            v["demand_time_s"] = self.requested_demand
-        self.act = actuation_from_values(v)
+            self.act = dataclasses.replace(self.act, demand_time_s=self.requested_demand)
         self.publish()
 
     def _on_state(self, msg: VehicleState) -> None:
@@ -140,9 +96,7 @@ class BrakeNode(Node):
         if self.act.brakes and self.act.demand_time_s <= self.sim_time:
             return False
         self.requested_demand = self.sim_time
-        v = dict(self.prm.values)
-        v["demand_time_s"] = self.sim_time
-        self.act = actuation_from_values(v)
+        self.act = dataclasses.replace(self.act, demand_time_s=self.sim_time)
         self.get_logger().info(f"brake demand at t = {self.sim_time:.3f} s")
         self.publish()
         return True

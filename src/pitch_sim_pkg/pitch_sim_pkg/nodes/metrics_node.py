@@ -31,36 +31,17 @@ from rclpy.node import Node
 from pitch_msgs_pkg.msg import ConsumerProgress, RideMetrics, SprungPitch, VehicleStateBatch
 
 from pitch_sim_pkg.cli.output import json_safe, render
+from pitch_sim_pkg.contract.parameters import metrics_node_specs
+from pitch_sim_pkg.contract.schema import Param
 from pitch_sim_pkg.core.online_stats import OnlineBrakingStats, OnlineRideStats
 from pitch_sim_pkg.nodes.runner import spin_node
 from pitch_sim_pkg.nodes import conversions as cv
-from pitch_sim_pkg.nodes.ros_params import NodeParameters, Param
+from pitch_sim_pkg.nodes.ros_params import NodeParameters
 
 
 def param_specs() -> list[Param]:
-    """The metrics node's parameters."""
-    return [
-        Param("window_s", 10.0, "length of the sliding window", unit="s", lo=0.0, hi=3600.0,
-              lo_open=True, runtime=False),
-        Param("publish_rate_hz", 10.0, "RideMetrics rate in simulation time", unit="Hz",
-              lo=0.0, hi=1000.0, lo_open=True),
-        Param("stop_speed_mps", 1.0, "a stop ends when V falls below this", unit="m/s", lo=0.0,
-              hi=100.0, lo_open=True, runtime=False),
-        Param("warmup_s", 0.0, "ride measures ignore the samples before this simulation time "
-              "(the study's time-domain warm-up); braking measures do not", unit="s", lo=0.0,
-              hi=1e6, runtime=False),
-        Param("pitch_source", "batch", "where pitch samples come from: batch (/vehicle/state_batch) "
-              "or topic (/sprung/pitch, 1 message per step)", kind="str",
-              choices=("batch", "topic"), runtime=False),
-        Param("consumer_name", "", "report progress on /flow/progress under this name "
-              "('' : don't; lockstep flow control)", kind="str", runtime=False),
-        Param("ack_every_steps", 100, "report progress at least every this many steps",
-              kind="int", lo=1, hi=1_000_000),
-        Param("log_period_s", 1.0, "log a one-line progress report every this much simulation "
-              "time (0: never)", unit="s", lo=0.0, hi=3600.0),
-        Param("summary_json", "", "write the final summary to this file at shutdown ('' : don't)",
-              kind="str"),
-    ]
+    """The metrics node's parameters (contract.parameters)."""
+    return metrics_node_specs()
 
 
 class MetricsNode(Node):

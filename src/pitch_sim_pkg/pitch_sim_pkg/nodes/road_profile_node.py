@@ -17,84 +17,23 @@ the library, so a lockstep run on a random road equals the library run on that r
 from __future__ import annotations
 
 import math
-from typing import Any
 
-import numpy as np
 from rclpy.node import Node
 
 from pitch_msgs_pkg.msg import RoadProfile, VehicleState
 
-from pitch_sim_pkg.core import road as rd
-from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.contract.parameters import check_road_values, road_from_values, road_node_specs
+from pitch_sim_pkg.contract.schema import Param
 from pitch_sim_pkg.nodes.runner import spin_node
 from pitch_sim_pkg.nodes import conversions as cv
-from pitch_sim_pkg.nodes.ros_params import NodeParameters, Param
+from pitch_sim_pkg.nodes.ros_params import NodeParameters
 
 #: A vehicle position this far behind the last one means a new run (m).
 _REWIND_M = 1.0
 
-ROAD_NAMES = ("flat", "custom", "file") + tuple(rd.ROAD_ALIASES) + tuple(rd.ROAD_CLASSES)
-
-
 def param_specs() -> list[Param]:
-    """The road node's parameters."""
-    return [
-        Param("road", "flat", "road: flat, an ISO 8608 class A..H or smooth/medium/rough "
-              "(A/B/C), custom (gd_n0 and waviness) or file (profile_file)", kind="str",
-              choices=ROAD_NAMES, runtime=False),
-        Param("gd_n0", 64e-6, "ISO 8608 displacement PSD Gd(n0) at n0 = 0.1 cycle/m (road = custom)",
-              unit="m^3", lo=0.0, lo_open=True, runtime=False),
-        Param("waviness", 2.0, "ISO 8608 exponent w (road = custom)", lo=0.0, hi=5.0,
-              lo_open=True, runtime=False),
-        Param("seed", 0, "random seed of the synthesized profile", kind="int", lo=0,
-              hi=2 ** 32 - 1, runtime=False),
-        Param("spacing_m", 0.05, "distance between road samples", unit="m", lo=0.0, hi=10.0,
-              lo_open=True, runtime=False),
-        Param("length_m", 5000.0, "length of the synthesized road from road distance 0",
-              unit="m", lo=0.0, hi=1e6, lo_open=True, runtime=False),
-        Param("period_m", 0.0, "period of the synthesized profile (0: the FFT length); the "
-              "study's time-domain roads use V*record_s (core.study.study_roads)", unit="m",
-              lo=0.0, hi=1e6, runtime=False),
-        Param("profile_file", "", "CSV file of distance,elevation rows (road = file)", kind="str",
-              runtime=False),
-        Param("look_ahead_m", 100.0, "road published ahead of the rear axle (must exceed the "
-              "wheelbase)", unit="m", lo=1.0, hi=1e5),
-        Param("segment_length_m", 25.0, "length of one RoadProfile segment", unit="m", lo=0.0,
-              hi=1e4, lo_open=True, runtime=False),
-    ]
-
-
-def road_from_values(v: dict[str, Any]) -> tuple[rd.SampledRoad, str, float, float]:
-    """(road, class label, Gd(n0), w) for the node's parameter values; the core validates."""
-    name = v["road"]
-    dx, length, seed = v["spacing_m"], v["length_m"], v["seed"]
-    if name == "file":
-        if not v["profile_file"]:
-            raise ParameterError("road = file needs profile_file (a CSV of distance,elevation)")
-        return rd.load_csv(v["profile_file"], spacing_m=dx), "file", 0.0, 0.0
-    if name == "flat":
-        n = int(math.ceil(length / dx - 1e-9)) + 1
-        return rd.SampledRoad(0.0, dx, np.zeros(n), name="flat"), "flat", 0.0, 0.0
-    if name == "custom":
-        spec = rd.RoadSpec(gd_n0=v["gd_n0"], waviness=v["waviness"], name="custom")
-    else:
-        spec = rd.road_spec(name)
-    label = rd.ROAD_ALIASES.get(name, name)
-    period = v.get("period_m", 0.0) or None
-    return (rd.synthesize(spec, length, dx, seed, 0.0, period_m=period), label, spec.gd_n0,
-            spec.waviness)
-
-
-def _check_values(v: dict[str, Any]) -> None:
-    """Group check without synthesizing a long road: the core's checks on a short one."""
-    short = dict(v)
-    if v["road"] != "file" and not v.get("period_m"):
-        short["length_m"] = min(v["length_m"], 100 * v["spacing_m"])
-    road, *_ = road_from_values(short)
-    n = int(round(v["segment_length_m"] / road.spacing))
-    if n < 1:
-        raise ParameterError(f"segment_length_m = {v['segment_length_m']:g} m is shorter than "
-                             f"the spacing {road.spacing:g} m")
+    """The road node's parameters (contract.parameters)."""
+    return road_node_specs()
 
 
 class RoadProfileNode(Node):
@@ -102,7 +41,7 @@ class RoadProfileNode(Node):
 
     def __init__(self) -> None:
         super().__init__("road_profile_node")
-        self.prm = NodeParameters(self, param_specs(), group_check=_check_values)
+        self.prm = NodeParameters(self, param_specs(), group_check=check_road_values)
         self.prm.check_all()
         v = self.prm.values
         self.road, self.label, self.gd_n0, self.waviness = road_from_values(v)

@@ -42,20 +42,17 @@ from pitch_msgs_pkg.msg import (BrakeCommand, ConsumerProgress, RoadProfile, Spr
                                 VehicleState, VehicleStateBatch)
 from rosgraph_msgs.msg import Clock
 
+from pitch_sim_pkg.contract.parameters import (VEHICLE_LABELS, vehicle_from_values,
+                                               vehicle_node_own_specs, vehicle_node_specs)
+from pitch_sim_pkg.contract.schema import Param
 from pitch_sim_pkg.core import brake_actuation as ba
-from pitch_sim_pkg.core import measures
 from pitch_sim_pkg.core import params as vp
 from pitch_sim_pkg.core.params import ParameterError
 from pitch_sim_pkg.core.road import FlatRoad
 from pitch_sim_pkg.nodes.runner import make_node
 from pitch_sim_pkg.nodes import conversions as cv
 from pitch_sim_pkg.nodes.pacing import Pacer, TimingStats, isolate_calling_thread, resolve_cpu
-from pitch_sim_pkg.nodes.ros_params import (NodeParameters, Param, vehicle_from_values,
-                                            vehicle_param_specs)
-
-MODES = ("realtime", "lockstep")
-MODELS = ("eq20", "eq1")
-ENDS = ("none", "stop", "duration")
+from pitch_sim_pkg.nodes.ros_params import NodeParameters
 
 _ROAD_MARGIN_M = cv.ROAD_COVERAGE_MARGIN_M  # a module global: read on every realtime step
 
@@ -66,64 +63,8 @@ def _consumers(value: str) -> tuple[str, ...]:
 
 
 def node_param_specs() -> list[Param]:
-    """The vehicle node's own parameters (besides the vehicle's fields)."""
-    return [
-        Param("mode", "realtime", "realtime: paced by the wall clock at 1 kHz; lockstep: as fast "
-              "as the slowest consumer allows, waiting for every input", kind="str", choices=MODES,
-              runtime=False),
-        Param("model", "eq20", "eq20: braking model (Eq. 20, 7 DOF); eq1: linear ride model "
-              "(Eq. 1, 4 DOF, constant speed)", kind="str", choices=MODELS, runtime=False),
-        Param("initial_speed_kmh", 100.0, "initial (eq20) or constant (eq1) forward speed",
-              unit="km/h", lo=0.0, hi=300.0, lo_open=True, runtime=False),
-        Param("pitch_margin", math.nan, "pitch margin PM = a_k/L; when set (not the tuning's "
-              "value) the spring rates are ksf = kb(1-D-2PM)/2, ksr = kb(1+D+2PM)/2", runtime=False),
-        Param("gravity_term", False, "add ms*g*phi to the longitudinal equation (MODEL.md)",
-              kind="bool", runtime=False),
-        Param("stop_speed_mps", 1.0, "a stop ends at the first sample below this speed",
-              unit="m/s", lo=0.0, hi=100.0, lo_open=True, runtime=False),
-        Param("end", "none", "end of the run: none (until stopped), stop (V < stop_speed_mps), "
-              "duration (after duration_s)", kind="str", choices=ENDS),
-        Param("duration_s", 60.0, "simulated duration when end = duration", unit="s", lo=0.0,
-              hi=1e6, lo_open=True),
-        Param("road_input", "topic", "topic: road segments from /road/profile (flat until the "
-              "first arrives in realtime); flat: ignore the topic", kind="str",
-              choices=("topic", "flat"), runtime=False),
-        Param("brake_input", "topic", "topic: brake program from /brake/command (no brake until "
-              "the first arrives in realtime); none: never brake", kind="str",
-              choices=("topic", "none"), runtime=False),
-        Param("state_rate_hz", 50.0, "rate of /vehicle/state in simulation time (0: off)",
-              unit="Hz", lo=0.0, hi=1000.0, runtime=False),
-        Param("batch_size", 10, "samples per /vehicle/state_batch message", kind="int", lo=1,
-              hi=1000, runtime=False),
-        Param("clock_every_steps", 10, "publish /clock every this many steps", kind="int", lo=1,
-              hi=1000, runtime=False),
-        Param("consumers", "", "lockstep: comma-separated names of the consumers "
-              "(ConsumerProgress.consumer) the vehicle waits for; also drained at the end of a run",
-              kind="str", runtime=False),
-        Param("max_lead_steps", 2000, "lockstep: most steps the vehicle may run ahead of its "
-              "slowest consumer", kind="int", lo=1, hi=1_000_000, runtime=False),
-        Param("drain_timeout_s", 5.0, "at the end of a run, wait this long (wall) for the "
-              "consumers to report the last step", unit="s", lo=0.0, hi=600.0),
-        Param("spin_us", 200, "realtime: spin-wait this long before each deadline instead of "
-              "sleeping", unit="us", kind="int", lo=0, hi=1000, runtime=False),
-        Param("nice", -10, "realtime: scheduling niceness of the stepping thread (lower = more CPU "
-              "share; needs privileges below 0, else left unchanged with a warning)", kind="int",
-              lo=-20, hi=19, runtime=False),
-        Param("fifo_priority", 0, "realtime: SCHED_FIFO priority of the stepping thread (1..99; "
-              "0: normal scheduling)", kind="int", lo=0, hi=99, runtime=False),
-        Param("cpu", -1, "realtime: give the stepping thread this CPU to itself and busy-wait "
-              "between steps (no sleep: an idle virtual CPU can wake ms late); the node's other "
-              "threads, and under pitch-graph the other nodes, run on the remaining CPUs. "
-              "-1: no pinning; -2: the last CPU, if there are at least two", kind="int", lo=-2,
-              hi=4095, runtime=False),
-        Param("timing_json", "", "write the timing statistics of the run to this file at the end "
-              "('' : don't)", kind="str"),
-    ]
-
-
-def _apply_pitch_margin(params: vp.VehicleParams, pm: float) -> vp.VehicleParams:
-    ksf, ksr = measures.spring_rates_for_pm(params.kb, params.D, pm)
-    return params.replace(ksf=float(ksf), ksr=float(ksr), tuning="custom")
+    """The vehicle node's own parameters (besides the vehicle's fields; contract.parameters)."""
+    return vehicle_node_own_specs()
 
 
 class _HeldRoad:
@@ -152,30 +93,15 @@ class VehicleNode(Node):
 
     def __init__(self) -> None:
         super().__init__("vehicle_node")
-        overrides = getattr(self, "_parameter_overrides", {})
-
-        def given(name: str, default: Any) -> Any:
-            p = overrides.get(name)
-            return p.value if p is not None else default
-
-        config, tuning = given("config", "I"), given("tuning", "S1")
-        try:
-            base = vp.vehicle(config if config in vp.CONFIGURATIONS else "I",
-                              tuning if tuning in vp.TUNING_NAMES else "S1")
-        except ParameterError:
-            base = vp.vehicle("I", "S1")
-        base = base.replace(config=str(config), tuning=str(tuning)) if isinstance(config, str) \
-            and isinstance(tuning, str) else base
-        specs = vehicle_param_specs(base) + node_param_specs()
-        pm_default = float(measures.pitch_margin(base.ksf, base.ksr, base.D))
-        specs = [Param(p.name, pm_default, p.description, p.unit, p.kind, check=p.check,
-                       runtime=p.runtime) if p.name == "pitch_margin" else p for p in specs]
-        self.pm_default = pm_default
-        self.prm = NodeParameters(self, specs, group_check=self._group_check,
-                                  on_change=self._on_change)
+        # config and tuning first: the other vehicle fields' defaults are those of that case
+        labels = [p for p in vehicle_node_specs() if p.name in VEHICLE_LABELS]
+        self.prm = NodeParameters(
+            self, labels, group_check=self._group_check, on_change=self._on_change,
+            more=lambda given: [p for p in vehicle_node_specs(given["config"], given["tuning"])
+                                if p.name not in VEHICLE_LABELS])
         self.prm.check_all()  # bad start-up values: ParameterError -> main() exits 2
         v = self.prm.values
-        self.params = self._vehicle(v)
+        self.params: vp.VehicleParams = self.prm.built  # built once, by the check
         self.mode = v["mode"]
         self.model = v["model"]
         self.end = v["end"]
@@ -245,24 +171,16 @@ class VehicleNode(Node):
             + (f", consumers {list(self.consumers)}" if self.consumers else ""))
 
     # --- parameters -------------------------------------------------------------------------
-    def _vehicle(self, values: dict[str, Any]) -> vp.VehicleParams:
-        params = vehicle_from_values(values)
-        pm = values["pitch_margin"]
-        if abs(pm - self.pm_default) > 1e-12:
-            params = _apply_pitch_margin(params, pm)
-        return params
-
-    def _group_check(self, values: dict[str, Any]) -> None:
+    def _group_check(self, values: dict[str, Any]) -> vp.VehicleParams:
+        """The vehicle of ``values`` (the core validates; PM applied once), after the lockstep
+        periods check."""
         if values["mode"] == "lockstep" and _consumers(values["consumers"]):
             periods = {f"{name} = {values[name]:g}": steps for name, steps in (
                 ("batch_size", values["batch_size"]),
                 ("clock_every_steps", values["clock_every_steps"]),
                 ("state_rate_hz", cv.every_steps(values["state_rate_hz"]))) if steps}
             cv.check_lockstep_periods(values["max_lead_steps"], periods)
-        pm = values["pitch_margin"]
-        params = vehicle_from_values(values)
-        if abs(pm - getattr(self, "pm_default", pm)) > 1e-12:
-            _apply_pitch_margin(params, pm)  # raises the core's sentence when out of bounds
+        return vehicle_from_values(values)
 
     def _on_change(self, names: list[str]) -> None:
         v = self.prm.values
