@@ -11,6 +11,7 @@ import pytest
 
 from pitch_sim_pkg.cli import braking_cmd
 from pitch_sim_pkg.cli.output import UsageError
+from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core.params import ParameterError, save_yaml, vehicle
 
 KEYS = ("config", "tuning", "psr", "pm", "peak_pitch", "peak_travel", "travel_front", "travel_rear",
@@ -93,3 +94,34 @@ def test_standalone_error_is_one_line_exit_2():
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and r.stdout == ""
     assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+
+
+def test_brake_program_defaults_are_the_cores():
+    assert braking_cmd.brake_program(parse([])) == BrakeActuation()
+
+
+def test_brake_program_options_change_the_stop_as_the_program_says(capsys):
+    """A longer reaction + lag coasts at the initial speed that much longer (no brake torque,
+    level road): the stop distance grows by V·Δt. Gain × pressure is what sets the torque: twice
+    the gain at half the pressure is the same stop."""
+    one = ["--config", "I", "--tuning", "S1", "--format", "json"]
+    base = json.loads(run(one, capsys))[0]
+    late = json.loads(run(one + ["--reaction-lag-s", "1.25"], capsys))[0]
+    assert late["stop_distance"] - base["stop_distance"] == pytest.approx(100 / 3.6 * 0.5, rel=2e-3)
+    same = json.loads(run(one + ["--torque-gain", str(2 * 98.2), "--pressure-kpa", "86"], capsys))[0]
+    assert same["stop_distance"] == pytest.approx(base["stop_distance"], rel=1e-9)
+    slow = json.loads(run(one + ["--rise-time-s", "1.0"], capsys))[0]
+    assert slow["stop_distance"] > base["stop_distance"]
+
+
+@pytest.mark.parametrize("argv, word", [
+    (["--reaction-lag-s", "-0.1"], "--reaction-lag-s: reaction_lag_s = -0.1 s is out of range"),
+    (["--rise-time-s", "0"], "--rise-time-s: rise_time_s = 0 s is out of range: must be > 0"),
+    (["--torque-gain", "nan"], "--torque-gain: torque_gain_nm_per_kpa = nan"),
+    (["--pressure-kpa", "inf"], "--pressure-kpa: target_pressure_kpa = inf kPa is out of range")])
+def test_bad_brake_program_exits_2_with_one_line(argv, word):
+    r = subprocess.run([sys.executable, "-m", "pitch_sim_pkg.cli.braking_cmd", "braking",
+                        "--config", "I", "--tuning", "S1", *argv],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and r.stdout == ""
+    assert len(r.stderr.strip().splitlines()) == 1 and word in r.stderr, r.stderr

@@ -1,8 +1,13 @@
 """``pitch-study braking``: the braking study of Fig. 12 (issue 4).
 
     pitch-study braking [--config I] [--tuning S1] [--format table|json|csv|markdown] [--plot DIR]
-                        [--speed-kmh 100] [--pressure-kpa 172] [--demand-time-s 0]
+                        [--speed-kmh 100] [--demand-time-s 0] [--reaction-lag-s 0.75]
+                        [--rise-time-s 0.25] [--pressure-kpa 172] [--torque-gain 98.2]
                         [--vehicle FILE.yaml] [--gravity-term]
+
+The brake program options are the fields of ``core.brake_actuation.BrakeActuation`` (the brake
+node's parameters of the same names): defaults, units and ranges from the core, checked by the
+same schema (``contract.schema.check_param``) as the node's parameters.
 
 Without --config/--tuning every configuration/tuning pair is braked (15 rows). One row per stop
 with the keys of :data:`braking_study.ROW_KEYS` (SI: rad, m, m/s², s). ``--plot DIR`` writes
@@ -21,10 +26,20 @@ import os
 import sys
 
 from pitch_sim_pkg.cli.output import FORMATS, UsageError, emit
+from pitch_sim_pkg.contract.parameters import actuation_from_values
+from pitch_sim_pkg.contract.schema import check_param, field_default, params_from_dataclass
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core.braking_model import BrakingOptions
-from pitch_sim_pkg.core.params import CONFIG_NAMES, TUNING_NAMES, load_yaml
+from pitch_sim_pkg.core.params import CONFIG_NAMES, TUNING_NAMES, ParameterError, load_yaml
 from pitch_sim_pkg.core import braking_study
+
+#: Option -> BrakeActuation field (the option names are the fields', pressure and gain shortened).
+BRAKE_OPTIONS = {"--demand-time-s": "demand_time_s", "--reaction-lag-s": "reaction_lag_s",
+                 "--rise-time-s": "rise_time_s", "--pressure-kpa": "target_pressure_kpa",
+                 "--torque-gain": "torque_gain_nm_per_kpa"}
+# demand_time_s: inf (never) is a value, NaN no sentinel here, as for the brake node
+_BRAKE_SPECS = {p.name: p for p in params_from_dataclass(
+    BrakeActuation, tuple(BRAKE_OPTIONS.values()), demand_time_s={"absent": ""})}
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -39,13 +54,27 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--format", choices=FORMATS, default="table", help="output format (default: table)")
     p.add_argument("--plot", metavar="DIR", help="write time-history and Fig. 12 plots (PNG) to DIR")
     p.add_argument("--speed-kmh", type=float, default=100.0, help="initial speed (km/h, > 0; default 100)")
-    p.add_argument("--pressure-kpa", type=float, default=172.0, help="held treadle pressure (kPa, >= 0; default 172)")
-    p.add_argument("--demand-time-s", type=float, default=0.0, help="time of the brake demand (s, >= 0; default 0)")
+    for opt, name in BRAKE_OPTIONS.items():
+        spec = _BRAKE_SPECS[name]
+        p.add_argument(opt, type=float, dest=name, default=spec.default,
+                       metavar=spec.unit.replace(" ", ""), help=f"{spec.describe()}; default {spec.default:g}")
     p.add_argument("--vehicle", metavar="FILE.yaml", help="brake this vehicle (YAML) instead of the paper pairs")
     p.add_argument("--gravity-term", action="store_true",
-                   help="add ms·g·φ to the longitudinal equation (off by default, see docs/BRAKING.md)")
+                   help="add ms·g·φ to the longitudinal equation (off by default: "
+                        f"{field_default(BrakingOptions, 'gravity_term')}; see docs/BRAKING.md)")
     p.set_defaults(func=run)
     return p
+
+
+def brake_program(args: argparse.Namespace) -> BrakeActuation:
+    """The BrakeActuation of the parsed brake options; ParameterError naming the bad option."""
+    values = {}
+    for opt, name in BRAKE_OPTIONS.items():
+        try:
+            values[name] = check_param(_BRAKE_SPECS[name], getattr(args, name))
+        except ParameterError as exc:
+            raise ParameterError(f"{opt}: {exc}") from None
+    return actuation_from_values(values)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -53,8 +82,7 @@ def run(args: argparse.Namespace) -> int:
     speed = float(args.speed_kmh)
     if not (math.isfinite(speed) and speed > 0.0):
         raise UsageError(f"--speed-kmh {args.speed_kmh:g} is out of range: must be > 0")
-    actuation = BrakeActuation(demand_time_s=float(args.demand_time_s),
-                               target_pressure_kpa=float(args.pressure_kpa))
+    actuation = brake_program(args)
     options = BrakingOptions(gravity_term=bool(args.gravity_term))
     if args.vehicle:
         if args.config or args.tuning:
@@ -86,8 +114,6 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Stand-alone entry (``python -m pitch_sim_pkg.cli.braking_cmd``), same errors as study.py."""
-    from pitch_sim_pkg.core.params import ParameterError
-
     parser = argparse.ArgumentParser(prog="pitch-study")
     add_parser(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(argv)

@@ -1,0 +1,201 @@
+"""pitch-graph: start the pitch_sim node graph as separate processes, with one parameter YAML.
+
+    pitch-graph [SCENARIO_OR_YAML] [--mode realtime|lockstep] [--set node.param=value ...]
+                [--no-record] [--bag-dir DIR] [--duration-s S] [--summary-json FILE]
+                [--study-road [--record-s S] [--warmup-s S] [--seed N]] [--write-params FILE]
+
+SCENARIO_OR_YAML is a scenario name (``braking``, ``ride``: ``config/<name>.yaml`` of the
+package) or a path to a YAML in the ROS 2 params-file format (``node: {ros__parameters: ...}``;
+the section ``pitch_graph`` holds the launcher's own settings). The launcher merges the file,
+the mode and the ``--set`` overrides, validates every value with the nodes' own parameter specs
+(a bad value: one line, exit 2, before anything starts), writes the merged params file into the
+run directory and starts each node with ``--ros-args --params-file FILE``; the recorder
+``pitch-record`` too unless ``--no-record``.
+
+``--study-road`` (ride) drives the road of ``pitch-study ride --method time``'s case for the
+scenario's road and speed (``core.study.study_road_params``: seed, period, spacing, length), for
+its warm-up + record, with the metrics node (and the bag's stored parameters) skipping the
+warm-up: ``pitch-tables`` on the bag then gives that study row.
+
+``--write-params FILE`` only writes the merged, validated params file and exits: with
+``ros2 launch pitch_sim_pkg pitch_sim.launch.py params_file:=FILE`` (Docker) the nodes get
+exactly what pitch-graph would give them (``--study-road``, the ride's road length, the
+consumers and ``use_sim_time``), which the scenario YAMLs alone do not say.
+
+It forwards Ctrl-C (SIGINT/SIGTERM) to the nodes and stops them in order (vehicle first, so
+the consumers see its last sample, the recorder last); it fails fast, naming the node, when one
+dies; it ends by itself when the scenario ends (the vehicle node exits 0 at a stop or after the
+duration) and prints the metrics summary (peak pitch, peak travel, stop time and distance, ...)
+and the CPU time of every node.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from pitch_sim_pkg.cli.output import OneLineArgumentParser, UsageError
+from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.launcher.config import (LAUNCHER_SECTION, MODES, NODE_ORDER, RECORDER_CONSUMER,
+                                           ROAD_END_MARGIN_M, SCENARIOS, apply_study_road,
+                                           bag_name, build_run, config_dir, graph_params,
+                                           lockstep_record_topics, scenario_path,
+                                           write_params_file)
+from pitch_sim_pkg.launcher.report import METRICS_JSON, TIMING_JSON, report, summary_rows
+from pitch_sim_pkg.launcher.supervise import (STOP_ORDER, Child, die_with_parent, executable,
+                                              stop_all, vehicle_cpu)
+
+#: The package's public names (tests, cli/run_cmd and scripts use them from here).
+__all__ = ["LAUNCHER_SECTION", "MODES", "NODE_ORDER", "ROAD_END_MARGIN_M", "SCENARIOS",
+           "STOP_ORDER", "Child", "apply_study_road", "bag_name", "build_run", "config_dir",
+           "die_with_parent", "graph_params", "lockstep_record_topics", "main", "make_parser",
+           "run", "scenario_path", "summary_rows", "vehicle_cpu", "write_params_file"]
+
+
+def run(args: argparse.Namespace) -> int:
+    """Merge and validate the scenario, start the graph, wait for its end, report; exit status."""
+    scenario, params, settings = graph_params(args)
+    if args.write_params:
+        # A dry run: the merged, validated file, e.g. for `ros2 launch ... params_file:=`.
+        write_params_file(params, Path(args.write_params))
+        print(f"pitch-graph: wrote the parameters of scenario {scenario} to {args.write_params}")
+        return 0
+    mode = settings["mode"]
+    run_dir = Path(args.run_dir) if args.run_dir else Path(tempfile.mkdtemp(prefix=f"pitch_graph_{scenario}_"))
+    run_dir.mkdir(parents=True, exist_ok=True)
+    params["metrics_node"]["summary_json"] = str(run_dir / METRICS_JSON)
+    params["vehicle_node"]["timing_json"] = str(run_dir / TIMING_JSON)
+    params_file = run_dir / "params.yaml"
+    write_params_file(params, params_file)
+    env = dict(os.environ)
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
+
+    nodes = [n for n in NODE_ORDER if settings.get(f"start_{n}", True)]
+    print(f"pitch-graph: scenario {scenario} ({settings['source']}), mode {mode}, "
+          f"nodes {', '.join(nodes)}{' + recorder' if settings['record'] else ''}; "
+          f"params {params_file}; ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}", flush=True)
+    children: list[Child] = []
+    stopping = {"signal": 0}
+    # Realtime with vehicle_node.cpu: that CPU is the stepping thread's alone; everything else
+    # (the other nodes, the recorder, this launcher's output readers) runs on the rest.
+    all_cpus = set(os.sched_getaffinity(0))
+    cpu = vehicle_cpu(params, mode)
+    others = all_cpus - {cpu} if cpu is not None else None
+    if others:
+        os.sched_setaffinity(0, others)
+        print(f"pitch-graph: CPU {cpu} for the vehicle's stepping thread, CPUs {sorted(others)} "
+              "for the rest", flush=True)
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        stopping["signal"] = signum
+
+    old_int = signal.signal(signal.SIGINT, on_signal)
+    old_term = signal.signal(signal.SIGTERM, on_signal)
+    bag_path = None
+    status = 0
+    try:
+        if settings["record"]:
+            bag_dir = Path(args.bag_dir) if args.bag_dir else (
+                Path(os.environ.get("PITCH_SIM_ROOT", ".")) / "bags")
+            bag_dir.mkdir(parents=True, exist_ok=True)
+            bag_path = bag_dir / bag_name(scenario, params, mode)
+            params_json = run_dir / "run_params.json"
+            params_json.write_text(json.dumps({"scenario": scenario, "mode": mode,
+                                               "params": params}, indent=1, default=str))
+            cmd = executable("pitch-record") + ["--output", str(bag_path), "--params-json",
+                                                 str(params_json)]
+            if mode == "lockstep":
+                cmd += ["--lockstep", "--consumer", RECORDER_CONSUMER]
+            if args.record_topics:
+                cmd += ["--topics", *args.record_topics]
+            elif mode == "lockstep" and not args.record_pitch:
+                cmd += ["--topics", *lockstep_record_topics()]
+            children.append(Child("recorder", cmd, env, args.quiet, others))
+        for n in nodes:
+            cpus = all_cpus if n == "vehicle_node" else others  # the vehicle pins its own threads
+            children.append(Child(n, executable(n) + ["--ros-args", "--params-file", str(params_file)],
+                                  env, args.quiet, cpus if others else None))
+        by_name = {c.name: c for c in children}
+        vehicle = by_name.get("vehicle_node")
+        while True:
+            if stopping["signal"]:
+                print("pitch-graph: interrupted; stopping the graph", flush=True)
+                status = 130
+                break
+            if vehicle is not None and vehicle.poll() is not None:
+                if vehicle.returncode == 0:
+                    break  # the scenario ended
+                print(f"pitch-graph: node vehicle_node died (exit status {vehicle.returncode}); "
+                      "stopping the graph", file=sys.stderr, flush=True)
+                status = 1
+                break
+            dead = [c for c in children if c is not vehicle and c.poll() is not None]
+            if dead:
+                c = dead[0]
+                print(f"pitch-graph: node {c.name} died (exit status {c.returncode}); "
+                      "stopping the graph", file=sys.stderr, flush=True)
+                tail = "\n".join(c.lines[-5:])
+                if tail:
+                    print(tail, file=sys.stderr, flush=True)
+                status = 1
+                break
+            time.sleep(0.05)
+    finally:
+        stop_all(children, args.stop_timeout_s)
+        signal.signal(signal.SIGINT, old_int)
+        signal.signal(signal.SIGTERM, old_term)
+
+    return report(scenario, mode, status, run_dir, bag_path, children, args.summary_json)
+
+
+def make_parser() -> argparse.ArgumentParser:
+    p = OneLineArgumentParser(prog="pitch-graph", description=__doc__.split("\n\n")[0])
+    p.add_argument("scenario", nargs="?", default="braking",
+                   help=f"scenario name ({', '.join(SCENARIOS)}) or params YAML (default braking)")
+    p.add_argument("--mode", choices=MODES, help="vehicle mode (default: the scenario's)")
+    p.add_argument("--set", action="append", metavar="NODE.PARAM=VALUE",
+                   help="override one parameter (repeatable), e.g. vehicle_node.tuning=S3")
+    p.add_argument("--no-record", action="store_true", help="do not start pitch-record")
+    p.add_argument("--bag-dir", help="directory of the bag (default bags/ of the project)")
+    p.add_argument("--record-topics", nargs="+", metavar="TOPIC", help="record only these topics")
+    p.add_argument("--record-pitch", action="store_true",
+                   help="lockstep: record /sprung/pitch too (slower; its samples are in the state batches)")
+    p.add_argument("--duration-s", type=float, help="simulated duration (ride) / longest stop (braking)")
+    p.add_argument("--study-road", action="store_true",
+                   help="ride: the road (seed, period, spacing) and warm-up of the time-domain "
+                        "study's case for road_profile_node.road and the speed, running "
+                        "--warmup-s + --record-s (pitch-study ride --method time's row)")
+    p.add_argument("--record-s", type=float,
+                   help="with --study-road: measured seconds after the warm-up (default 120)")
+    p.add_argument("--warmup-s", type=float,
+                   help="with --study-road: settling seconds, not measured (default 5)")
+    p.add_argument("--seed", type=int, help="with --study-road: road seed base (default 2008)")
+    p.add_argument("--summary-json", help="write the run's summary (metrics, timing, CPU) here")
+    p.add_argument("--run-dir", help="directory for the merged params file and summaries")
+    p.add_argument("--quiet", action="store_true", help="show only warnings and errors of the nodes")
+    p.add_argument("--write-params", metavar="FILE",
+                   help="write the merged parameters the nodes would get to FILE and exit (for "
+                        "ros2 launch ... params_file:=FILE; the recorder is not part of it)")
+    p.add_argument("--stop-timeout-s", type=float, default=10.0, help=argparse.SUPPRESS)
+    return p
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = make_parser().parse_args(argv)
+    try:
+        status = run(args)
+    except (UsageError, ParameterError) as exc:
+        print(f"pitch-graph: {exc}", file=sys.stderr)
+        status = 2
+    sys.exit(status)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,134 @@
+"""pitch-graph's process supervision: node processes, dying with the launcher, CPU affinity,
+the stop order."""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from typing import Any
+
+from pitch_sim_pkg.nodes.pacing import CPU_NONE, resolve_cpu
+
+# Stop order: the vehicle first (so the consumers see its last sample), the recorder last.
+STOP_ORDER = ("vehicle_node", "brake_node", "road_profile_node", "metrics_node", "recorder")
+
+
+def executable(name: str) -> list[str]:
+    exe = shutil.which(name)
+    if exe:
+        return [exe]
+    module = {"pitch-record": "pitch_sim_pkg.nodes.recorder_node"}.get(name, f"pitch_sim_pkg.nodes.{name}")
+    return [sys.executable, "-m", module]
+
+
+def die_with_parent() -> None:
+    """Child pre-exec: SIGTERM when the launcher dies (no orphaned nodes), own process group."""
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+def vehicle_cpu(params: dict[str, dict[str, Any]], mode: str) -> int | None:
+    """The CPU the realtime vehicle's stepping thread will have alone (vehicle_node ``cpu``),
+    or None; the other nodes are then started off it."""
+    if mode != "realtime":
+        return None
+    try:
+        return resolve_cpu(int(params.get("vehicle_node", {}).get("cpu", CPU_NONE)))
+    except ValueError:
+        return None  # the vehicle node says why and runs unpinned
+
+
+class Child:
+    """One node process: output prefixed with its name, rusage collected at exit."""
+
+    def __init__(self, name: str, cmd: list[str], env: dict[str, str], quiet: bool,
+                 cpus: set[int] | None = None) -> None:
+        self.name = name
+        self.cmd = cmd
+        self.quiet = quiet
+        self.lines: list[str] = []
+
+        def pre_exec() -> None:
+            die_with_parent()
+            if cpus:
+                os.sched_setaffinity(0, cpus)  # inherited by every thread the node starts
+
+        self.proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, text=True, bufsize=1,
+                                     start_new_session=True, preexec_fn=pre_exec)
+        self.returncode: int | None = None
+        self.cpu_s = math.nan
+        self.t_start = time.monotonic()
+        self.wall_s = math.nan
+        self.reader = threading.Thread(target=self._read, daemon=True)
+        self.reader.start()
+
+    def _read(self) -> None:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            line = line.rstrip("\n")
+            self.lines.append(line)
+            if not self.quiet or "ERROR" in line or "WARN" in line:
+                print(f"[{self.name}] {line}", flush=True)
+
+    def poll(self) -> int | None:
+        """Exit status if the process has ended (reaping it with its rusage), else None."""
+        if self.returncode is not None:
+            return self.returncode
+        try:
+            pid, status, usage = os.wait4(self.proc.pid, os.WNOHANG)
+        except ChildProcessError:
+            self.returncode = self.proc.poll() if self.proc.poll() is not None else -1
+            return self.returncode
+        if pid == 0:
+            return None
+        self.returncode = os.waitstatus_to_exitcode(status)
+        self.proc.returncode = self.returncode
+        self.cpu_s = usage.ru_utime + usage.ru_stime
+        self.wall_s = time.monotonic() - self.t_start
+        return self.returncode
+
+    def signal(self, sig: int) -> None:
+        if self.poll() is None:
+            try:
+                os.killpg(self.proc.pid, sig)
+            except ProcessLookupError:
+                pass
+
+    def stop(self, timeout_s: float) -> int:
+        """SIGINT, then SIGKILL after ``timeout_s``; returns the exit status.
+
+        A child that has printed nothing yet may still be importing, where SIGINT raises a
+        KeyboardInterrupt with a traceback: it gets SIGTERM instead, which ends it quietly
+        before rclpy is up and cleanly (rclpy's handler) after."""
+        self.signal(signal.SIGINT if self.lines else signal.SIGTERM)
+        deadline = time.monotonic() + timeout_s
+        while self.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.02)
+        if self.poll() is None:
+            self.signal(signal.SIGKILL)
+            while self.poll() is None:
+                time.sleep(0.02)
+        self.reader.join(timeout=2.0)
+        return self.returncode  # type: ignore[return-value]
+
+
+
+def stop_all(children: list[Child], timeout_s: float) -> None:
+    """Stop every child in STOP_ORDER, then any other (each: SIGINT, SIGKILL after timeout_s)."""
+    for name in STOP_ORDER:
+        for c in children:
+            if c.name == name:
+                c.stop(timeout_s=timeout_s)
+    for c in children:
+        c.stop(timeout_s=timeout_s)
