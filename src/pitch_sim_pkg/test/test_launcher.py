@@ -1,6 +1,6 @@
 """pitch-graph without starting processes: scenario merge, validation, bag names, bad input."""
 
-import argparse
+import os
 import subprocess
 import sys
 
@@ -10,8 +10,11 @@ import yaml
 
 from pitch_sim_pkg import launcher
 from pitch_sim_pkg.cli.output import UsageError
+from pitch_sim_pkg.contract import parameters as cp
+from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core import study
 from pitch_sim_pkg.core.params import ParameterError, vehicle
+from pitch_sim_pkg.nodes.conversions import ROAD_COVERAGE_MARGIN_M
 
 
 def _args(*argv):
@@ -23,9 +26,11 @@ def test_braking_scenario_merged_with_mode_and_sets():
                                                           "vehicle_node.tuning=S3", "--no-record"))
     v = params["vehicle_node"]
     assert scenario == "braking" and settings["mode"] == "lockstep" and not settings["record"]
-    assert v["tuning"] == "S3" and v["end"] == "stop" and v["initial_speed_kmh"] == 100.0
+    assert v["tuning"] == "S3" and v["end"] == "stop"
+    assert cp.defaults("vehicle_node", v)["initial_speed_kmh"] == 100.0  # the node's default
     assert v["consumers"] == "metrics_node" and v["batch_size"] == 50
-    assert params["brake_node"]["demand_time_s"] == 0.0
+    # the paper's brake program: the core's defaults, not restated in the YAML
+    assert cp.actuation_from_values(cp.defaults("brake_node", params["brake_node"])) == BrakeActuation()
 
 
 def test_ride_scenario_road_long_enough_for_the_run():
@@ -76,11 +81,7 @@ def test_study_road_is_the_study_case_and_the_road_node_publishes_its_samples(tm
     assert (r["seed"], r["spacing_m"], r["period_m"]) == (case.seed, case.spacing_m, case.period_m)
     assert (v["end"], v["duration_s"], back["metrics_node"]["warmup_s"]) == ("duration", 3.5, 1.5)
     assert settings["study_road"] and (settings["record_s"], settings["warmup_s"]) == (2.0, 1.5)
-    from pitch_sim_pkg.nodes import road_profile_node
-
-    values = {p.name: p.default for p in road_profile_node.param_specs()}
-    values.update(r)
-    node_road, *_ = road_profile_node.road_from_values(values)
+    node_road, *_ = cp.road_from_values(cp.defaults("road_profile_node", r))  # as the node does
     lib = study.study_roads(["rough"], [90.0], wb, 2.0, 1.5)[("rough", 90.0)]
     n = lib.elevation.size
     assert node_road.spacing == lib.spacing and node_road.start_distance == lib.start_distance
@@ -114,10 +115,7 @@ def test_study_road_bad_input(argv, err, match):
 
 
 def test_vehicle_cpu_only_in_realtime_with_a_cpu_to_spare():
-    import os
-
-    from pitch_sim_pkg.launcher import vehicle_cpu
-
+    vehicle_cpu = launcher.vehicle_cpu
     cpus = os.sched_getaffinity(0)
     assert vehicle_cpu({"vehicle_node": {"cpu": -2}}, "lockstep") is None
     assert vehicle_cpu({"vehicle_node": {"cpu": -1}}, "realtime") is None
@@ -138,8 +136,6 @@ def test_summary_rows_show_pitch_samples_missed_only_with_pitch_source_topic():
 def test_road_end_margin_covers_the_vehicles_look_ahead():
     """A road that ends ROAD_END_MARGIN_M past the last step still covers the lockstep vehicle's
     wait for ROAD_COVERAGE_MARGIN_M ahead of its front axle on that step."""
-    from pitch_sim_pkg.nodes.conversions import ROAD_COVERAGE_MARGIN_M
-
     assert launcher.ROAD_END_MARGIN_M > ROAD_COVERAGE_MARGIN_M > 0
 
 
@@ -170,3 +166,21 @@ def test_write_params_bad_value_writes_nothing(tmp_path, capsys):
         launcher.main(["ride", "--set", "vehicle_node.ms=-1", "--write-params", str(out)])
     assert exc.value.code == 2 and not out.exists()
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_a_vehicle_is_validated_as_its_own_configuration():
+    """The PM bounds are those of the configuration given (III: D = -0.2, PM < 0.6), not of the
+    default configuration I (PM < 0.347): one check, with the defaults of that case."""
+    _, params, _ = launcher.build_run(_args("braking", "--no-record", "--set", "vehicle_node.config=III",
+                                            "--set", "vehicle_node.pitch_margin=0.5"))
+    assert params["vehicle_node"]["pitch_margin"] == 0.5
+    with pytest.raises(ParameterError, match="PM = 0.65 is out of range"):
+        launcher.build_run(_args("braking", "--no-record", "--set", "vehicle_node.config=III",
+                                 "--set", "vehicle_node.pitch_margin=0.65"))
+
+
+def test_the_brake_program_sentinel_passes_and_a_bad_one_does_not():
+    _, params, _ = launcher.build_run(_args("braking", "--no-record", "--set", "brake_node.front_share=.nan"))
+    assert cp.actuation_from_values(params["brake_node"]).front_share is None  # the static split
+    with pytest.raises(ParameterError, match="front_share = -1"):
+        launcher.build_run(_args("braking", "--no-record", "--set", "brake_node.front_share=-1"))
