@@ -14,6 +14,7 @@ import pytest
 from pitch_sim_pkg import bags
 from pitch_sim_pkg.cli import tables
 from pitch_sim_pkg.core import braking_study
+from pitch_sim_pkg.core.measures import pitch_margin
 from pitch_sim_pkg.core.params import vehicle
 
 VS = "pitch_msgs_pkg/msg/VehicleStateBatch"
@@ -118,6 +119,20 @@ def test_graph_ride_window_is_the_metrics_warmup_to_the_vehicle_duration():
     del stored["params"]["metrics_node"]  # no warm-up: the whole run is measured
     spec = tables.run_spec(info)
     assert (spec.warmup_s, spec.duration_s) == (0.0, 7.0)
+
+
+def test_graph_run_spec_takes_the_nodes_defaults_for_what_the_scenario_does_not_set():
+    """The braking scenario writes only what it chooses (end, duration, ...): the speed, the road,
+    the demand and the vehicle are the nodes' defaults; a pitch margin that was set is applied."""
+    stored = {"scenario": "braking", "mode": "lockstep",
+              "params": {"vehicle_node": {"end": "stop", "pitch_margin": 0.1}, "road_profile_node": {}}}
+    info = bags.BagInfo(path=Path("x"), mcap_path=Path("x"), topics={}, counts={}, params=stored,
+                        received=None, start_ns=0, end_ns=0, has_metadata_yaml=False)
+    spec = tables.run_spec(info)
+    assert (spec.scenario, spec.speed_kmh, spec.road, spec.demand_time_s) == ("braking", 100.0, "flat", 0.0)
+    p = spec.params
+    assert (p.config, p.D) == ("I", vehicle("I", "S1").D)
+    assert float(pitch_margin(p.ksf, p.ksr, p.D)) == pytest.approx(0.1, abs=1e-12)
 
 
 def test_tables_need_complete_cases():

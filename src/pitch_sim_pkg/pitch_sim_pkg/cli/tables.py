@@ -32,7 +32,8 @@ import numpy as np
 
 from pitch_sim_pkg import bags
 from pitch_sim_pkg.cli.output import FORMATS, OneLineArgumentParser, UsageError, emit, render
-from pitch_sim_pkg.contract.parameters import METRICS_NODE, defaults, vehicle_from_values
+from pitch_sim_pkg.contract.parameters import (BRAKE_NODE, METRICS_NODE, ROAD_NODE, VEHICLE_NODE,
+                                               defaults, vehicle_from_values)
 from pitch_sim_pkg.core.params import ParameterError, VehicleParams, vehicle
 from pitch_sim_pkg.nodes import conversions
 
@@ -91,12 +92,14 @@ def run_spec(info: bags.BagInfo) -> RunSpec:
             raise bags.BagError(f"{info.path}: the run parameters name no vehicle")
     except ParameterError as exc:
         raise bags.BagError(f"{info.path}: bad vehicle in the run parameters: {exc}") from None
-    speed = raw.get("speed_kmh", vnode.get("initial_speed_kmh"))
+    # pitch-graph stores what the scenario set: the rest is the nodes' defaults
+    node = {n: defaults(n, nodes.get(n, {})) if nodes else {}
+            for n in (VEHICLE_NODE, ROAD_NODE, BRAKE_NODE)}
+    speed = raw.get("speed_kmh", node[VEHICLE_NODE].get("initial_speed_kmh"))
     road = raw.get("road")
     if road is None:
-        road = "flat" if vnode.get("road_input") == "flat" else \
-            nodes.get("road_profile_node", {}).get("road", "flat")
-    demand = raw.get("demand_time_s", nodes.get("brake_node", {}).get("demand_time_s"))
+        road = "flat" if vnode.get("road_input") == "flat" else node[ROAD_NODE].get("road", "flat")
+    demand = raw.get("demand_time_s", node[BRAKE_NODE].get("demand_time_s"))
     if demand is not None and not math.isfinite(float(demand)):
         demand = None
     metrics = defaults(METRICS_NODE, nodes.get(METRICS_NODE, {}))  # the node's, where not stored
