@@ -2,11 +2,14 @@
 node keeps running (rcl_interfaces/srv/SetParameters from this test process)."""
 
 import math
+import os
 
 import pytest
 
 from graph_helpers import InProcessNode
 from procs import RosProcess
+
+from pitch_sim_pkg.core.params import vehicle
 
 pytestmark = pytest.mark.ros
 
@@ -143,3 +146,27 @@ def test_a_valid_change_is_accepted(graph):
     assert _get(t, "metrics_node", "publish_rate_hz") == 5.0
     r = _set(t, "vehicle_node", "ksf", 3.0e5)  # valid; applies at the next start
     assert r.successful, r.reason
+
+
+def test_the_absent_sentinel_is_accepted_where_it_has_a_meaning(graph):
+    """NaN means "absent" (contract.schema): the brake's static split, csf from damping_ratio."""
+    t, _ = graph
+    for node, name in (("brake_node", "front_share"), ("vehicle_node", "csf")):
+        r = _set(t, node, name, 0.4 if name == "front_share" else 2.0e4)
+        assert r.successful, r.reason
+        r = _set(t, node, name, math.nan)
+        assert r.successful, r.reason
+        assert math.isnan(_get(t, node, name))
+
+
+def test_vehicle_defaults_follow_the_config_and_tuning_given_at_start(graph, ros_domain):
+    """config/tuning are declared first and read back (public API): the other fields' defaults
+    are that paper case's."""
+    t, _ = graph
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain), PYTHONUNBUFFERED="1")
+    with RosProcess(["vehicle_node", "--ros-args", "-r", "__node:=vehicle_iii", "-p", "config:=III",
+                     "-p", "tuning:=S4"], env=env) as p:
+        p.wait_for(r"vehicle III S4", timeout_s=60)
+        want = vehicle("III", "S4")
+        for name in ("ms", "Is", "D", "ksf", "ksr"):
+            assert _get(t, "vehicle_iii", name) == getattr(want, name), name
