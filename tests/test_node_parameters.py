@@ -74,8 +74,6 @@ def _to_msg(name, value):
 
 @pytest.fixture(scope="module")
 def graph(ros_domain):
-    import os
-
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain), PYTHONUNBUFFERED="1")
     procs = {n: RosProcess([n], env=env) for n in NODES}
     try:
