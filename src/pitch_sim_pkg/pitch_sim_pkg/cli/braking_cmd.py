@@ -1,8 +1,8 @@
 """``pitch-study braking``: the braking study of Fig. 12 (issue 4).
 
     pitch-study braking [--config I] [--tuning S1] [--format table|json|csv|markdown] [--plot DIR]
-                        [--speed-kmh 100] [--demand-time-s 0] [--reaction-lag-s 0.75]
-                        [--rise-time-s 0.25] [--pressure-kpa 172] [--torque-gain 98.2]
+                        [--speed-kmh 100] [--demand-time-s S] [--reaction-lag-s S]
+                        [--rise-time-s S] [--pressure-kpa KPA] [--torque-gain NM_PER_KPA]
                         [--vehicle FILE.yaml] [--gravity-term]
 
 The brake program options are the fields of ``core.brake_actuation.BrakeActuation`` (the brake
