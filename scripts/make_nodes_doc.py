@@ -18,8 +18,8 @@ def section() -> str:
            "(`contract.parameters`, rows by\n`contract.schema.spec_table`), the same data the "
            "ParameterDescriptors, the launcher's checks and `pitch-tables`\nuse; the defaults "
            "are the core dataclasses' where one exists. Vehicle defaults shown for configuration "
-           "I,\nS1 (they follow `config`/`tuning`). Absent / derived values: `nan` for a float "
-           "parameter, `''` for a\nstring (what it means is in the allowed column).\n"]
+           "I,\nS1 (they follow `config`/`tuning`). Absent / derived values: `.nan` (YAML) for a "
+           "float parameter, `''` for a\nstring (what it means is in the allowed column).\n"]
     for node, specs in node_specs().items():
         out.append(f"\n### {node}\n\n| name | type | default | unit | allowed | description |\n"
                    "|---|---|---|---|---|---|")

@@ -16,8 +16,9 @@ The core says ``None`` (``csf=None``: from ``damping_ratio``; ``front_share=None
 tire-load split; ``period_m=None``: the FFT length). A ROS parameter cannot hold None, so at the
 ROS / YAML boundary the ONE sentinel is the type's empty value:
 
-- a float parameter: NaN (``.nan`` in YAML, ``nan`` in ``ros2 param set``), the one float no
-  real setting can take (every other float parameter rejects NaN);
+- a float parameter: NaN, written ``.nan`` (YAML: a params file, ``-p name:=.nan``,
+  ``pitch-graph --set node.name=.nan``), the one float no real setting can take (every other
+  float parameter rejects NaN);
 - a string parameter: the empty string ``""``.
 
 A parameter that has a sentinel says what it means in ``Param.absent`` (shown in the docs and
@@ -95,7 +96,7 @@ class Param:
                 text = (f"in {'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}"
                         f"{')' if self.hi_open else ']'}")
         if self.absent:
-            sentinel = "nan" if self.kind == "float" else "''"
+            sentinel = ".nan" if self.kind == "float" else "''"
             text = (text + "; " if text else "") + f"{sentinel}: {self.absent}"
         return text
 

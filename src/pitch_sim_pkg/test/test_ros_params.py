@@ -1,0 +1,71 @@
+"""nodes.ros_params: the rclpy adapter, on a stand-in node (no DDS): descriptors, the two-stage
+declaration, one on-set callback that keeps the old value on a bad one."""
+
+import math
+from types import SimpleNamespace
+
+from pitch_sim_pkg.contract.parameters import VEHICLE_LABELS, vehicle_from_values, vehicle_node_specs
+from pitch_sim_pkg.contract.schema import Param
+from pitch_sim_pkg.core.params import vehicle
+from pitch_sim_pkg.nodes.ros_params import NodeParameters, descriptor
+
+
+class FakeNode:
+    """What NodeParameters uses of an rclpy Node; ``given`` are the start-up overrides."""
+
+    def __init__(self, given=None):
+        self.given = dict(given or {})
+        self.declared = []
+        self.callbacks = []
+        self.warnings = []
+
+    def declare_parameter(self, name, default, desc):
+        assert not self.callbacks, "declared after the on-set callback was installed"
+        self.declared.append((name, default, desc))
+        return SimpleNamespace(value=self.given.get(name, default))
+
+    def add_on_set_parameters_callback(self, cb):
+        self.callbacks.append(cb)
+
+    def get_logger(self):
+        return SimpleNamespace(warning=self.warnings.append)
+
+
+def _vehicle_params(node):
+    labels = [p for p in vehicle_node_specs() if p.name in VEHICLE_LABELS]
+    return NodeParameters(node, labels, group_check=vehicle_from_values, more=lambda given: [
+        p for p in vehicle_node_specs(given["config"], given["tuning"]) if p.name not in VEHICLE_LABELS])
+
+
+def test_the_defaults_follow_the_config_and_tuning_given_at_start():
+    node = FakeNode({"config": "II", "tuning": "S4"})
+    prm = _vehicle_params(node)
+    assert [n for n, *_ in node.declared[:2]] == ["config", "tuning"] and len(node.callbacks) == 1
+    prm.check_all()
+    assert prm.built == vehicle("II", "S4")  # built once, by the group check
+    defaults = {n: d for n, d, _ in node.declared}
+    assert defaults["ms"] == vehicle("II", "S4").ms and defaults["ksf"] == vehicle("II", "S4").ksf
+
+
+def test_a_bad_change_is_rejected_with_the_core_reason_and_the_old_value_kept():
+    node = FakeNode()
+    prm = _vehicle_params(node)
+    prm.check_all()
+    before = dict(prm.values)
+    (cb,) = node.callbacks
+    r = cb([SimpleNamespace(name="pitch_margin", value=0.9)])
+    assert not r.successful and "PM = 0.9 is out of range" in r.reason
+    assert prm.values == before  # (the same objects: NaN defaults compare equal by identity)
+    r = cb([SimpleNamespace(name="pitch_margin", value=0.1), SimpleNamespace(name="use_sim_time", value=True)])
+    assert r.successful and prm.values["pitch_margin"] == 0.1
+    assert prm.built.tuning == "custom" and node.warnings  # a vehicle field: applies at the next start
+
+
+def test_descriptor_ranges_only_where_both_bounds_are_finite_and_no_sentinel():
+    d = descriptor(Param("x", 1.0, "a length", unit="m", lo=0.0, hi=2.0))
+    assert [(r.from_value, r.to_value) for r in d.floating_point_range] == [(0.0, 2.0)]
+    assert "(m)" in d.description
+    assert not descriptor(Param("y", 1.0, "a length", lo=0.0)).floating_point_range
+    # rclpy would reject the NaN sentinel by range before the schema could accept it
+    assert not descriptor(Param("p", math.nan, "a period", lo=0.0, hi=1.0, absent="none")).floating_point_range
+    assert descriptor(Param("n", 1, "count", kind="int", lo=1, hi=5)).integer_range[0].to_value == 5
