@@ -32,11 +32,11 @@ and the CPU time of every node.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import signal
 import sys
 import tempfile
-import time
 from pathlib import Path
 from typing import Any
 
@@ -49,13 +49,34 @@ from pitch_sim_pkg.launcher.config import (LAUNCHER_SECTION, MODES, NODE_ORDER, 
                                            write_params_file)
 from pitch_sim_pkg.launcher.report import METRICS_JSON, TIMING_JSON, report, summary_rows
 from pitch_sim_pkg.launcher.supervise import (STOP_ORDER, Child, die_with_parent, executable,
-                                              stop_all, vehicle_cpu)
+                                              stop_all, vehicle_cpu, watch)
 
 #: The package's public names (tests, cli/run_cmd and scripts use them from here).
 __all__ = ["LAUNCHER_SECTION", "MODES", "NODE_ORDER", "ROAD_END_MARGIN_M", "SCENARIOS",
            "STOP_ORDER", "Child", "apply_study_road", "bag_name", "build_run", "config_dir",
            "die_with_parent", "graph_params", "lockstep_record_topics", "main", "make_parser",
            "run", "scenario_path", "summary_rows", "vehicle_cpu", "write_params_file"]
+
+
+def recorder_command(args: argparse.Namespace, scenario: str, params: dict[str, dict[str, Any]],
+                     mode: str, run_dir: Path) -> tuple[Path, list[str]]:
+    """(bag path, pitch-record command line) of a run; the run's parameters are written to
+    ``run_dir/run_params.json`` for the bag (pitch-tables reads them)."""
+    bag_dir = Path(args.bag_dir) if args.bag_dir else (
+        Path(os.environ.get("PITCH_SIM_ROOT", ".")) / "bags")
+    bag_dir.mkdir(parents=True, exist_ok=True)
+    bag_path = bag_dir / bag_name(scenario, params, mode)
+    params_json = run_dir / "run_params.json"
+    params_json.write_text(json.dumps({"scenario": scenario, "mode": mode, "params": params},
+                                      indent=1, default=str))
+    cmd = executable("pitch-record") + ["--output", str(bag_path), "--params-json", str(params_json)]
+    if mode == "lockstep":
+        cmd += ["--lockstep", "--consumer", RECORDER_CONSUMER]
+    if args.record_topics:
+        cmd += ["--topics", *args.record_topics]
+    elif mode == "lockstep" and not args.record_pitch:
+        cmd += ["--topics", *lockstep_record_topics()]
+    return bag_path, cmd
 
 
 def run(args: argparse.Namespace) -> int:
@@ -102,51 +123,13 @@ def run(args: argparse.Namespace) -> int:
     status = 0
     try:
         if settings["record"]:
-            bag_dir = Path(args.bag_dir) if args.bag_dir else (
-                Path(os.environ.get("PITCH_SIM_ROOT", ".")) / "bags")
-            bag_dir.mkdir(parents=True, exist_ok=True)
-            bag_path = bag_dir / bag_name(scenario, params, mode)
-            params_json = run_dir / "run_params.json"
-            params_json.write_text(json.dumps({"scenario": scenario, "mode": mode,
-                                               "params": params}, indent=1, default=str))
-            cmd = executable("pitch-record") + ["--output", str(bag_path), "--params-json",
-                                                 str(params_json)]
-            if mode == "lockstep":
-                cmd += ["--lockstep", "--consumer", RECORDER_CONSUMER]
-            if args.record_topics:
-                cmd += ["--topics", *args.record_topics]
-            elif mode == "lockstep" and not args.record_pitch:
-                cmd += ["--topics", *lockstep_record_topics()]
+            bag_path, cmd = recorder_command(args, scenario, params, mode, run_dir)
             children.append(Child("recorder", cmd, env, args.quiet, others))
         for n in nodes:
             cpus = all_cpus if n == "vehicle_node" else others  # the vehicle pins its own threads
             children.append(Child(n, executable(n) + ["--ros-args", "--params-file", str(params_file)],
                                   env, args.quiet, cpus if others else None))
-        by_name = {c.name: c for c in children}
-        vehicle = by_name.get("vehicle_node")
-        while True:
-            if stopping["signal"]:
-                print("pitch-graph: interrupted; stopping the graph", flush=True)
-                status = 130
-                break
-            if vehicle is not None and vehicle.poll() is not None:
-                if vehicle.returncode == 0:
-                    break  # the scenario ended
-                print(f"pitch-graph: node vehicle_node died (exit status {vehicle.returncode}); "
-                      "stopping the graph", file=sys.stderr, flush=True)
-                status = 1
-                break
-            dead = [c for c in children if c is not vehicle and c.poll() is not None]
-            if dead:
-                c = dead[0]
-                print(f"pitch-graph: node {c.name} died (exit status {c.returncode}); "
-                      "stopping the graph", file=sys.stderr, flush=True)
-                tail = "\n".join(c.lines[-5:])
-                if tail:
-                    print(tail, file=sys.stderr, flush=True)
-                status = 1
-                break
-            time.sleep(0.05)
+        status = watch(children, lambda: bool(stopping["signal"]))
     finally:
         stop_all(children, args.stop_timeout_s)
         signal.signal(signal.SIGINT, old_int)

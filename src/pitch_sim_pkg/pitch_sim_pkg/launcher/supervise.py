@@ -12,7 +12,7 @@ import subprocess
 import sys
 import threading
 import time
-from typing import Any
+from typing import Any, Callable
 
 from pitch_sim_pkg.nodes.pacing import CPU_NONE, resolve_cpu
 
@@ -132,3 +132,29 @@ def stop_all(children: list[Child], timeout_s: float) -> None:
                 c.stop(timeout_s=timeout_s)
     for c in children:
         c.stop(timeout_s=timeout_s)
+
+
+def watch(children: list[Child], interrupted: Callable[[], bool]) -> int:
+    """Wait for the end of a run: 0 when the vehicle node exits 0 (the scenario ended), 130 on
+    a signal (``interrupted()``), 1 when a node dies (named on stderr, with its last lines)."""
+    vehicle = next((c for c in children if c.name == "vehicle_node"), None)
+    while True:
+        if interrupted():
+            print("pitch-graph: interrupted; stopping the graph", flush=True)
+            return 130
+        if vehicle is not None and vehicle.poll() is not None:
+            if vehicle.returncode == 0:
+                return 0  # the scenario ended
+            print(f"pitch-graph: node vehicle_node died (exit status {vehicle.returncode}); "
+                  "stopping the graph", file=sys.stderr, flush=True)
+            return 1
+        dead = [c for c in children if c is not vehicle and c.poll() is not None]
+        if dead:
+            c = dead[0]
+            print(f"pitch-graph: node {c.name} died (exit status {c.returncode}); "
+                  "stopping the graph", file=sys.stderr, flush=True)
+            tail = "\n".join(c.lines[-5:])
+            if tail:
+                print(tail, file=sys.stderr, flush=True)
+            return 1
+        time.sleep(0.05)
