@@ -14,6 +14,7 @@ from pitch_sim_pkg.contract import parameters as cp
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core import study
 from pitch_sim_pkg.core.params import ParameterError, vehicle
+from pitch_sim_pkg.launcher.supervise import watch
 from pitch_sim_pkg.nodes.conversions import ROAD_COVERAGE_MARGIN_M
 
 
@@ -184,3 +185,23 @@ def test_the_brake_program_sentinel_passes_and_a_bad_one_does_not():
     assert cp.actuation_from_values(params["brake_node"]).front_share is None  # the static split
     with pytest.raises(ParameterError, match="front_share = -1"):
         launcher.build_run(_args("braking", "--no-record", "--set", "brake_node.front_share=-1"))
+
+
+class _Stub:
+    """A finished or running node process as launcher.supervise.watch sees it."""
+
+    def __init__(self, name, returncode=None, lines=()):
+        self.name, self.returncode, self.lines = name, returncode, list(lines)
+
+    def poll(self):
+        return self.returncode
+
+
+def test_watch_ends_with_the_scenario_a_signal_or_a_dead_node_named(capsys):
+    assert watch([_Stub("metrics_node"), _Stub("vehicle_node", 0)], lambda: False) == 0
+    assert watch([_Stub("vehicle_node")], lambda: True) == 130
+    assert watch([_Stub("vehicle_node"), _Stub("brake_node", -9, ["last words"])], lambda: False) == 1
+    err = capsys.readouterr().err
+    assert "node brake_node died (exit status -9)" in err and "last words" in err
+    assert watch([_Stub("vehicle_node", 3)], lambda: False) == 1
+    assert "node vehicle_node died (exit status 3)" in capsys.readouterr().err

@@ -4,7 +4,8 @@ declaration, one on-set callback that keeps the old value on a bad one."""
 import math
 from types import SimpleNamespace
 
-from pitch_sim_pkg.contract.parameters import VEHICLE_LABELS, vehicle_from_values, vehicle_node_specs
+from pitch_sim_pkg.contract.parameters import (vehicle_from_values, vehicle_label_specs,
+                                               vehicle_specs_after_labels)
 from pitch_sim_pkg.contract.schema import Param
 from pitch_sim_pkg.core.params import vehicle
 from pitch_sim_pkg.nodes.ros_params import NodeParameters, descriptor
@@ -32,9 +33,8 @@ class FakeNode:
 
 
 def _vehicle_params(node):
-    labels = [p for p in vehicle_node_specs() if p.name in VEHICLE_LABELS]
-    return NodeParameters(node, labels, group_check=vehicle_from_values, more=lambda given: [
-        p for p in vehicle_node_specs(given["config"], given["tuning"]) if p.name not in VEHICLE_LABELS])
+    return NodeParameters(node, vehicle_label_specs(), group_check=vehicle_from_values,
+                          more=vehicle_specs_after_labels)  # as vehicle_node does
 
 
 def test_the_defaults_follow_the_config_and_tuning_given_at_start():

@@ -149,6 +149,17 @@ def vehicle_node_specs(config: Any = "I", tuning: Any = "S1") -> list[Param]:
     return vehicle_param_specs(vehicle_base(config, tuning)) + vehicle_node_own_specs()
 
 
+def vehicle_label_specs() -> list[Param]:
+    """config and tuning: declared first, their values set the other fields' defaults."""
+    return [p for p in vehicle_param_specs() if p.name in VEHICLE_LABELS]
+
+
+def vehicle_specs_after_labels(given: Mapping[str, Any]) -> list[Param]:
+    """Every other vehicle_node parameter, with the defaults of the ``given`` config/tuning."""
+    return [p for p in vehicle_node_specs(given.get("config", "I"), given.get("tuning", "S1"))
+            if p.name not in VEHICLE_LABELS]
+
+
 def vehicle_from_values(values: Mapping[str, Any]) -> vp.VehicleParams:
     """The VehicleParams a vehicle node's parameter values describe (validated by the core).
 

@@ -31,22 +31,16 @@ from std_msgs.msg import Empty
 from std_srvs.srv import Trigger
 
 from pitch_sim_pkg.contract.parameters import actuation_from_values, brake_node_specs
-from pitch_sim_pkg.contract.schema import Param
 from pitch_sim_pkg.nodes.runner import spin_node
 from pitch_sim_pkg.nodes import conversions as cv
 from pitch_sim_pkg.nodes.ros_params import NodeParameters
-
-def param_specs() -> list[Param]:
-    """The brake node's parameters (contract.parameters: BrakeActuation's fields, the lease)."""
-    return brake_node_specs()
-
 
 class BrakeNode(Node):
     """Publishes the brake program with a renewed lease; see the module docstring."""
 
     def __init__(self) -> None:
         super().__init__("brake_node")
-        self.prm = NodeParameters(self, param_specs(), group_check=actuation_from_values,
+        self.prm = NodeParameters(self, brake_node_specs(), group_check=actuation_from_values,
                                   on_change=self._on_change)
         self.prm.check_all()
         self.requested_demand: float | None = None  # a demand "now" overrides demand_time_s

@@ -32,16 +32,10 @@ from pitch_msgs_pkg.msg import ConsumerProgress, RideMetrics, SprungPitch, Vehic
 
 from pitch_sim_pkg.cli.output import json_safe, render
 from pitch_sim_pkg.contract.parameters import metrics_node_specs
-from pitch_sim_pkg.contract.schema import Param
 from pitch_sim_pkg.core.online_stats import OnlineBrakingStats, OnlineRideStats
 from pitch_sim_pkg.nodes.runner import spin_node
 from pitch_sim_pkg.nodes import conversions as cv
 from pitch_sim_pkg.nodes.ros_params import NodeParameters
-
-
-def param_specs() -> list[Param]:
-    """The metrics node's parameters (contract.parameters)."""
-    return metrics_node_specs()
 
 
 class MetricsNode(Node):
@@ -49,7 +43,7 @@ class MetricsNode(Node):
 
     def __init__(self) -> None:
         super().__init__("metrics_node")
-        self.prm = NodeParameters(self, param_specs())
+        self.prm = NodeParameters(self, metrics_node_specs())
         self.prm.check_all()
         v = self.prm.values
         self.window_s = v["window_s"]

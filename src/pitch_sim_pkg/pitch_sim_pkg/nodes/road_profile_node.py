@@ -23,7 +23,6 @@ from rclpy.node import Node
 from pitch_msgs_pkg.msg import RoadProfile, VehicleState
 
 from pitch_sim_pkg.contract.parameters import check_road_values, road_from_values, road_node_specs
-from pitch_sim_pkg.contract.schema import Param
 from pitch_sim_pkg.nodes.runner import spin_node
 from pitch_sim_pkg.nodes import conversions as cv
 from pitch_sim_pkg.nodes.ros_params import NodeParameters
@@ -31,17 +30,12 @@ from pitch_sim_pkg.nodes.ros_params import NodeParameters
 #: A vehicle position this far behind the last one means a new run (m).
 _REWIND_M = 1.0
 
-def param_specs() -> list[Param]:
-    """The road node's parameters (contract.parameters)."""
-    return road_node_specs()
-
-
 class RoadProfileNode(Node):
     """Publishes the road window around the vehicle; see the module docstring."""
 
     def __init__(self) -> None:
         super().__init__("road_profile_node")
-        self.prm = NodeParameters(self, param_specs(), group_check=check_road_values)
+        self.prm = NodeParameters(self, road_node_specs(), group_check=check_road_values)
         self.prm.check_all()
         v = self.prm.values
         self.road, self.label, self.gd_n0, self.waviness = road_from_values(v)

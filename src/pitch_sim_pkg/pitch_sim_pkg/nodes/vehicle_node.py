@@ -42,9 +42,8 @@ from pitch_msgs_pkg.msg import (BrakeCommand, ConsumerProgress, RoadProfile, Spr
                                 VehicleState, VehicleStateBatch)
 from rosgraph_msgs.msg import Clock
 
-from pitch_sim_pkg.contract.parameters import (VEHICLE_LABELS, vehicle_from_values,
-                                               vehicle_node_own_specs, vehicle_node_specs)
-from pitch_sim_pkg.contract.schema import Param
+from pitch_sim_pkg.contract.parameters import (vehicle_from_values, vehicle_label_specs,
+                                               vehicle_specs_after_labels)
 from pitch_sim_pkg.core import brake_actuation as ba
 from pitch_sim_pkg.core import params as vp
 from pitch_sim_pkg.core.params import ParameterError
@@ -60,11 +59,6 @@ _ROAD_MARGIN_M = cv.ROAD_COVERAGE_MARGIN_M  # a module global: read on every rea
 def _consumers(value: str) -> tuple[str, ...]:
     """The `consumers` parameter ('metrics_node, recorder') as names."""
     return tuple(c.strip() for c in value.split(",") if c.strip())
-
-
-def node_param_specs() -> list[Param]:
-    """The vehicle node's own parameters (besides the vehicle's fields; contract.parameters)."""
-    return vehicle_node_own_specs()
 
 
 class _HeldRoad:
@@ -94,11 +88,8 @@ class VehicleNode(Node):
     def __init__(self) -> None:
         super().__init__("vehicle_node")
         # config and tuning first: the other vehicle fields' defaults are those of that case
-        labels = [p for p in vehicle_node_specs() if p.name in VEHICLE_LABELS]
-        self.prm = NodeParameters(
-            self, labels, group_check=self._group_check, on_change=self._on_change,
-            more=lambda given: [p for p in vehicle_node_specs(given["config"], given["tuning"])
-                                if p.name not in VEHICLE_LABELS])
+        self.prm = NodeParameters(self, vehicle_label_specs(), group_check=self._group_check,
+                                  on_change=self._on_change, more=vehicle_specs_after_labels)
         self.prm.check_all()  # bad start-up values: ParameterError -> main() exits 2
         v = self.prm.values
         self.params: vp.VehicleParams = self.prm.built  # built once, by the check
