@@ -43,8 +43,8 @@ from pitch_sim_pkg.core.params import TUNING_NAMES, ParameterError, VehicleParam
 from pitch_sim_pkg.core.ride_measures import ride_metrics_from_samples
 from pitch_sim_pkg.core.road import PAPER_ROADS, ROAD_ALIASES
 from pitch_sim_pkg.core.study import RIDE_KEYS, SPEEDS_KMH, tables_rows
-# owned by the parameter-schema work (issue 13 part 3): the one import of nodes/ left here
-from pitch_sim_pkg.nodes.ros_params import vehicle_from_values
+from pitch_sim_pkg.contract.parameters import (BRAKE_NODE, METRICS_NODE, ROAD_NODE, VEHICLE_NODE,
+                                               defaults, vehicle_from_values)
 from pitch_sim_pkg.output import FORMATS, OneLineArgumentParser, UsageError, emit, render
 
 SECTIONS = ("ride", "tables", "braking")
@@ -76,7 +76,7 @@ def run_spec(info: bags.BagInfo) -> RunSpec:
     """The RunSpec of a bag; BagError if the bag does not say what produced it.
 
     Reads what ``pitch-graph`` stores (``{"scenario", "mode", "params": {node: {param: value}}}``:
-    the vehicle from vehicle_node's values via ``ros_params.vehicle_from_values``, the road from
+    the vehicle from vehicle_node's values via ``contract.parameters.vehicle_from_values``, the road from
     road_profile_node, the demand time from brake_node), or a flat form (``scenario``,
     ``vehicle`` = VehicleParams.to_dict(), ``road``, ``speed_kmh``, ``demand_time_s``,
     ``warmup_s``, ``duration_s`` = the measured seconds after the warm-up) written by tools and
@@ -100,22 +100,24 @@ def run_spec(info: bags.BagInfo) -> RunSpec:
             raise bags.BagError(f"{info.path}: the run parameters name no vehicle")
     except ParameterError as exc:
         raise bags.BagError(f"{info.path}: bad vehicle in the run parameters: {exc}") from None
-    speed = raw.get("speed_kmh", vnode.get("initial_speed_kmh"))
+    # pitch-graph stores what the scenario set: the rest is the nodes' defaults
+    node = {n: defaults(n, nodes.get(n, {})) if nodes else {}
+            for n in (VEHICLE_NODE, ROAD_NODE, BRAKE_NODE)}
+    speed = raw.get("speed_kmh", node[VEHICLE_NODE].get("initial_speed_kmh"))
     road = raw.get("road")
     if road is None:
-        road = "flat" if vnode.get("road_input") == "flat" else \
-            nodes.get("road_profile_node", {}).get("road", "flat")
-    demand = raw.get("demand_time_s", nodes.get("brake_node", {}).get("demand_time_s"))
+        road = "flat" if vnode.get("road_input") == "flat" else node[ROAD_NODE].get("road", "flat")
+    demand = raw.get("demand_time_s", node[BRAKE_NODE].get("demand_time_s"))
     if demand is not None and not math.isfinite(float(demand)):
         demand = None
-    stop_speed = raw.get("stop_speed_mps", vnode.get(
-        "stop_speed_mps", nodes.get("metrics_node", {}).get("stop_speed_mps", 1.0)))
+    metrics = defaults(METRICS_NODE, nodes.get(METRICS_NODE, {}))  # the node's, where not stored
+    stop_speed = raw.get("stop_speed_mps", vnode.get("stop_speed_mps", metrics["stop_speed_mps"]))
     kind = "braking" if "brak" in scenario else "ride" if "ride" in scenario else ""
     if not kind:
         kind = "braking" if demand is not None else "ride"
     # The warm-up is the metrics node's (pitch-graph --study-road sets it); the vehicle's
     # duration_s counts from t = 0, so the measured record is what follows the warm-up.
-    warmup = float(raw.get("warmup_s", nodes.get("metrics_node", {}).get("warmup_s", 0.0)))
+    warmup = float(raw.get("warmup_s", metrics["warmup_s"]))
     duration = (float(raw["duration_s"]) if "duration_s" in raw else
                 float(vnode["duration_s"]) - warmup if "duration_s" in vnode else None)
     return RunSpec(scenario=kind, params=params, road=_paper_road_name(str(road)),

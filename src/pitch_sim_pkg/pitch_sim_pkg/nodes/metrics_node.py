@@ -33,39 +33,14 @@ from pitch_sim_pkg.contract.clock import STEP_S
 from pitch_sim_pkg.contract.qos import EVENT_DEPTH
 from pitch_sim_pkg.contract.topics import METRICS_TOPIC, PITCH_TOPIC, STATE_BATCH_TOPIC
 from pitch_sim_pkg.contract.validate import first_nonfinite
+from pitch_sim_pkg.contract.parameters import metrics_node_specs
 from pitch_sim_pkg.core.online_stats import OnlineBrakingStats, OnlineRideStats
 from pitch_sim_pkg.nodes.flow_client import FlowClient
 from pitch_sim_pkg.nodes.messages import fill_ride_statistics
 from pitch_sim_pkg.nodes.qos import latched_qos
 from pitch_sim_pkg.nodes.runner import spin_node
-from pitch_sim_pkg.nodes.ros_params import NodeParameters, Param
+from pitch_sim_pkg.nodes.ros_params import NodeParameters
 from pitch_sim_pkg.output import json_safe, render
-
-
-def param_specs() -> list[Param]:
-    """The metrics node's parameters."""
-    return [
-        Param("window_s", 10.0, "length of the sliding window", unit="s", lo=0.0, hi=3600.0,
-              lo_open=True, runtime=False),
-        Param("publish_rate_hz", 10.0, "RideMetrics rate in simulation time", unit="Hz",
-              lo=0.0, hi=1000.0, lo_open=True),
-        Param("stop_speed_mps", 1.0, "a stop ends when V falls below this", unit="m/s", lo=0.0,
-              hi=100.0, lo_open=True, runtime=False),
-        Param("warmup_s", 0.0, "ride measures ignore the samples before this simulation time "
-              "(the study's time-domain warm-up); braking measures do not", unit="s", lo=0.0,
-              hi=1e6, runtime=False),
-        Param("pitch_source", "batch", "where pitch samples come from: batch (/vehicle/state_batch) "
-              "or topic (/sprung/pitch, 1 message per step)", kind="str",
-              choices=("batch", "topic"), runtime=False),
-        Param("consumer_name", "", "report progress on /flow/progress under this name "
-              "('' : don't; lockstep flow control)", kind="str", runtime=False),
-        Param("ack_every_steps", 100, "report progress at least every this many steps",
-              kind="int", lo=1, hi=1_000_000),
-        Param("log_period_s", 1.0, "log a one-line progress report every this much simulation "
-              "time (0: never)", unit="s", lo=0.0, hi=3600.0),
-        Param("summary_json", "", "write the final summary to this file at shutdown ('' : don't)",
-              kind="str"),
-    ]
 
 
 class MetricsNode(Node):
@@ -73,7 +48,7 @@ class MetricsNode(Node):
 
     def __init__(self) -> None:
         super().__init__("metrics_node")
-        self.prm = NodeParameters(self, param_specs())
+        self.prm = NodeParameters(self, metrics_node_specs())
         self.prm.check_all()
         v = self.prm.values
         self.window_s = v["window_s"]
