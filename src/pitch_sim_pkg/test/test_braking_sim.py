@@ -33,7 +33,7 @@ def test_equilibrium_without_brake_for_10_s():
                         abs(y[bm.IWF] - 20.0 / p.rf), abs(y[bm.IWR] - 20.0 / p.rr))
         assert worst < 1e-9
         assert s.distance == pytest.approx(200.0, rel=1e-12)
-        assert s.t == pytest.approx(10.0, rel=1e-12)
+        assert s.time_s == pytest.approx(10.0, rel=1e-12)
 
 
 def test_reproduces_ride_model_without_brake_and_tire_damping():

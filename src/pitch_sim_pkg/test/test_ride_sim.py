@@ -74,7 +74,7 @@ def test_stepper_fields():
     assert st.tire_load_rear == pytest.approx(p.static_tire_rear + p.ktr * (st.road_rear - x[3]))
     y = st.outputs()
     assert y[OUT["bounce_accel"]] == st.bounce_accel and y[OUT["pitch_accel"]] == st.pitch_accel
-    assert st.time == pytest.approx(0.7) and st.distance == pytest.approx(10.5)
+    assert st.time_s == pytest.approx(0.7) and st.distance == pytest.approx(10.5)
 
 
 def test_rest_on_flat_road_stays_static_and_tire_loads_are_static():

@@ -31,7 +31,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pitch_sim_pkg.core import braking_model as bm
-from pitch_sim_pkg.core.brake_actuation import BrakeActuation, pressure_kpa, torques_nm
+from pitch_sim_pkg.core.brake_actuation import (BrakeActuation, demand_time_or_nan, pressure_kpa,
+                                                 torques_nm)
 from pitch_sim_pkg.core.braking_model import BrakingOptions
 from pitch_sim_pkg.core.params import ParameterError, VehicleParams
 from pitch_sim_pkg.core.road import FlatRoad
@@ -62,7 +63,7 @@ class BrakingStepper:
     front_start : road distance of the front axle at x = 0 (m); default the wheelbase.
 
     After construction and after every :meth:`step`, the attributes/properties give the sample
-    at time ``t = k·dt``: ``k``, ``t``, the VehicleState fields (distance, speed, accel_x,
+    at time ``time_s = steps·dt``: ``steps`` (steps taken), ``time_s`` (s), the VehicleState fields (distance, speed, accel_x,
     bounce, bounce_rate, bounce_accel, pitch, pitch_rate, pitch_accel, unsprung_front,
     unsprung_rear, wheel_speed_front, wheel_speed_rear, deflection_front, deflection_rear,
     tire_load_front, tire_load_rear, brake_force_front, brake_force_rear, slip_front,
@@ -98,8 +99,8 @@ class BrakingStepper:
         self._lf, self._lr = params.Lf, params.Lr
         self._stop_speed = options.stop_speed_mps
         self._v_rest = options.standstill_speed_mps
-        self.k = 0
-        self.t = 0.0
+        self.steps = 0  # steps taken: this sample is step `steps`
+        self.time_s = 0.0  # steps·dt (s)
         self._y = tuple(float(v) for v in bm.initial_state(params, v0))
         self._tb = (0.0, 0.0)
         self._out_k = -1
@@ -107,7 +108,7 @@ class BrakingStepper:
         self._road_out = (0.0, 0.0)
 
     # --- the hot path ---
-    def step(self, torque_front_nm: float, torque_rear_nm: float) -> None:
+    def step(self, torque_front_nm: float = 0.0, torque_rear_nm: float = 0.0) -> None:
         """Advance one step of ``dt`` with the brake torques (N m, >= 0) held over the step."""
         tbf = float(torque_front_nm)
         tbr = float(torque_rear_nm)
@@ -165,17 +166,17 @@ class BrakingStepper:
              zf + h6 * (a6 + 2.0 * (b6 + c6) + d6), vf + h6 * (a7 + 2.0 * (b7 + c7) + d7),
              zr + h6 * (a8 + 2.0 * (b8 + c8) + d8), vr + h6 * (a9 + 2.0 * (b9 + c9) + d9),
              wf, wr)
-        k = self.k + 1
+        k = self.steps + 1
         if not k % _FLUSH_EVERY:
             y = tuple(_flush(v) for v in y)
         self._y = y
         self._tb = (tbf, tbr)
-        self.k = k
-        self.t = k * h
+        self.steps = k
+        self.time_s = k * h
 
     # --- the sample's derived quantities (one RHS evaluation per sample, on demand) ---
     def _outputs(self) -> tuple:
-        if self._out_k != self.k:
+        if self._out_k != self.steps:
             x = self._y[0]
             road = self.road
             if road.__class__ is FlatRoad:
@@ -186,7 +187,7 @@ class BrakingStepper:
                 zr, sr = road.height_slope(xf - self.wheelbase)
             self._out = self._rhs(*self._y, self._tb[0], self._tb[1], zf, sf, zr, sr)
             self._road_out = (zf, zr)
-            self._out_k = self.k
+            self._out_k = self.steps
         return self._out
 
     @property
@@ -195,7 +196,7 @@ class BrakingStepper:
         return np.array(self._y)
 
     def set_state(self, state: np.ndarray | tuple) -> None:
-        """Replace the state (12 floats, braking_model layout); k and t are kept."""
+        """Replace the state (12 floats, braking_model layout); steps and time_s are kept."""
         y = tuple(float(v) for v in np.asarray(state, float).reshape(bm.N_STATE))
         if not all(math.isfinite(v) for v in y):
             raise ParameterError("state holds NaN or inf")
@@ -353,7 +354,7 @@ class BrakingStepper:
         o = self._outputs()
         y = self._y
         return {
-            "step": self.k, "t": self.t,
+            "step": self.steps, "t": self.time_s,
             "distance": y[bm.IX], "speed": y[bm.IV], "accel_x": o[bm.IV],
             "bounce": y[bm.IZS], "bounce_rate": y[bm.IVZS], "bounce_accel": o[bm.IVZS],
             "pitch": y[bm.IPHI], "pitch_rate": y[bm.IVPHI], "pitch_accel": o[bm.IVPHI],
@@ -413,22 +414,18 @@ class BrakingHistory:
         c = self.columns
         return braking_metrics(c["t"], c["speed"], c["distance"], c["pitch"], c["deflection_front"],
                                c["deflection_rear"], c["accel_x"],
-                               _demand_time(self.actuation), self.params,
+                               demand_time_or_nan(self.actuation), self.params,
                                stop_speed_mps=self.options.stop_speed_mps)
-
-
-def _demand_time(act: BrakeActuation) -> float:
-    return float(act.demand_time_s) if act.brakes else math.nan  # type: ignore[arg-type]
 
 
 def _record(s: BrakingStepper, act: BrakeActuation) -> tuple:
     o = s._outputs()
     y = s._y
-    return (s.t, y[bm.IX], y[bm.IV], o[bm.IV], y[bm.IZS], y[bm.IVZS], o[bm.IVZS],
+    return (s.time_s, y[bm.IX], y[bm.IV], o[bm.IV], y[bm.IZS], y[bm.IVZS], o[bm.IVZS],
             y[bm.IPHI], y[bm.IVPHI], o[bm.IVPHI], y[bm.IZUF], y[bm.IZUR], y[bm.IWF], y[bm.IWR],
             s.deflection_front, s.deflection_rear, o[bm.OUT_FZF], o[bm.OUT_FZR],
             o[bm.OUT_FXF], o[bm.OUT_FXR], o[bm.OUT_SF], o[bm.OUT_SR], s._tb[0], s._tb[1],
-            s._road_out[0], s._road_out[1], pressure_kpa(s.t - s.dt, act) if s.k else 0.0)
+            s._road_out[0], s._road_out[1], pressure_kpa(s.time_s - s.dt, act) if s.steps else 0.0)
 
 
 def simulate_stop(params: VehicleParams, actuation: BrakeActuation = BrakeActuation(),

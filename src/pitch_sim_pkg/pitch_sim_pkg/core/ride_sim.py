@@ -260,12 +260,14 @@ class RideStepper:
 
     Fields (SI): bounce zs, bounce_rate, bounce_accel; pitch φ (nose-down +), pitch_rate,
     pitch_accel; unsprung_front/rear; deflection_front/rear (compression +, MODEL.md's δ);
-    tire_load_front/rear TOTAL (static + dynamic, N); road_front/rear; distance; speed; time.
+    tire_load_front/rear TOTAL (static + dynamic, N); road_front/rear; distance; speed; ``steps``
+    (steps taken) and ``time_s`` (steps·dt_s, s); ``stopped`` (always False: no brakes). It
+    satisfies :class:`pitch_sim_pkg.core.stepper.Stepper` with the braking stepper.
     Pure Python floats in the hot path (no numpy per step); denormal-range state values are
     flushed to 0 every 1024 steps (a decaying state would otherwise slow the step down).
     """
 
-    __slots__ = ("params", "dt", "road", "speed", "front_start", "wheelbase", "distance", "time",
+    __slots__ = ("params", "dt", "road", "speed", "front_start", "wheelbase", "distance", "time_s",
                  "steps", "_x", "_uf", "_ur", "_rows", "_acc_rows", "_Lf", "_Lr", "_ktf", "_ktr",
                  "_tire0_f", "_tire0_r", "_zsdd", "_phidd")
 
@@ -281,7 +283,7 @@ class RideStepper:
         self.wheelbase = params.wheelbase
         self.front_start = params.wheelbase if front_start is None else float(front_start)
         self.distance = float(distance0)
-        self.time = 0.0
+        self.time_s = 0.0
         self.steps = 0
         disc = discretize(params, self.dt)
         ss = state_space(params)
@@ -307,8 +309,14 @@ class RideStepper:
         self._zsdd = sum(map(mul, a, x)) + b0 * uf + b1 * ur
         self._phidd = sum(map(mul, c, x)) + d0 * uf + d1 * ur
 
-    def step(self) -> None:
-        """Advance one step of dt_s (see the class docstring for the exact sampling)."""
+    def step(self, torque_front_nm: float = 0.0, torque_rear_nm: float = 0.0) -> None:
+        """Advance one step of dt_s (see the class docstring for the exact sampling).
+
+        The torques are those of the :class:`~pitch_sim_pkg.core.stepper.Stepper` protocol; the
+        ride model has no brakes, so anything but 0 N m is an error, never silently ignored."""
+        if torque_front_nm or torque_rear_nm:
+            raise ParameterError(f"brake torques ({torque_front_nm:g}, {torque_rear_nm:g}) N m: the "
+                                 "ride model (Eq. 1) has no brakes, only 0 is allowed")
         d = self.distance + self.speed * self.dt
         uf1, ur1 = self._road_at(d)
         x, uf, ur = self._x, self._uf, self._ur
@@ -317,7 +325,7 @@ class RideStepper:
         self._uf, self._ur = uf1, ur1
         self.distance = d
         self.steps += 1
-        self.time = self.steps * self.dt
+        self.time_s = self.steps * self.dt
         if not self.steps & 1023:
             self._x = [v if abs(v) > 1e-200 else 0.0 for v in self._x]
         self._update_acc()
@@ -328,6 +336,11 @@ class RideStepper:
             self.step()
 
     # --- fields published by the vehicle node ---
+    @property
+    def stopped(self) -> bool:
+        """Always False: at constant speed the ride model never stops."""
+        return False
+
     @property
     def state(self) -> tuple[float, ...]:
         """[zs, φ, zuf, zur, żs, φ̇, żuf, żur] (SI)."""
