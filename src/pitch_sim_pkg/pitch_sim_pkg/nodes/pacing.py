@@ -58,6 +58,37 @@ class Pacer:
         return deadline
 
 
+class RealtimePacing:
+    """The realtime pacing of a ``core.sim_loop.SimLoop`` (its ``Pacing``): sample k due at
+    t0 + k·period (:class:`Pacer`), each /sprung/pitch publication timed (:class:`TimingStats`:
+    deadline -> woken up -> published)."""
+
+    def __init__(self, period_ns: int = 1_000_000, spin_ns: int = 200_000) -> None:
+        self.pacer = Pacer(period_ns, spin_ns)
+        self.timing = TimingStats()
+        self._deadline = self.pacer.deadline_ns(0)
+        self._woke: int | None = None
+
+    @property
+    def t0_wall_ns(self) -> int:
+        return self.pacer.t0_wall_ns
+
+    def start(self) -> None:
+        """Sample 0 is due now (it is published without a wait: no wake-up time)."""
+        self.pacer.restart(0)
+        self._deadline, self._woke = self.pacer.deadline_ns(0), None
+
+    def wait(self, step: int) -> None:
+        self._deadline = self.pacer.wait_until(step)
+        self._woke = _monotonic_ns()
+
+    def published(self, step: int) -> None:  # noqa: ARG002 - protocol
+        self.timing.record(self._deadline, _monotonic_ns(), self._woke)
+
+    def summary(self) -> dict[str, Any]:
+        return self.timing.summary()
+
+
 # --- a CPU of its own for the stepping thread ------------------------------------------------------
 #: ``cpu`` parameter values besides a CPU number.
 CPU_NONE = -1  # no pinning

@@ -1,19 +1,27 @@
 """The entry-point boilerplate every pitch_sim node shares (demo_nodes_py style).
 
-``with rclpy.init()``, build the node, spin; Ctrl-C and an external shutdown end quietly; a bad
+Build the node, spin; Ctrl-C (SIGINT) and SIGTERM end quietly with exit status 0; a bad
 parameter at start-up is one line on stderr and exit status 2.
+
+A clean stop, in this order: the signal only sets a flag (:class:`StopRequest`; rclpy's own
+handler would shut the context down under a node still publishing and logging), the node's work
+stops, its last words are logged while the context is up, the node is destroyed, and only then
+is the context shut down.
 """
 
 from __future__ import annotations
 
 import inspect
 import os
+import signal
 import sys
 from typing import Any, Callable, TypeVar
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from pitch_sim_pkg.core.params import ParameterError
 
@@ -34,11 +42,7 @@ def make_executor(context: Any = None) -> Any:
     166 us/msg. That CPU is what decides lockstep throughput and realtime jitter on 2 cores.
     """
     if os.environ.get(EXECUTOR_ENV, "") == "single":
-        from rclpy.executors import SingleThreadedExecutor
-
         return SingleThreadedExecutor(context=context)
-    from rclpy.experimental import EventsExecutor
-
     return EventsExecutor(context=context)
 
 
@@ -63,6 +67,41 @@ class WithMessageInfo:
         self.fn(*args)
 
 
+class StopRequest:
+    """SIGINT and SIGTERM as a request to stop: a flag and callbacks, nothing shut down.
+
+    Python runs the handler in the main thread between two bytecodes, so a callback must only
+    set flags or events (e.g. ``SimLoop.stop``)."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._callbacks: list[Callable[[], None]] = []
+
+    def install(self) -> "StopRequest":
+        """Take over SIGINT and SIGTERM (before ``rclpy.init``, so a start-up Ctrl-C is caught)."""
+        signal.signal(signal.SIGINT, self._on_signal)
+        signal.signal(signal.SIGTERM, self._on_signal)
+        return self
+
+    def _on_signal(self, signum: int, frame: Any) -> None:  # noqa: ARG002 - signal API
+        self.requested = True
+        for cb in self._callbacks:
+            cb()
+
+    def on_stop(self, cb: Callable[[], None]) -> None:
+        """Call ``cb`` on the request (at once if it came already)."""
+        self._callbacks.append(cb)
+        if self.requested:
+            cb()
+
+
+def init_quietly(args: list[str] | None = None) -> StopRequest:
+    """``rclpy.init`` without rclpy's signal handlers, ours installed instead."""
+    stop = StopRequest().install()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    return stop
+
+
 def make_node(name: str, factory: Callable[[], N]) -> N:
     """Construct a node; a ParameterError becomes ``name: reason`` on stderr and exit 2."""
     try:
@@ -74,19 +113,23 @@ def make_node(name: str, factory: Callable[[], N]) -> N:
 
 def spin_node(name: str, factory: Callable[[], N], args: list[str] | None = None,
               on_exit: Callable[[N], None] | None = None) -> None:
-    """Run a node until Ctrl-C or shutdown; then ``on_exit(node)`` (e.g. a final summary)."""
-    node = None
+    """Run a node until Ctrl-C, SIGTERM or shutdown; then ``on_exit(node)`` (e.g. a final
+    summary, logged while the context is still up), the node destroyed, the context shut down."""
+    stop = init_quietly(args)
     try:
-        with rclpy.init(args=args):
-            node = make_node(name, factory)
-            executor = make_executor()
-            executor.add_node(node)
-            # spin_once in a loop, not spin(): the EventsExecutor's spin() does not return when
-            # Ctrl-C shuts the context down (it has no guard condition to be woken by).
-            ok = node.context.ok
-            while ok():
+        node = make_node(name, factory)
+        executor = make_executor()
+        executor.add_node(node)
+        # spin_once in a loop, not spin(): the flag is looked at every 0.1 s at the latest
+        ok = node.context.ok
+        try:
+            while ok() and not stop.requested:
                 executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    if node is not None and on_exit is not None:
-        on_exit(node)
+        except ExternalShutdownException:
+            pass
+        if on_exit is not None:
+            on_exit(node)
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
