@@ -89,7 +89,8 @@ class LoopConfig:
     consumers: names whose progress gates a lockstep run; max_lead_steps: the most steps the
     loop may be ahead of the slowest of them. end: one of :data:`ENDS`; duration_steps: the
     steps of ``end = duration``. check_inputs_at_step: realtime, the step at which a missing
-    input is reported once (:meth:`Sink.inputs_missing`).
+    input is reported once (:meth:`Sink.inputs_missing`). brake_source, road_source: where
+    those inputs come from, as the waiting message names them ('/brake/command').
     """
 
     realtime: bool
@@ -101,6 +102,8 @@ class LoopConfig:
     end: str = "none"
     duration_steps: int = 60_000
     check_inputs_at_step: int = 1000
+    brake_source: str = ""  # where the brake program comes from, for the log (e.g. a topic)
+    road_source: str = ""
 
     def __post_init__(self) -> None:
         if self.end not in ENDS:
@@ -286,9 +289,9 @@ class SimLoop:
             late = [n for n in c.consumers if self._acks.get(n, -1) + c.max_lead_steps < k + 1]
             what.append("consumer progress from " + ", ".join(late))
         if c.brake_input and not self._brake_ready(k):
-            what.append("a brake command")
+            what.append("a brake command" + (f" on {c.brake_source}" if c.brake_source else ""))
         if c.road_input and not self._road_ready():
-            what.append("road coverage")
+            what.append("road coverage" + (f" on {c.road_source}" if c.road_source else ""))
         return "; ".join(what) or "nothing (racing)"
 
     def _wait_inputs(self, k: int) -> bool:

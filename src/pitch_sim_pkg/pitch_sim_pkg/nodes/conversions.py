@@ -15,6 +15,8 @@ import math
 from typing import Any, Iterable, Mapping, Sequence
 
 from pitch_sim_pkg.core.params import ParameterError
+# re-exported: the loop's constants, for the users of this module
+from pitch_sim_pkg.core.sim_loop import ROAD_COVERAGE_MARGIN_M, STALE_BRAKE, STALE_ROAD  # noqa: F401
 
 # --- topics (absolute names; every node can remap them with `-r /old:=/new`) -------------------
 PITCH_TOPIC = "/sprung/pitch"  # pitch_msgs_pkg/SprungPitch, every 1 ms step
@@ -36,9 +38,8 @@ PROGRESS_EVERY_STEPS = 100
 PROGRESS_RESEND_S = 0.1
 CLOCK_TOPIC = "/clock"  # rosgraph_msgs/Clock, simulation time
 
-#: Road coverage the vehicle wants ahead of its front axle: one step's road look-ups (the RK4
-#: stages) reach V·dt ahead. A lockstep vehicle waits for it; a realtime one holds the road's end.
-ROAD_COVERAGE_MARGIN_M = 0.5
+# ROAD_COVERAGE_MARGIN_M (imported above from core.sim_loop, where road_covers uses it): road
+# the vehicle wants ahead of its front axle.
 
 #: Every topic of the graph with its message type, e.g. for the recorder's default topic list.
 GRAPH_TOPICS: dict[str, str] = {
@@ -89,9 +90,7 @@ BRAKE_FIELDS: tuple[str, ...] = ("brake_pressure", "brake_demand_time")
 HEALTH_FIELDS: tuple[str, ...] = ("stale_inputs", "stale_road_steps", "stale_brake_steps")
 
 #: Bits of VehicleState.stale_inputs (same values as the constants in VehicleState.msg).
-STALE_NONE = 0
-STALE_ROAD = 1
-STALE_BRAKE = 2
+STALE_NONE = 0  # STALE_ROAD, STALE_BRAKE: imported above from core.sim_loop
 
 
 def vehicle_state_fields() -> tuple[str, ...]:

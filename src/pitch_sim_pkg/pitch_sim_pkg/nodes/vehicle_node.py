@@ -3,7 +3,7 @@
 The adapter of :class:`pitch_sim_pkg.core.sim_loop.SimLoop`: parameters -> ``VehicleParams``, a
 core stepper (``BrakingStepper``, Eq. 20, or ``RideStepper``, Eq. 1) and the loop's
 configuration; subscriptions (road segments, brake program, consumer progress) -> pushed into the
-loop; the loop's samples -> preallocated messages (:class:`_Outputs`); pacing and CPU/priority
+loop; the loop's samples -> preallocated messages (``vehicle_outputs``); pacing and CPU/priority
 setup in realtime. The loop itself (input gates, lockstep flow control, stale inputs, end of the
 run) is in the core; no physics here.
 
@@ -40,7 +40,6 @@ import time
 from typing import Any
 
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -60,6 +59,7 @@ from pitch_sim_pkg.core.stepper import Stepper
 from pitch_sim_pkg.nodes.runner import init_quietly, make_node
 from pitch_sim_pkg.nodes import conversions as cv
 from pitch_sim_pkg.nodes.pacing import RealtimePacing, isolate_calling_thread, resolve_cpu
+from pitch_sim_pkg.nodes.vehicle_outputs import VehicleOutputs
 from pitch_sim_pkg.nodes.ros_params import (NodeParameters, Param, vehicle_from_values,
                                             vehicle_param_specs)
 
@@ -193,13 +193,15 @@ class VehicleNode(Node):
                     cv.span_depth(span_steps, self.state_every or span_steps))),
                 self.create_publisher(Clock, cv.CLOCK_TOPIC, cv.stream_qos(
                     cv.span_depth(span_steps, self.clock_every))))
-        self.out = _Outputs(self, pubs)
+        self.out = VehicleOutputs(self, pubs, self.params, self.batch_size, self.clock_every,
+                                  self.state_every)
         realtime = self.mode == "realtime"
         pacing = RealtimePacing(cv.STEP_NS, v["spin_us"] * 1000) if realtime else NoPacing()
         self.loop = SimLoop(self._make_stepper, self.params, LoopConfig(
             realtime=realtime, dt_s=cv.STEP_S, brake_input=self.brake_from_topic and self.has_brakes,
             road_input=self.road_from_topic, consumers=self.consumers, max_lead_steps=self.max_lead,
-            end=self.end, duration_steps=self.duration_steps), self.out, pacing, alive=self.context.ok)
+            end=self.end, duration_steps=self.duration_steps, brake_source=cv.BRAKE_TOPIC,
+            road_source=cv.ROAD_TOPIC), self.out, pacing, alive=self.context.ok)
         self.out.loop = self.loop
         self._segments: dict[int, Any] = {}
         self._reject_logged: dict[str, float] = {}
@@ -377,111 +379,6 @@ class VehicleNode(Node):
                                           os.sched_param(max(1, v["fifo_priority"] - 1)))
         except (OSError, AttributeError) as exc:
             self.get_logger().warning(f"could not raise the scheduling priority: {exc}")
-
-
-class _Outputs:
-    """The loop's sink (core.sim_loop.Sink): preallocated messages filled from the stepper as
-    soon as a sample is computed, /sprung/pitch published at its deadline, the rest after."""
-
-    def __init__(self, node: VehicleNode, pubs: tuple[Any, Any, Any, Any]) -> None:
-        self.log = node.get_logger()
-        self.ok = node.context.ok
-        self.count_publishers = node.count_publishers
-        self.params = node.params
-        self.batch_size, self.clock_every, self.state_every = (node.batch_size, node.clock_every,
-                                                               node.state_every)
-        self.pub_pitch, self.pub_batch, self.pub_state, self.pub_clock = (p.publish for p in pubs)
-        self.msg_pitch = SprungPitch()
-        self.msg_pitch.header.frame_id = "sprung_cg"
-        self.msg_clock = Clock()
-        self.loop: SimLoop | None = None  # set right after the loop is built
-        self.publish_failures = 0
-        self.nb = 0  # samples in the current batch
-        self._last_warn = -math.inf
-
-    def bind(self, stepper: Stepper) -> None:
-        """Fillers bound to ``stepper``, the constant fields set."""
-        self.fill_pitch = cv.make_pitch_filler(stepper)
-        self.fill_state = cv.make_state_filler(stepper, self.params)
-        self.batch = VehicleStateBatch()
-        self.samples = [cv.prepare_state_msg(VehicleState(), stepper, self.params)
-                        for _ in range(self.batch_size)]
-        self.batch.samples = list(self.samples)
-        self.msg_state = cv.prepare_state_msg(VehicleState(), stepper, self.params)
-
-    def _fill(self, msg: VehicleState, k: int) -> None:
-        lp = self.loop
-        self.fill_state(msg, k, lp.stale_mask, lp.stale_road_steps, lp.stale_brake_steps,
-                        lp.pressure_kpa, lp.demand_time_s)
-
-    def _publish(self, publish: Any, msg: Any, topic: str) -> None:
-        try:
-            publish(msg)
-        except (RCLError, ExternalShutdownException) as exc:
-            if not self.ok():
-                self.loop.stop()  # the context went away under us: end quietly
-                return
-            # Fast DDS gives up on a write after blocking (a reliable reader that stopped
-            # acknowledging with the writer's history full): count it, never end the run.
-            self.publish_failures += 1
-            now = time.monotonic()
-            if now - self._last_warn >= 1.0:
-                self._last_warn = now
-                self.log.warning(f"publishing {topic} failed ({self.publish_failures} so far): "
-                                 f"{str(exc).splitlines()[0]}")
-
-    def sample(self, step: int) -> None:
-        self.fill_pitch(self.msg_pitch, step)
-        self._fill(self.samples[self.nb], step)
-
-    def publish_pitch(self) -> None:
-        self._publish(self.pub_pitch, self.msg_pitch, cv.PITCH_TOPIC)
-
-    def publish_rest(self, step: int) -> None:
-        m = self.samples[self.nb]
-        self.nb += 1
-        if self.nb == self.batch_size:
-            self.batch.header.stamp = m.header.stamp
-            self._publish(self.pub_batch, self.batch, cv.STATE_BATCH_TOPIC)
-            self.nb = 0
-        if self.state_every and step % self.state_every == 0:
-            self._fill(self.msg_state, step)
-            self._publish(self.pub_state, self.msg_state, cv.STATE_TOPIC)
-        if step % self.clock_every == 0:
-            self._publish_clock(step)
-
-    def _publish_clock(self, step: int) -> None:
-        clock = self.msg_clock.clock
-        clock.sec, clock.nanosec = cv.stamp_from_step(step)
-        self._publish(self.pub_clock, self.msg_clock, cv.CLOCK_TOPIC)
-
-    def finish(self, step: int) -> None:
-        if not self.ok():
-            return
-        if self.nb:  # the partial batch
-            self.batch.samples = self.samples[:self.nb]
-            self.batch.header.stamp = self.samples[self.nb - 1].header.stamp
-            self._publish(self.pub_batch, self.batch, cv.STATE_BATCH_TOPIC)
-            self.batch.samples = list(self.samples)
-            self.nb = 0
-        if step % self.clock_every:
-            self._publish_clock(step)
-        if self.state_every and step % self.state_every:
-            self._fill(self.msg_state, step)
-            self._publish(self.pub_state, self.msg_state, cv.STATE_TOPIC)
-
-    def warning(self, text: str) -> None:
-        self.log.warning(text)
-
-    def inputs_missing(self, road: bool, brake: bool) -> None:
-        if road:
-            self.log.info(f"no road publisher on {cv.ROAD_TOPIC}: running on a flat road"
-                          if self.count_publishers(cv.ROAD_TOPIC) == 0 else
-                          f"no road segment received on {cv.ROAD_TOPIC} yet: flat road meanwhile")
-        if brake:
-            self.log.info(f"no brake publisher on {cv.BRAKE_TOPIC}: no brake"
-                          if self.count_publishers(cv.BRAKE_TOPIC) == 0 else
-                          f"no brake command received on {cv.BRAKE_TOPIC} yet: no brake meanwhile")
 
 
 def main(args: list[str] | None = None) -> None:
