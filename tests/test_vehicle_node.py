@@ -1,11 +1,12 @@
 """vehicle_node as users start it: alone, at its defaults, publishing /sprung/pitch at 1 kHz."""
 
 import os
+import time
 
 import numpy as np
 import pytest
 
-from graph_helpers import listener_cmd, load
+from graph_helpers import InProcessNode, listener_cmd, load
 from procs import RosProcess, temp_dir
 
 pytestmark = pytest.mark.ros
@@ -60,3 +61,39 @@ def test_bad_start_up_value_exits_2_with_one_line(ros_env, args, text):
     lines = [line for line in p.output.splitlines() if line.strip()]
     assert any(text in line for line in lines), p.output
     assert "Traceback" not in p.output
+
+
+def test_lockstep_garbage_progress_is_rejected_and_cannot_open_the_gate(ros_env):
+    """A declared consumer's ack far ahead of the vehicle (2**64-1) is rejected and counted; the
+    vehicle stays max_lead_steps ahead of the last honest ack until honest acks come."""
+    from pitch_msgs_pkg.msg import ConsumerProgress, SprungPitch
+
+    from pitch_sim_pkg.nodes import conversions as cv
+
+    lead, n = 50, 200
+    timing = os.path.join(temp_dir(), "timing.json")
+    args = ["vehicle_node", "--ros-args", "-p", "mode:=lockstep", "-p", "consumers:=probe",
+            "-p", f"max_lead_steps:={lead}", "-p", "batch_size:=10", "-p", "clock_every_steps:=10",
+            "-p", "state_rate_hz:=50.0", "-p", "road_input:=flat", "-p", "brake_input:=none",
+            "-p", "end:=duration", "-p", f"duration_s:={n / 1000}", "-p", f"timing_json:={timing}"]
+    steps: list[int] = []
+    with InProcessNode("progress_probe") as t, RosProcess(args, env=ros_env) as vehicle:
+        t.node.create_subscription(SprungPitch, cv.PITCH_TOPIC, lambda m: steps.append(m.step),
+                                   cv.latched_qos(lead + 100))
+        pub = t.node.create_publisher(ConsumerProgress, cv.PROGRESS_TOPIC, cv.control_qos(10))
+        ack = ConsumerProgress(consumer="probe", last_step=2**64 - 1)
+        t.wait_until(lambda: steps and max(steps) == lead - 1, 30, f"step {lead - 1} (the first lead)")
+        deadline = time.monotonic() + 30
+        while "ignoring progress from 'probe' at step 18446744073709551615" not in vehicle.output:
+            assert time.monotonic() < deadline, vehicle.output[-2000:]
+            pub.publish(ack)
+            time.sleep(0.05)  # the re-send period of a consumer, as the real ones do
+        assert max(steps) == lead - 1 and vehicle.proc.poll() is None  # the gate held
+        while vehicle.proc.poll() is None:  # honest acks from now on
+            assert time.monotonic() < deadline + 30, vehicle.output[-2000:]
+            pub.publish(ConsumerProgress(consumer="probe", last_step=max(steps)))
+            time.sleep(0.05)
+        assert vehicle.proc.returncode == 0
+    summary = load(timing)
+    assert summary["steps"] == n and summary["rejected_progress"] > 0
+    assert sorted(set(steps)) == list(range(n + 1))  # complete
