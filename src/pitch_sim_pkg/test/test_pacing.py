@@ -2,10 +2,11 @@
 
 import os
 import threading
+import time
 
 import pytest
 
-from pitch_sim_pkg.nodes.pacing import (CPU_AUTO, CPU_NONE, Pacer, TimingStats,
+from pitch_sim_pkg.nodes.pacing import (CPU_AUTO, CPU_NONE, Pacer, RealtimePacing, TimingStats,
                                         isolate_calling_thread, resolve_cpu)
 
 
@@ -90,3 +91,19 @@ def test_isolate_calling_thread_pins_it_alone():
                 pass
     assert seen["me"] == {cpu}
     assert seen["other"] == allowed - {cpu} == seen["returned"]
+
+
+def test_realtime_pacing_waits_for_each_deadline_and_times_every_publication():
+    p = RealtimePacing(period_ns=2_000_000, spin_ns=0)
+    p.start()
+    t0 = time.monotonic_ns()
+    p.published(0)  # sample 0: no wait, so no wake-up time
+    for k in (1, 2, 3):
+        p.wait(k)
+        assert time.monotonic_ns() >= p.pacer.deadline_ns(k)
+        p.published(k)
+    assert time.monotonic_ns() - t0 >= 3 * 2_000_000 - 1_000_000  # ~3 periods passed
+    s = p.summary()
+    assert s["published"] == 4 and s["lateness_mean_us"] >= 0.0
+    assert sum(p.timing.wake.counts) == 3  # the three waits, not sample 0
+    assert p.t0_wall_ns == p.pacer.t0_wall_ns
