@@ -1,11 +1,12 @@
 """Ctrl-C on a node started alone (as `ros2 run` users stop it) ends it cleanly, every time.
 
-Each node gets SIGINT TRIES times once it is up (its first log line, or for a node that logs
-nothing at start-up, its DDS threads started), at a varied moment after that sign. Every try
-must exit with status 0 and put nothing on stderr but the node's own INFO lines (the start-up
-line and, for the vehicle, its timing summary exactly once): no "publishing ... failed ...
-context is invalid", no "Failed to publish log message to rosout", no "terminate called ...".
-Tries run a few at a time (each process is its own, on this run's ROS domain).
+Each node (and the recorder, pitch-record) gets SIGINT TRIES times once it is up (its first
+log or output line, or for a node that logs nothing at start-up, its DDS threads started), at a
+varied moment after that sign. Every try must exit with status 0 and put nothing on stderr but
+the node's own INFO lines (the start-up line and, for the vehicle, its timing summary exactly
+once): no "publishing ... failed ... context is invalid", no "Failed to publish log message to
+rosout", no "terminate called ...", no traceback. Tries run a few at a time (each process is
+its own, on this run's ROS domain).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import os
 import re
 import signal
 import subprocess
+import tempfile
 import time
 
 import pytest
@@ -26,14 +28,21 @@ PARALLEL = 4
 UP_TIMEOUT_S = 60.0
 EXIT_TIMEOUT_S = 20.0
 
-#: node -> (a stderr line that says it is up, or None: wait for its DDS threads; line that must
-#: appear exactly once after SIGINT, or None)
+#: command -> (a stderr/stdout line that says it is up, or None: wait for its DDS threads; a
+#: stderr line that must appear exactly once after SIGINT, or None; its rclpy node's name)
 NODES = {
-    "vehicle_node": (r"\[vehicle_node\]: vehicle ", r"\[vehicle_node\]: timing: "),
-    "brake_node": (r"\[brake_node\]: brake program: ", None),
-    "road_profile_node": (r"\[road_profile_node\]: road ", None),
-    "metrics_node": (None, None),
+    "vehicle_node": (r"\[vehicle_node\]: vehicle ", r"\[vehicle_node\]: timing: ", "vehicle_node"),
+    "brake_node": (r"\[brake_node\]: brake program: ", None, "brake_node"),
+    "road_profile_node": (r"\[road_profile_node\]: road ", None, "road_profile_node"),
+    "metrics_node": (None, None, "metrics_node"),
+    "pitch-record": (r"^pitch-record: bag ", None, "recorder"),
 }
+
+
+def _cmd(name: str, i: int) -> list[str]:
+    if name == "pitch-record":
+        return [name, "--output", os.path.join(tempfile.mkdtemp(prefix="pitch_sim_stop_"), f"bag{i}")]
+    return [name]
 _INFO = re.compile(r"^\[INFO\] \[[0-9.]+\] \[(\w+)\]: ")
 #: threads of a Python process whose rclpy node is up (Fast DDS starts several per participant)
 _UP_THREADS = 6
@@ -46,13 +55,13 @@ def _threads(pid: int) -> int:
         return 0
 
 
-def _wait_up(proc: subprocess.Popen, err_lines: list[str], pattern: str | None) -> None:
+def _wait_up(proc: subprocess.Popen, streams: tuple[list[str], ...], pattern: str | None) -> None:
     rx = re.compile(pattern) if pattern else None
     deadline = time.monotonic() + UP_TIMEOUT_S
     while time.monotonic() < deadline:
         if proc.poll() is not None:
             raise AssertionError(f"exited with {proc.returncode} before it was up")
-        if rx is not None and any(rx.search(line) for line in list(err_lines)):
+        if rx is not None and any(rx.search(line) for lines in streams for line in list(lines)):
             return
         if rx is None and _threads(proc.pid) >= _UP_THREADS:
             return
@@ -62,14 +71,16 @@ def _wait_up(proc: subprocess.Popen, err_lines: list[str], pattern: str | None) 
 
 def _one_try(name: str, env: dict[str, str], i: int) -> tuple[int, list[str]]:
     """Start ``name``, SIGINT it once it is up; returns (exit status, stderr lines)."""
-    up, _ = NODES[name]
-    proc = subprocess.Popen([name], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    up = NODES[name][0]
+    proc = subprocess.Popen(_cmd(name, i), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             stdin=subprocess.DEVNULL, text=True, start_new_session=True)
     err_lines: list[str] = []
-    reader = concurrent.futures.ThreadPoolExecutor(1)
-    done = reader.submit(lambda: [err_lines.append(line.rstrip("\n")) for line in proc.stderr])
+    out_lines: list[str] = []
+    reader = concurrent.futures.ThreadPoolExecutor(2)
+    done = [reader.submit(lambda s=s, o=o: [o.append(line.rstrip("\n")) for line in s])
+            for s, o in ((proc.stderr, err_lines), (proc.stdout, out_lines))]
     try:
-        _wait_up(proc, err_lines, up)
+        _wait_up(proc, (err_lines, out_lines), up)
         time.sleep(0.05 * (i % 7))  # a different moment of the run on each try (0..0.3 s)
         os.killpg(proc.pid, signal.SIGINT)
         rc = proc.wait(timeout=EXIT_TIMEOUT_S)
@@ -77,24 +88,25 @@ def _one_try(name: str, env: dict[str, str], i: int) -> tuple[int, list[str]]:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(timeout=10)
-        done.result(timeout=10)
+        for d in done:
+            d.result(timeout=10)
         reader.shutdown()
     return rc, err_lines
 
 
-def _bad_lines(name: str, lines: list[str]) -> list[str]:
+def _bad_lines(node: str, lines: list[str]) -> list[str]:
     """Every stderr line that is not one of the node's own INFO lines."""
     bad = []
     for line in lines:
         m = _INFO.match(line)
-        if not (m and m.group(1) == name):
+        if not (m and m.group(1) == node):
             bad.append(line)
     return bad
 
 
 @pytest.mark.parametrize("name", sorted(NODES))
 def test_sigint_ends_cleanly_every_time(ros_env, name):
-    _, once = NODES[name]
+    _, once, node = NODES[name]
     with concurrent.futures.ThreadPoolExecutor(PARALLEL) as pool:
         results = list(pool.map(lambda i: _one_try(name, ros_env, i), range(TRIES)))
     failures = []
@@ -102,7 +114,7 @@ def test_sigint_ends_cleanly_every_time(ros_env, name):
         why = []
         if rc != 0:
             why.append(f"exit status {rc}")
-        bad = _bad_lines(name, lines)
+        bad = _bad_lines(node, lines)
         if bad:
             why.append("stderr: " + " | ".join(bad[:4]))
         if once is not None and sum(bool(re.search(once, line)) for line in lines) != 1:
