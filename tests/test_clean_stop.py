@@ -1,6 +1,6 @@
 """Ctrl-C on a node started alone (as `ros2 run` users stop it) ends it cleanly, every time.
 
-Each node (and the recorder, pitch-record) gets SIGINT TRIES times once it is up (its first
+Each node (and the recorder and replay CLIs) gets SIGINT TRIES times once it is up (its first
 log or output line, or for a node that logs nothing at start-up, its DDS threads started), at a
 varied moment after that sign. Every try must exit with status 0 and put nothing on stderr but
 the node's own INFO lines (the start-up line and, for the vehicle, its timing summary exactly
@@ -36,12 +36,16 @@ NODES = {
     "road_profile_node": (r"\[road_profile_node\]: road ", None, "road_profile_node"),
     "metrics_node": (None, None, "metrics_node"),
     "pitch-record": (r"^pitch-record: bag ", None, "recorder"),
+    "pitch-replay": (r"^pitch-replay: .* messages on ", None, "replay"),
 }
+_FIXTURE_BAG = os.path.join(os.path.dirname(__file__), "..", "bags", "fixtures", "braking_short")
 
 
 def _cmd(name: str, i: int) -> list[str]:
     if name == "pitch-record":
         return [name, "--output", os.path.join(tempfile.mkdtemp(prefix="pitch_sim_stop_"), f"bag{i}")]
+    if name == "pitch-replay":
+        return [name, _FIXTURE_BAG, "--loop"]
     return [name]
 _INFO = re.compile(r"^\[INFO\] \[[0-9.]+\] \[(\w+)\]: ")
 #: threads of a Python process whose rclpy node is up (Fast DDS starts several per participant)
