@@ -38,8 +38,8 @@ class Sink:
         self.loop: SimLoop | None = None
         self.finished: int | None = None
 
-    def bind(self, stepper) -> None:
-        self.stepper = stepper
+    def bind(self, stepper, loop) -> None:
+        self.stepper, self.loop = stepper, loop
 
     def sample(self, step: int) -> None:
         s, lp = self.stepper, self.loop
@@ -95,7 +95,6 @@ def braking(road=None, speed=100 / 3.6):
 def make_loop(config: LoopConfig, make_stepper=braking, pacing=None, **kw) -> tuple[SimLoop, Sink]:
     sink = Sink()
     loop = SimLoop(make_stepper, P, config, sink, pacing, clock=lambda: 0.0, **kw)
-    sink.loop = loop
     return loop, sink
 
 

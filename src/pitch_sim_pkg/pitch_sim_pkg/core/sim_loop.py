@@ -117,8 +117,9 @@ class Sink(Protocol):
 
     publish_failures: int
 
-    def bind(self, stepper: Stepper) -> None:
-        """From now on the samples come from ``stepper`` (called once, before sample 0)."""
+    def bind(self, stepper: Stepper, loop: "SimLoop") -> None:
+        """From now on the samples come from ``stepper``, the health fields from ``loop``
+        (``stale_mask``, ``stale_road_steps``, ...); called once, before sample 0."""
 
     def sample(self, step: int) -> None:
         """Sample ``step`` was just computed: fill it (the loop's health fields are current)."""
@@ -326,7 +327,7 @@ class SimLoop:
                 self.stepper = self.make_stepper(self._road[0])
             if self._brake is not None:
                 self.demand_time_s = demand_time_or_nan(self._brake[0])
-        sink.bind(self.stepper)
+        sink.bind(self.stepper, self)
         self.pacing.start()
         sink.sample(0)
         sink.publish_pitch()

@@ -202,7 +202,6 @@ class VehicleNode(Node):
             road_input=self.road_from_topic, consumers=self.consumers, max_lead_steps=self.max_lead,
             end=self.end, duration_steps=self.duration_steps, brake_source=cv.BRAKE_TOPIC,
             road_source=cv.ROAD_TOPIC), self.out, pacing, alive=self.context.ok)
-        self.out.loop = self.loop
         self._segments: dict[int, Any] = {}
         self._reject_logged: dict[str, float] = {}
         if self.brake_from_topic:

@@ -43,13 +43,14 @@ class VehicleOutputs:
         self.msg_pitch = SprungPitch()
         self.msg_pitch.header.frame_id = "sprung_cg"
         self.msg_clock = Clock()
-        self.loop: SimLoop | None = None  # set right after the loop is built
+        self.loop: SimLoop | None = None  # bind() gives it
         self.publish_failures = 0
         self.nb = 0  # samples in the current batch
         self._last_warn = -math.inf
 
-    def bind(self, stepper: Stepper) -> None:
-        """Fillers bound to ``stepper``, the constant fields set."""
+    def bind(self, stepper: Stepper, loop: SimLoop) -> None:
+        """Fillers bound to ``stepper``, the constant fields set; health fields from ``loop``."""
+        self.loop = loop
         self.fill_pitch = cv.make_pitch_filler(stepper)
         self.fill_state = cv.make_state_filler(stepper, self.params)
         self.batch = VehicleStateBatch()
