@@ -255,6 +255,24 @@ def test_lockstep_waits_for_late_inputs_then_runs_as_the_library():
     np.testing.assert_array_equal([r["pitch"] for r in sink.rows], hist.pitch)
 
 
+def test_wall_time_starts_at_sample_0_not_before_the_wait_for_the_first_inputs():
+    now, reads = {"s": 0.0}, []
+
+    def clock() -> float:
+        reads.append(now["s"])
+        return now["s"]
+
+    loop = SimLoop(braking, P, LoopConfig(realtime=False, brake_input=True, end="duration",
+                                          duration_steps=10), Sink(), clock=clock)
+    th, out = run_in_thread(loop)
+    wait_until(lambda: len(reads) >= 2, "the run to start waiting")  # run() and the wait
+    assert loop.missing(0) == "a brake command"
+    now["s"] = 7.0  # seven seconds of waiting
+    loop.push_brake(BrakeActuation(), math.inf)
+    th.join(WAIT_S)
+    assert out["steps"] == 10 and out["wall_time_s"] == 0.0  # the fake clock stood still since
+
+
 def test_lockstep_gate_holds_at_min_ack_plus_lead_and_rejects_garbage_acks():
     lead = 10
     loop, sink = make_loop(LoopConfig(realtime=False, consumers=("a", "b"), max_lead_steps=lead,

@@ -216,7 +216,8 @@ class SimLoop:
         self.pressure_kpa = 0.0
         self.demand_time_s = math.nan
         self.ended = ""
-        self.wall_s = 0.0
+        self.wall_s = 0.0  # wall time from sample 0 (after a lockstep start's wait) to the end
+        self._t_start = 0.0
         self._last_warn: dict[str, float] = {}
 
     # --- inputs (any thread) -------------------------------------------------------------------
@@ -328,6 +329,7 @@ class SimLoop:
             if self._brake is not None:
                 self.demand_time_s = demand_time_or_nan(self._brake[0])
         sink.bind(self.stepper, self)
+        self._t_start = self.clock()  # the wall time of a run starts at sample 0
         self.pacing.start()
         sink.sample(0)
         sink.publish_pitch()
@@ -337,11 +339,11 @@ class SimLoop:
 
     def run(self) -> dict[str, Any]:
         """Step until the end condition or :meth:`stop`; returns :meth:`summary`."""
-        t_start = time.monotonic()
+        self._t_start = self.clock()
         if self._start():
             self._steps()
             self.sink.finish(self.steps)
-        self.wall_s = time.monotonic() - t_start
+        self.wall_s = self.clock() - self._t_start
         return self.summary()
 
     def _steps(self) -> None:
