@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from pitch_sim_pkg.cli import braking_cmd
-from pitch_sim_pkg.cli.output import UsageError
+from pitch_sim_pkg.output import UsageError
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core.params import ParameterError, save_yaml, vehicle
 

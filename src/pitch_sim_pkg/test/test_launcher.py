@@ -9,13 +9,14 @@ import pytest
 import yaml
 
 from pitch_sim_pkg import launcher
-from pitch_sim_pkg.cli.output import UsageError
+from pitch_sim_pkg.contract.topics import LOCKSTEP_RECORD_TOPICS
+from pitch_sim_pkg.output import UsageError
 from pitch_sim_pkg.contract import parameters as cp
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core import study
 from pitch_sim_pkg.core.params import ParameterError, vehicle
 from pitch_sim_pkg.launcher.supervise import watch
-from pitch_sim_pkg.nodes.conversions import ROAD_COVERAGE_MARGIN_M
+from pitch_sim_pkg.contract.topics import ROAD_COVERAGE_MARGIN_M
 
 
 def _args(*argv):
@@ -64,7 +65,7 @@ def test_bag_name_and_lockstep_topics():
     _, params, _ = launcher.build_run(_args("braking", "--no-record"))
     name = launcher.bag_name("braking", params, "realtime")
     assert name.startswith("braking_I_S1_flat_100kmh_realtime_") and name.endswith("Z")
-    topics = launcher.lockstep_record_topics()
+    topics = LOCKSTEP_RECORD_TOPICS
     assert "/sprung/pitch" not in topics and "/vehicle/state_batch" in topics
 
 

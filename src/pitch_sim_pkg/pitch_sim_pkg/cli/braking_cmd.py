@@ -25,13 +25,14 @@ import math
 import os
 import sys
 
-from pitch_sim_pkg.cli.output import FORMATS, UsageError, emit
+from pitch_sim_pkg.cli import plotting_braking
 from pitch_sim_pkg.contract.parameters import actuation_from_values
 from pitch_sim_pkg.contract.schema import check_param, field_default, params_from_dataclass
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core.braking_model import BrakingOptions
 from pitch_sim_pkg.core.params import CONFIG_NAMES, TUNING_NAMES, ParameterError, load_yaml
 from pitch_sim_pkg.core import braking_study
+from pitch_sim_pkg.output import FORMATS, UsageError, emit
 
 #: Option -> BrakeActuation field (the option names are the fields', pressure and gain shortened).
 BRAKE_OPTIONS = {"--demand-time-s": "demand_time_s", "--reaction-lag-s": "reaction_lag_s",
@@ -104,8 +105,6 @@ def run(args: argparse.Namespace) -> int:
              + (" (gravity term on)" if options.gravity_term else ""))
     emit(rows, args.format, title=title)
     if args.plot:
-        from pitch_sim_pkg import plotting_braking  # matplotlib only when plotting
-
         for path in (plotting_braking.plot_histories(hists, os.path.join(args.plot, "braking_histories.png")),
                      plotting_braking.plot_fig12(rows, os.path.join(args.plot, "braking_fig12.png"))):
             print(f"pitch-study: wrote {path}", file=sys.stderr)

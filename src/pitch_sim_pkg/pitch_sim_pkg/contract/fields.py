@@ -8,6 +8,8 @@ VehicleStateBatch is a list of such samples, stamped with its last sample's time
 
 from __future__ import annotations
 
+from pitch_sim_pkg.core import sim_loop
+
 #: VehicleState fields copied from the core stepper (BrakingStepper / RideStepper attributes of
 #: the same name), in the order of VehicleState.msg.
 STEPPER_FIELDS: tuple[str, ...] = (
@@ -40,8 +42,8 @@ BRAKE_FIELDS: tuple[str, ...] = ("brake_pressure", "brake_demand_time")
 HEALTH_FIELDS: tuple[str, ...] = ("stale_inputs", "stale_road_steps", "stale_brake_steps")
 
 #: Bits of VehicleState.stale_inputs (same values as the constants in VehicleState.msg).
-STALE_ROAD = 1
-STALE_BRAKE = 2
+STALE_ROAD = sim_loop.STALE_ROAD
+STALE_BRAKE = sim_loop.STALE_BRAKE
 
 #: Where the static tire loads sit among the stepper fields in VehicleState.msg (after the
 #: dynamic tire loads).

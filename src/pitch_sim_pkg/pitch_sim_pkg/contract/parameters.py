@@ -24,6 +24,7 @@ from pitch_sim_pkg.contract.schema import (Param, check_values, field_default, i
 from pitch_sim_pkg.core import measures
 from pitch_sim_pkg.core import params as vp
 from pitch_sim_pkg.core import road as rd
+from pitch_sim_pkg.core import sim_loop
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core.braking_model import BrakingOptions
 from pitch_sim_pkg.core.params import ParameterError
@@ -35,7 +36,7 @@ METRICS_NODE = "metrics_node"
 
 MODES = ("realtime", "lockstep")
 MODELS = ("eq20", "eq1")
-ENDS = ("none", "stop", "duration")
+ENDS = sim_loop.ENDS  # the loop's end conditions
 ROAD_NAMES = ("flat", "custom", "file") + tuple(rd.ROAD_ALIASES) + tuple(rd.ROAD_CLASSES)
 #: The vehicle parameters whose values set the defaults of the others (declared first).
 VEHICLE_LABELS = ("config", "tuning")

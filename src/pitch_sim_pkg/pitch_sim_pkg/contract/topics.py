@@ -6,6 +6,8 @@ recorder, the replay and the offline bag tools agree on. Plain data: no rclpy.
 
 from __future__ import annotations
 
+from pitch_sim_pkg.core import sim_loop
+
 PITCH_TOPIC = "/sprung/pitch"  # pitch_msgs_pkg/SprungPitch, every 1 ms step
 STATE_TOPIC = "/vehicle/state"  # pitch_msgs_pkg/VehicleState, at `state_rate_hz` (sim time)
 STATE_BATCH_TOPIC = "/vehicle/state_batch"  # pitch_msgs_pkg/VehicleStateBatch, every step, batched
@@ -56,9 +58,8 @@ LOCKSTEP_RECORD_TOPICS: tuple[str, ...] = tuple(
 STATE_TYPES: tuple[str, ...] = ("pitch_msgs_pkg/msg/VehicleState",
                                 "pitch_msgs_pkg/msg/VehicleStateBatch")
 
-#: Road coverage the vehicle wants ahead of its front axle (m): one step's road look-ups (the RK4
-#: stages) reach V·dt ahead. A lockstep vehicle waits for it; a realtime one holds the road's end.
-ROAD_COVERAGE_MARGIN_M = 0.5
+#: Road coverage the vehicle wants ahead of its front axle (m), defined by the loop that uses it.
+ROAD_COVERAGE_MARGIN_M = sim_loop.ROAD_COVERAGE_MARGIN_M
 
 
 def normalize_type(msgtype: str) -> str:

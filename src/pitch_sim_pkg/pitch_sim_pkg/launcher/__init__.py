@@ -40,21 +40,21 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from pitch_sim_pkg.cli.output import OneLineArgumentParser, UsageError
+from pitch_sim_pkg.contract.topics import LOCKSTEP_RECORD_TOPICS
 from pitch_sim_pkg.core.params import ParameterError
 from pitch_sim_pkg.launcher.config import (LAUNCHER_SECTION, MODES, NODE_ORDER, RECORDER_CONSUMER,
                                            ROAD_END_MARGIN_M, SCENARIOS, apply_study_road,
                                            bag_name, build_run, config_dir, graph_params,
-                                           lockstep_record_topics, scenario_path,
-                                           write_params_file)
+                                           scenario_path, write_params_file)
 from pitch_sim_pkg.launcher.report import METRICS_JSON, TIMING_JSON, report, summary_rows
-from pitch_sim_pkg.launcher.supervise import (STOP_ORDER, Child, die_with_parent, executable,
-                                              stop_all, vehicle_cpu, watch)
+from pitch_sim_pkg.launcher.supervise import (STOP_ORDER, Child, executable, stop_all, vehicle_cpu,
+                                              watch)
+from pitch_sim_pkg.output import OneLineArgumentParser, UsageError
 
 #: The package's public names (tests, cli/run_cmd and scripts use them from here).
 __all__ = ["LAUNCHER_SECTION", "MODES", "NODE_ORDER", "ROAD_END_MARGIN_M", "SCENARIOS",
            "STOP_ORDER", "Child", "apply_study_road", "bag_name", "build_run", "config_dir",
-           "die_with_parent", "graph_params", "lockstep_record_topics", "main", "make_parser",
+           "graph_params", "main", "make_parser",
            "run", "scenario_path", "summary_rows", "vehicle_cpu", "write_params_file"]
 
 
@@ -75,7 +75,7 @@ def recorder_command(args: argparse.Namespace, scenario: str, params: dict[str, 
     if args.record_topics:
         cmd += ["--topics", *args.record_topics]
     elif mode == "lockstep" and not args.record_pitch:
-        cmd += ["--topics", *lockstep_record_topics()]
+        cmd += ["--topics", *LOCKSTEP_RECORD_TOPICS]
     return bag_path, cmd
 
 

@@ -20,10 +20,10 @@ from typing import Any
 import yaml
 
 from pitch_sim_pkg import bags
-from pitch_sim_pkg.cli.output import UsageError
 from pitch_sim_pkg.contract import parameters as cp
 from pitch_sim_pkg.core import study
-from pitch_sim_pkg.nodes import conversions as cv
+from pitch_sim_pkg.contract.topics import ROAD_COVERAGE_MARGIN_M
+from pitch_sim_pkg.output import UsageError
 
 SCENARIOS = ("braking", "ride")
 MODES = cp.MODES
@@ -35,7 +35,7 @@ RECORDER_CONSUMER = "recorder"
 #: Road beyond the study's (or road_for_run's) end: the lockstep vehicle waits for
 #: ROAD_COVERAGE_MARGIN_M of road ahead of its front axle, so the road must reach past the last
 #: step; twice that, for the step's own travel.
-ROAD_END_MARGIN_M = 2.0 * cv.ROAD_COVERAGE_MARGIN_M
+ROAD_END_MARGIN_M = 2.0 * ROAD_COVERAGE_MARGIN_M
 
 
 def config_dir() -> Path:
@@ -103,14 +103,13 @@ def validate(params: dict[str, dict[str, Any]]) -> None:
 
 def bag_name(scenario: str, params: dict[str, dict[str, Any]], mode: str) -> str:
     """scenario_config_tuning_road_speed_mode_UTC, e.g.
-    braking_I_S1_flat_100kmh_lockstep_20260101T000000000Z (the stamp: ``bags.utc_stamp``)."""
+    braking_I_S1_flat_100kmh_lockstep_20260101T000000Z (``bags.bag_name``)."""
     v = params.get(cp.VEHICLE_NODE, {})
     road = params.get(cp.ROAD_NODE, {}).get("road", cp.defaults(cp.ROAD_NODE)["road"])
     if v.get("road_input") == "flat":
         road = "flat"
     d = cp.defaults(cp.VEHICLE_NODE, v)
-    return (f"{scenario}_{d['config']}_{d['tuning']}_{road}_{float(d['initial_speed_kmh']):g}kmh_"
-            f"{mode}_{bags.utc_stamp()}")
+    return bags.bag_name(scenario, d["config"], d["tuning"], road, float(d["initial_speed_kmh"]), mode)
 
 
 def build_run(args: argparse.Namespace) -> tuple[str, dict[str, dict[str, Any]], dict[str, Any]]:
@@ -218,13 +217,6 @@ def apply_study_road(params: dict[str, dict[str, Any]], user_set: set[tuple[str,
         params[node][name] = value
     return case
 
-
-def lockstep_record_topics() -> list[str]:
-    """What a lockstep run records by default: every graph topic but /sprung/pitch (its samples
-    are in /vehicle/state_batch, step for step) and the flow-control chatter. One message per
-    step is what limits a Python recorder (~100 us of CPU each): without it lockstep reaches
-    >= 10x real time with zero loss (docs/NODES.md)."""
-    return [t for t in cv.GRAPH_TOPICS if t not in (cv.PITCH_TOPIC, cv.PROGRESS_TOPIC)]
 
 
 def write_params_file(params: dict[str, dict[str, Any]], path: Path) -> None:

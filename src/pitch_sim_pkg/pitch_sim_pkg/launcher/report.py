@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from pitch_sim_pkg.cli.output import json_safe, render
+from pitch_sim_pkg.output import json_safe, render
 from pitch_sim_pkg.launcher.supervise import Child
 
 #: The summaries the nodes write into the run directory (metrics_node / vehicle_node).

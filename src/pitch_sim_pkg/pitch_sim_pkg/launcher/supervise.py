@@ -3,7 +3,6 @@ the stop order."""
 
 from __future__ import annotations
 
-import ctypes
 import math
 import os
 import shutil
@@ -15,6 +14,7 @@ import time
 from typing import Any, Callable
 
 from pitch_sim_pkg.nodes.pacing import CPU_NONE, resolve_cpu
+from pitch_sim_pkg.procutil import die_with_parent
 
 # Stop order: the vehicle first (so the consumers see its last sample), the recorder last.
 STOP_ORDER = ("vehicle_node", "brake_node", "road_profile_node", "metrics_node", "recorder")
@@ -27,14 +27,6 @@ def executable(name: str) -> list[str]:
     module = {"pitch-record": "pitch_sim_pkg.nodes.recorder_node"}.get(name, f"pitch_sim_pkg.nodes.{name}")
     return [sys.executable, "-m", module]
 
-
-def die_with_parent() -> None:
-    """Child pre-exec: SIGTERM when the launcher dies (no orphaned nodes), own process group."""
-    try:
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except OSError:
-        pass
 
 
 def vehicle_cpu(params: dict[str, dict[str, Any]], mode: str) -> int | None:
