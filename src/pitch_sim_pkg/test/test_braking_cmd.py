@@ -50,7 +50,7 @@ def test_options_change_the_result(capsys):
     grav = json.loads(run(["--config", "I", "--tuning", "S1", "--format", "json", "--gravity-term"], capsys))[0]
     late = json.loads(run(["--config", "I", "--tuning", "S1", "--format", "json", "--demand-time-s", "2"], capsys))[0]
     assert grav["stop_time"] > base["stop_time"]
-    assert late["stop_time"] == pytest.approx(base["stop_time"], rel=1e-3)  # from the demand
+    assert late["stop_time"] == pytest.approx(base["stop_time"], rel=1e-12)  # from the demand: measured equal
 
 
 def test_vehicle_file(tmp_path, capsys):

@@ -70,10 +70,11 @@ def test_fixed_step_agrees_with_radau(p):
     r = reference_stop(p, method="Radau", rtol=1e-8, atol=1e-10)
     ref = braking_metrics(r["t"], r["speed"], r["distance"], r["pitch"], r["deflection_front"],
                           r["deflection_rear"], r["accel_x"], 0.0, p)
-    for key in ("peak_pitch", "peak_travel", "stop_time", "stop_distance", "max_decel"):
-        assert fixed[key] == pytest.approx(ref[key], rel=1e-2), key
-        # much better than asked: the remaining gap is the slip floor below ~8 m/s
-        assert fixed[key] == pytest.approx(ref[key], rel=1e-3), key
+    # measured over the 15 cases: peaks <= 2.1e-6, max_decel 1.3e-8; stop time/distance <= 1.6e-4
+    # (the slip floor below ~8 m/s is the remaining gap)
+    rel = {"peak_pitch": 2e-5, "peak_travel": 2e-5, "stop_time": 2e-3, "stop_distance": 2e-3, "max_decel": 1e-7}
+    for key, tol in rel.items():
+        assert fixed[key] == pytest.approx(ref[key], rel=tol), key
 
 
 def test_regularization_changes_nothing_above_the_floor():
@@ -113,7 +114,7 @@ def test_steady_pitch_matches_quasi_static():
         fx_end = h.brake_force_front[-1] + h.brake_force_rear[-1]
         # the measured steady force, the torque-based prediction and the metric agree
         tf, tr = torques_nm(10.0, BrakeActuation(), p)
-        assert fx_end == pytest.approx(bm.steady_brake_force(p, tf, tr), rel=2e-3)
+        assert fx_end == pytest.approx(bm.steady_brake_force(p, tf, tr), rel=3e-6)  # measured 2.4e-7
         assert m["steady_brake_force"] == pytest.approx(fx_end, rel=2e-3)
         assert h.pitch[-1] == pytest.approx(bm.quasi_static_pitch(p, fx_end), rel=1e-2)
         assert h.pitch[-1] == pytest.approx(m["quasi_static_pitch"], rel=1e-2)
@@ -170,7 +171,7 @@ def test_gravity_term_stops_later_peaks_barely_change():
     a = simulate_stop(P).metrics()
     b = simulate_stop(P, options=BrakingOptions(gravity_term=True)).metrics()
     assert b["stop_time"] > a["stop_time"] * 1.01
-    assert b["peak_pitch"] == pytest.approx(a["peak_pitch"], rel=1e-2)
+    assert b["peak_pitch"] == pytest.approx(a["peak_pitch"], rel=5e-3)  # measured 5.5e-4
 
 
 def test_stepper_accessors_consistent():
@@ -179,7 +180,7 @@ def test_stepper_accessors_consistent():
         s.step(*torques_nm(k * s.dt, BrakeActuation(), P))
     d = s.sample()
     assert d["speed"] == s.speed and d["pitch"] == s.pitch and d["step"] == 1500
-    assert s.tire_load_front + s.tire_load_rear == pytest.approx(P.total_mass * P.g, rel=2e-2)
+    assert s.tire_load_front + s.tire_load_rear == pytest.approx(P.total_mass * P.g, rel=3e-3)  # measured 3e-4
     assert s.accel_x == pytest.approx(-(s.brake_force_front + s.brake_force_rear) / P.total_mass, rel=1e-12)
     assert 0.0 < s.slip_front < 0.1 and 0.0 < s.slip_rear < 0.1
     assert s.brake_torque_front > 0 and s.road_front == 0.0
@@ -225,5 +226,6 @@ def test_bad_input(call, word):
 def test_half_step_changes_nothing_visible():
     a = simulate_stop(P).metrics()
     b = simulate_stop(P, dt_s=5e-4).metrics()
-    for key in ("peak_pitch", "peak_travel", "stop_time", "max_decel"):
-        assert b[key] == pytest.approx(a[key], rel=1e-4), key
+    # measured: peaks <= 2.7e-7, max_decel 8e-11, stop_time 4.4e-5
+    for key, tol in (("peak_pitch", 3e-6), ("peak_travel", 3e-6), ("stop_time", 5e-4), ("max_decel", 1e-9)):
+        assert b[key] == pytest.approx(a[key], rel=tol), key

@@ -39,7 +39,7 @@ def test_ride_time_method_close_to_freq(capsys):
     t = run_json(capsys, "ride", "--method", "time", "--record-s", "20", "--config", "II", "--tuning", "S2",
                  "--road", "rough", "--speed-kmh", "50")[0]
     for k in ("rms_vertical", "rms_pitch_accel", "dlc_front", "travel_rear"):
-        assert t[k] == pytest.approx(f[k], rel=0.03)
+        assert t[k] == pytest.approx(f[k], rel=2e-3)  # measured <= 2.1e-4 (dlc_front)
 
 
 def test_ride_time_method_takes_the_warmup(capsys):

@@ -5,13 +5,12 @@ import math
 import numpy as np
 import pytest
 
+from pitch_msgs_pkg import msg
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core.braking_sim import BrakingStepper
 from pitch_sim_pkg.core.params import vehicle
 from pitch_sim_pkg.core.road import road_spec, synthesize
 from pitch_sim_pkg.nodes import conversions as cv
-
-msg = pytest.importorskip("pitch_msgs_pkg.msg")
 
 
 def test_field_list_is_the_message_definition():

@@ -28,7 +28,7 @@ def test_against_adaptive_quadrature(config, tuning, kmh, road):
             ref[o] += si.quad(lambda n: abs(G(n)[o]) ** 2 * float(spec.psd(n)), a, b,
                               epsabs=0, epsrel=1e-11, limit=200)[0]
     got = rms_frequency([p], [V], [spec])[0]
-    assert np.allclose(got, np.sqrt(ref), rtol=1e-6, atol=0)
+    assert np.allclose(got, np.sqrt(ref), rtol=1e-10, atol=0)  # measured 1.1e-12; quad asked for 1e-11
 
 
 @pytest.mark.parametrize("config,tuning,kmh", [("I", "S2", 50), ("II", "S5", 110), ("III", "S1", 30)])

@@ -5,6 +5,8 @@ import math
 import numpy as np
 import pytest
 
+from pitch_sim_pkg.core import braking_sim as bs
+from pitch_sim_pkg.core import ride_measures as rm
 from pitch_sim_pkg.core.online_stats import (OnlineBrakingStats, OnlineRideStats, point_offsets)
 from pitch_sim_pkg.core.params import ParameterError, vehicle
 
@@ -100,8 +102,7 @@ def test_empty_stats_are_nan_not_zero():
     assert c["sample_count"] == 0 and math.isnan(c["rms_pitch_accel"]) and math.isnan(c["peak_pitch"])
 
 
-def test_agrees_with_core_batch_measures_when_available():
-    rm = pytest.importorskip("pitch_sim_pkg.core.ride_measures")
+def test_agrees_with_core_batch_measures():
     p = vehicle("I", "S1")
     rng = np.random.default_rng(5)
     n = 2000
@@ -145,7 +146,8 @@ def test_braking_stats_stop_time_distance_and_decel():
         b.update(k * dt, v, x, a, 0.0, 0.0, 0.0)
     # 10 - 5 t = 1 at t = 1.8 (interpolated crossing)
     assert b.stop_time == pytest.approx(1.8, abs=1e-9)
-    assert b.stop_distance == pytest.approx(10 * 1.8 - 2.5 * 1.8 ** 2, abs=0.02)
+    # the loop's x is Σ v·dt with v after the update: the exact -2.5·t·dt below the continuous value
+    assert b.stop_distance == pytest.approx(10 * 1.8 - 2.5 * 1.8 ** 2 - 2.5 * 1.8 * dt, abs=1e-9)
     assert b.max_decel == pytest.approx(5.0)
 
 
@@ -160,7 +162,6 @@ def test_braking_stats_without_demand_never_stop():
 
 @pytest.mark.parametrize("demand", [0.0, 0.3, 0.3005])
 def test_braking_stats_equal_core_braking_metrics(demand):
-    bs = pytest.importorskip("pitch_sim_pkg.core.braking_sim")
     p = vehicle("I", "S1")
     rng = np.random.default_rng(3)
     n = 4000

@@ -34,7 +34,13 @@ def test_misprints_are_exactly_the_two_model_md_names():
 def test_rounding_helper():
     assert paper.decimals("0.906") == 3 and paper.decimals("1") == 0 and paper.decimals("-0.1") == 1
     assert paper.matches_printed(0.9064, "0.906") and not paper.matches_printed(0.9066, "0.906")
-    assert paper.matches_printed(1.0, "1") and not paper.matches_printed(1.6, "1")
+    assert paper.matches_printed(0.96049, "0.96") and not paper.matches_printed(0.9549, "0.96")
+    # a whole number is the value with its trailing zeros dropped, at the tables' finest precision
+    assert paper.WHOLE_NUMBER_DECIMALS == 3
+    assert paper.matches_printed(1.0004, "1") and paper.matches_printed(-0.0004, "0")
+    for off in (0.0006, 0.01, 0.4, 0.5):
+        assert not paper.matches_printed(1.0 + off, "1") and not paper.matches_printed(1.0 - off, "1")
+        assert not paper.matches_printed(off, "0") and not paper.matches_printed(-off, "0")
 
 
 def test_tables_4_6_cover_every_case_and_s1_is_one():

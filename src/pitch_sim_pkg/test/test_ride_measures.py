@@ -20,9 +20,10 @@ def test_sinusoids_closed_form():
     # a and b are orthogonal: rms² at xp is 0.3²/2 + xp²·0.1²/2.
     xp = np.linspace(p.Lf, -p.Lr, 5)
     expect = np.sqrt(0.045 + xp ** 2 * 0.005)
-    assert np.allclose(m["rms_vertical_points"], expect, rtol=1e-6)
-    assert m["rms_vertical"] == pytest.approx(np.sqrt(np.mean(expect ** 2)), rel=1e-6)
-    assert m["rms_pitch_accel"] == pytest.approx(0.1 / np.sqrt(2), rel=1e-6)
+    # measured: exact to 2e-16 (whole periods)
+    assert np.allclose(m["rms_vertical_points"], expect, rtol=1e-12)
+    assert m["rms_vertical"] == pytest.approx(np.sqrt(np.mean(expect ** 2)), rel=1e-12)
+    assert m["rms_pitch_accel"] == pytest.approx(0.1 / np.sqrt(2), rel=1e-12)
     assert m["dlc_front"] == pytest.approx(0.2 * np.sqrt(np.mean(np.cos(t) ** 2)), rel=1e-9)
     assert m["dlc_rear"] == 0.0
     assert m["travel_front"] == pytest.approx(0.01) and m["travel_rear"] == pytest.approx(0.02)

@@ -89,4 +89,4 @@ def test_decoupled_body_modes_when_pm_zero_and_rigid_tires():
     f = natural_frequencies(p)[:2]
     fb = np.sqrt(p.kb / p.ms) / (2 * np.pi)
     fp = np.sqrt((p.ksf * p.Lf ** 2 + p.ksr * p.Lr ** 2) / p.Is) / (2 * np.pi)
-    assert np.allclose(sorted(f), sorted([fb, fp]), rtol=1e-4)
+    assert np.allclose(sorted(f), sorted([fb, fp]), rtol=2e-5)  # measured 1.6e-6 (tires 1e12 N/m, not rigid)

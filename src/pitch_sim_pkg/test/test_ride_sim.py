@@ -36,7 +36,7 @@ def test_foh_recursion_matches_scipy_lsim_for_piecewise_linear_input():
     x[0] = x0
     for k in range(n - 1):
         x[k + 1] = d.Phi @ x[k] + d.G0 @ u[k] + d.G1 @ u[k + 1]
-    assert np.allclose(x, xref, rtol=1e-7, atol=1e-12 * np.abs(xref).max())
+    assert np.allclose(x, xref, rtol=1e-9, atol=1e-13 * np.abs(xref).max())  # measured 1.2e-14·max abs
 
 
 def test_stepper_equals_reference_loop_and_batch():

@@ -72,10 +72,26 @@ def decimals(printed: str) -> int:
     return max(0, -int(exp))
 
 
+def _finest_decimals() -> int:
+    """The most decimals any value of Tables 1–6 is printed with (3)."""
+    strings = [v for cfg in TABLES_1_3.values() for row in cfg.values() for v in row[2:]]
+    strings += [v for cfg in TABLE_4.values() for row in cfg.values() for v in row]
+    strings += [v for table in (TABLE_5, TABLE_6) for cfg in table.values() for v in cfg.values()]
+    return max(decimals(v) for v in strings)
+
+
+#: The precision a whole number of the tables is checked at: the paper drops trailing zeros
+#: ("1" beside "0.906" is 1.000: S1's normalized 1, PM = 0 by design), so a printed "1" is
+#: not "anything from 0.5 to 1.5".
+WHOLE_NUMBER_DECIMALS: int = _finest_decimals()
+
+
 def matches_printed(value: float, printed: str) -> bool:
     """True if ``value`` rounds to ``printed`` at its printed precision (half-up, with 1e-9 slack
-    so an exact tie such as 0.9605 → "0.96" is not decided by floating-point noise)."""
-    half = 0.5 * 10.0 ** (-decimals(printed))
+    so an exact tie such as 0.9605 → "0.96" is not decided by floating-point noise). A whole
+    number ("0", "1") is checked at WHOLE_NUMBER_DECIMALS (±0.0005), not at ±0.5."""
+    places = decimals(printed) or WHOLE_NUMBER_DECIMALS
+    half = 0.5 * 10.0 ** (-places)
     return abs(value - float(printed)) <= half + 1e-9
 
 
