@@ -28,12 +28,27 @@ if [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$want" ] && [ -x "$VENV/bin/python"
 fi
 
 echo "bootstrap: creating $VENV from requirements.txt (first run takes about a minute)"
-[ -x "$VENV/bin/python" ] || "$PYTHON" -m venv "$VENV"
-"$VENV/bin/python" -m pip install --quiet --upgrade pip==23.2.1 >/dev/null 2>&1 || true
-# pip warns "Location ... is ignored" for the ROS wheels: harmless (TOOLCHAIN.md).
-"$VENV/bin/python" -m pip install --quiet -r requirements.txt 2>&1 | grep -v -E 'is ignored|^$' || true
-"$VENV/bin/python" -c 'import rclpy, rosbags, mcap, numpy, scipy' \
-  || die "the virtual environment was installed but 'import rclpy' fails; remove .venv and run 'make build' again."
-"$VENV/bin/python" scripts/fix_ros_wheels.py
+[ -x "$VENV/bin/python" ] || "$PYTHON" -m venv "$VENV" || die "'$PYTHON -m venv $VENV' failed (see above)."
+# pip warns "Location ... is ignored" for the ROS wheels: harmless (TOOLCHAIN.md). The filter may
+# print nothing (grep then exits 1: not a failure); pipefail keeps pip's own exit status.
+pip_filtered() { "$VENV/bin/python" -m pip "$@" 2>&1 | { grep -v -E 'is ignored|^$' || true; }; }
+pip_filtered install --quiet --upgrade pip==23.2.1 \
+  || die "upgrading pip to 23.2.1 in $VENV failed (see pip's message above)."
+pip_filtered install --quiet -r requirements.txt \
+  || die "'pip install -r requirements.txt' failed (see pip's message above); fix it and run 'make build' again."
+# What the build and the tests import (pytest-timeout: pytest.ini's timeout), checked before the stamp.
+"$VENV/bin/python" - pytest pytest_timeout hypothesis rclpy rosbags mcap mcap_ros2 numpy scipy yaml \
+    matplotlib colcon_core <<'PY' || exit 1  # the check printed its one sentence
+import importlib
+import sys
+
+for name in sys.argv[1:]:
+    try:
+        importlib.import_module(name)
+    except Exception as exc:  # any failure to import is the one sentence, not a traceback
+        sys.exit(f"bootstrap: '{name}' does not import in the virtual environment ({type(exc).__name__}: "
+                 f"{exc}); remove .venv and run 'make build' again.")
+PY
+"$VENV/bin/python" scripts/fix_ros_wheels.py || die "scripts/fix_ros_wheels.py failed (see above)."
 echo "$want" > "$STAMP"
 echo "bootstrap: $VENV ready"

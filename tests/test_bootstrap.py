@@ -8,6 +8,8 @@ import shutil
 import subprocess
 import sys
 
+import pytest
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "bootstrap_venv.sh"
 BASH = shutil.which("bash")
@@ -58,3 +60,60 @@ def test_up_to_date_venv_is_left_alone():
     result = run(["python3.11"])
     assert result.returncode == 0, result.stderr
     assert result.stdout == "" and result.stderr == ""
+
+
+STAMP_NAME = ".pitch_sim_requirements.sha256"
+
+
+def fake_repo(tmp_path: pathlib.Path, pip_fails_on: str | None) -> pathlib.Path:
+    """A copy of the bootstrap's inputs with a fake ``.venv/bin/python``: its ``-m pip`` prints
+    pip's warning (and an error, exit 1, when the command line holds ``pip_fails_on``); anything
+    else runs this interpreter with ``pytest_timeout`` shadowed by a module that fails to import,
+    so the script stops at its import check, never reaching the shared venv's files."""
+    repo = tmp_path / "repo"
+    (repo / "scripts").mkdir(parents=True)
+    for name in ("scripts/bootstrap_venv.sh", "scripts/fix_ros_wheels.py", "requirements.txt"):
+        shutil.copy(ROOT / name, repo / name)
+    shadow = tmp_path / "shadow"
+    shadow.mkdir()
+    (shadow / "pytest_timeout.py").write_text("raise ImportError('not installed (fake)')\n")
+    fail = f'case "$*" in *"{pip_fails_on}"*) echo "ERROR: No matching distribution found" >&2; exit 1;; esac' \
+        if pip_fails_on else ""
+    python = repo / ".venv" / "bin" / "python"
+    python.parent.mkdir(parents=True)
+    python.write_text("#!/bin/sh\n"
+                      'if [ "$1" = -m ] && [ "$2" = pip ]; then\n'
+                      '  echo "WARNING: Location /x is ignored" >&2\n'
+                      f"  {fail}\n"
+                      "  exit 0\n"
+                      "fi\n"
+                      f'PYTHONPATH={shadow} exec {sys.executable} "$@"\n')
+    python.chmod(0o755)
+    return repo
+
+
+def run_copy(repo: pathlib.Path) -> subprocess.CompletedProcess:
+    return subprocess.run([BASH, str(repo / "scripts" / "bootstrap_venv.sh"), sys.executable],
+                          capture_output=True, text=True, timeout=60)
+
+
+@pytest.mark.parametrize("step", ["--upgrade pip", "-r requirements.txt"])
+def test_failed_pip_step_stops_without_stamp(tmp_path, step):
+    repo = fake_repo(tmp_path, pip_fails_on=step)
+    result = run_copy(repo)
+    assert result.returncode != 0, result.stdout + result.stderr
+    last = result.stderr.strip().splitlines()[-1]
+    assert last.startswith("bootstrap: ") and "failed" in last and "Traceback" not in result.stderr
+    assert not (repo / ".venv" / STAMP_NAME).exists()
+
+
+def test_missing_test_dependency_is_named_before_the_stamp(tmp_path):
+    # pip "succeeds" printing only the filtered warning (the filter's grep then matches nothing):
+    # the script goes on to the import check, which names the one package that does not import.
+    repo = fake_repo(tmp_path, pip_fails_on=None)
+    result = run_copy(repo)
+    assert result.returncode != 0, result.stdout + result.stderr
+    assert "is ignored" not in result.stdout
+    line = one_sentence(result)
+    assert line.startswith("bootstrap: 'pytest_timeout' does not import") and "make build" in line
+    assert not (repo / ".venv" / STAMP_NAME).exists()
