@@ -22,6 +22,8 @@ from rosbags.highlevel import AnyReader
 from pitch_sim_pkg import bags
 from procs import RosProcess, graph_children
 
+pytestmark = pytest.mark.ros
+
 HERE = Path(__file__).resolve().parent
 PUB = [sys.executable, str(HERE / "recorder_pub.py")]
 PAUSE_S = 1.0  # how long the recorder is stopped in mid-run

@@ -13,6 +13,8 @@ from pitch_sim_pkg import bags
 from pitch_sim_pkg.nodes import conversions as cv
 from procs import RosProcess
 
+pytestmark = pytest.mark.ros
+
 
 def _flat(d: dict, prefix: str = "") -> dict:
     out = {}

@@ -3,7 +3,6 @@ bags gives the library's numbers (pitch-study's) to 1e-9 relative."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -13,10 +12,12 @@ import numpy as np
 import pytest
 
 from pitch_sim_pkg import bags
-from pitch_sim_pkg.core import braking_study, study
+from pitch_sim_pkg.core import study
 from pitch_sim_pkg.core.params import vehicle
 from pitch_sim_pkg.nodes import conversions as cv
 from procs import RosProcess
+
+pytestmark = pytest.mark.ros
 
 REL = 1e-9
 
@@ -38,14 +39,11 @@ def _tables(bag: Path, section: str) -> list[dict]:
 
 
 def _study_braking(config: str, tuning: str) -> dict:
-    """pitch-study braking's row for one pair (the command when it exists, else its function)."""
-    if importlib.util.find_spec("pitch_sim_pkg.cli.study") is not None:
-        done = subprocess.run(["pitch-study", "braking", "--config", config, "--tuning", tuning,
-                               "--format", "json"], capture_output=True, text=True, timeout=120)
-        assert done.returncode == 0, done.stderr
-        (row,) = json.loads(done.stdout)
-        return row
-    row, _ = braking_study.braking_row(vehicle(config, tuning))
+    """pitch-study braking's row for one pair."""
+    done = subprocess.run(["pitch-study", "braking", "--config", config, "--tuning", tuning,
+                           "--format", "json"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    (row,) = json.loads(done.stdout)
     return row
 
 
