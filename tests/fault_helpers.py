@@ -7,6 +7,7 @@ exit), never a fixed sleep.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import re
@@ -19,7 +20,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
+from pitch_msgs_pkg.msg import ConsumerProgress, VehicleStateBatch
+
 from graph_helpers import InProcessNode
+from pitch_sim_pkg.nodes import conversions as cv
 from procs import RosProcess
 
 #: header.frame_id of the VehicleState messages this process injects (the vehicle's is "sprung_cg"),
@@ -457,3 +461,100 @@ def env_for_cli(env: dict[str, str]) -> dict[str, str]:
 
 
 Check = Callable[..., None]
+
+
+# --- the lockstep graph ------------------------------------------------------------------------
+#: The consumer name of the test process's gate (declared to the vehicle next to metrics_node and
+#: the recorder), and the step the gate holds the vehicle at while the faults are injected.
+GATE_CONSUMER = "fault_gate"
+GATE_HOLD_STEP = 1000
+
+
+class FlowGate(InProcessNode):
+    """A declared lockstep consumer in the test process: it acks the last step it received on
+    /vehicle/state_batch (every 0.05 s), but never more than ``hold`` while ``hold`` is set, so
+    the vehicle stops ``max_lead_steps`` after it and the faults go in at a known step. It also
+    injects messages (publishers kept until the gate closes: a reliable writer destroyed at once
+    may drop what it sent)."""
+
+    def __init__(self, domain_id: str, name: str = "fault_gate", hold: int | None = GATE_HOLD_STEP) -> None:
+        super().__init__(name)
+        self.domain_id = domain_id
+        self.hold = hold
+        self.last_step = -1
+        self.batches = 0
+        self.publishers: list[Any] = []
+
+    def __enter__(self) -> "FlowGate":
+        # InProcessNode's context takes its domain from the environment when it is initialized
+        saved = os.environ.get("ROS_DOMAIN_ID")
+        os.environ["ROS_DOMAIN_ID"] = self.domain_id
+        try:
+            super().__enter__()
+        finally:
+            if saved is None:
+                os.environ.pop("ROS_DOMAIN_ID")
+            else:
+                os.environ["ROS_DOMAIN_ID"] = saved
+        self.cv = cv
+        self.progress = ConsumerProgress(consumer=GATE_CONSUMER)
+        self.pub = self.node.create_publisher(ConsumerProgress, cv.PROGRESS_TOPIC, cv.control_qos(10))
+        # transient local: a gate that matches after the vehicle stopped for it still gets the
+        # batches already sent (a volatile reader would wait for new ones forever)
+        self.node.create_subscription(VehicleStateBatch, cv.STATE_BATCH_TOPIC, self._on_batch,
+                                      cv.latched_qos(1000))
+        self.node.create_timer(0.05, self._ack)
+        return self
+
+    def _on_batch(self, msg: Any) -> None:
+        if msg.samples:
+            self.last_step = max(self.last_step, msg.samples[-1].step)
+            self.batches += 1
+
+    def _ack(self) -> None:
+        step = self.last_step if self.hold is None else min(self.last_step, self.hold)
+        if step >= 0:
+            self.progress.last_step = step
+            self.pub.publish(self.progress)
+
+    def inject(self, msg_type: Any, topic: str, qos: Any, msgs: Sequence[Any],
+               min_subscribers: int, timeout_s: float = 15.0) -> None:
+        """Publish ``msgs`` on ``topic`` once ``min_subscribers`` subscriptions matched."""
+        pub = self.node.create_publisher(msg_type, topic, qos)
+        self.publishers.append(pub)
+        self.wait_until(lambda: pub.get_subscription_count() >= min_subscribers, timeout_s,
+                        f"{min_subscribers} subscribers of {topic}")
+        for m in msgs:
+            pub.publish(m)
+
+
+def lockstep_graph_cmd(workdir: Path, *sets: str) -> list[str]:
+    """pitch-graph's lockstep braking run with the gate declared as a consumer, recording, its
+    run summary in ``workdir/summary.json`` (``--set`` items added)."""
+    cmd = ["pitch-graph", "braking", "--mode", "lockstep", "--bag-dir", str(workdir / "bags"),
+           "--run-dir", str(workdir / "run"), "--summary-json", str(workdir / "summary.json"),
+           "--set", f"vehicle_node.consumers=metrics_node,recorder,{GATE_CONSUMER}"]
+    for s in sets:
+        cmd += ["--set", s]
+    return cmd
+
+
+#: The vehicle's line while the gate holds it (lockstep flow control, docs/NODES.md).
+HELD_LINE = rf"\[vehicle_node\].*lockstep: waiting at step (\d+) for .*{GATE_CONSUMER}"
+
+
+def run_lockstep(workdir: Path, env: dict[str, str], inject: Callable[[FlowGate, RosProcess, int], None]
+                 | None = None, *sets: str, timeout_s: float = 180.0) -> tuple[dict, RosProcess]:
+    """One lockstep run through the gate: wait until the vehicle is held (``HELD_LINE``), call
+    ``inject(gate, graph, held_step)``, release the gate, wait for the run's end (exit 0).
+    Returns (pitch-graph's run summary, the finished graph process)."""
+    workdir.mkdir(parents=True, exist_ok=True)
+    with FlowGate(env["ROS_DOMAIN_ID"]) as gate, RosProcess(lockstep_graph_cmd(workdir, *sets), env=env,
+                                        stop_timeout_s=30.0) as graph:
+        held = int(graph.wait_for(HELD_LINE, 90).group(1))
+        if inject is not None:
+            inject(gate, graph, held)
+        gate.hold = None
+        rc = graph.wait(timeout_s)
+        assert rc == 0, f"pitch-graph exit {rc}\n" + graph.output[-3000:]
+    return json.loads((workdir / "summary.json").read_text()), graph

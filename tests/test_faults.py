@@ -22,6 +22,7 @@ import json
 import math
 import os
 import re
+import signal
 import subprocess
 import time
 from dataclasses import dataclass, field
@@ -29,8 +30,12 @@ from pathlib import Path
 from typing import Any, Callable
 
 import pytest
+from pitch_msgs_pkg.msg import ConsumerProgress, SprungPitch
+from rosgraph_msgs.msg import Clock
 
 import fault_helpers as fh
+from pitch_sim_pkg import bags
+from procs import graph_children
 
 pytestmark = pytest.mark.ros
 
@@ -520,7 +525,8 @@ FAULTS = [
           _brake_variant(valid_until=math.nan), brake_recovers),
     Fault("brake_old_stamp", "BrakeCommand stamped 5 s in the past with an expired lease (out-of-order stamp)",
           r"brake command stale since t = ", "vehicle_node", _brake_variant(stamp_back=5.0), brake_recovers),
-    # /flow/progress -> vehicle_node (realtime: no declared consumers)
+    # /flow/progress -> vehicle_node (realtime: no declared consumers, so harmless here; the lockstep
+    # cases below check it where flow control consumes it)
     Fault("progress_garbage", "ConsumerProgress with an empty, a huge and a non-ASCII consumer name",
           "", "vehicle_node", _progress_garbage),
     # /vehicle/state -> road_profile_node, brake_node
@@ -734,3 +740,153 @@ def test_clean_stop_and_no_bag_lost(live: Ctx):
     assert not errors, errors
     assert len(counts) == len(g.bags) >= 2
     assert all(c.get("/sprung/pitch", 0) > 0 for c in counts.values()), counts
+
+
+# ================================================================================================
+# 4. A lockstep graph (pitch-graph braking --mode lockstep, recording; the test's gate declared
+#    as a consumer holds the vehicle at a known step while the faults go in)
+# ================================================================================================
+LOCKSTEP_SETS = ("metrics_node.pitch_source=topic",)  # every lockstep run: /sprung/pitch into metrics
+
+
+@pytest.fixture(scope="module")
+def lockstep_env():
+    """A ROS domain of its own: the realtime graph above publishes the same topics."""
+    from conftest import _claim_domain
+
+    domain, lock = _claim_domain()
+    yield dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED="1", RCUTILS_COLORIZED_OUTPUT="0",
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    lock.close()
+
+
+@pytest.fixture(scope="module")
+def lockstep_clean(tmp_path_factory, lockstep_env):
+    """The same lockstep run with nothing injected: what the hostile runs must reproduce."""
+    summary, _ = fh.run_lockstep(tmp_path_factory.mktemp("lockstep_clean"), lockstep_env, None, *LOCKSTEP_SETS)
+    return summary
+
+
+def _record_losses(summary: dict) -> dict[str, dict]:
+    """The recorder's per-topic summary (bag metadata) of the topics that lost messages."""
+    rec = json.loads(bags.read_metadata_yaml(Path(summary["bag"]))["custom_data"]["pitch_sim.record_summary"])
+    return {t: s for t, s in rec.items() if s["lost"] != 0}
+
+
+def _same_measures(got: dict, want: dict, path: str = "") -> list[str]:
+    """The keys whose values differ (floats exactly, NaN equal to NaN): a lockstep run is
+    deterministic, so an input that was dropped changes nothing."""
+    out = []
+    for k, w in want.items():
+        g = got.get(k)
+        if isinstance(w, dict):
+            out += _same_measures(g or {}, w, f"{path}{k}.")
+        elif isinstance(w, float) and isinstance(g, float) and math.isnan(w) and math.isnan(g):
+            continue
+        elif g != w:
+            out.append(f"{path}{k}: {g!r} vs clean {w!r}")
+    return out
+
+
+def test_lockstep_clean_run_is_lossless(lockstep_clean):
+    """The reference run itself: complete bag, every step in the metrics, nothing rejected."""
+    cid = "lockstep_clean_run_is_lossless"
+    _note(cid, "lockstep", "the lockstep braking run (pitch_source = topic) through the test's gate, nothing injected",
+          "exit 0; bag with every step; no sample missed", "")
+    states = bags.vehicle_states(Path(lockstep_clean["bag"]))  # raises on a gap
+    m = lockstep_clean["metrics"]
+    _REPORT[cid]["observed"] = (f"{states.rows} steps recorded; samples {m['samples']}, missed {m['samples_missed']}, "
+                                f"pitch missed {m.get('pitch_samples_missed')}")
+    assert not _record_losses(lockstep_clean)
+    assert m["samples_missed"] == 0 and m["pitch_samples_missed"] == 0
+    assert states.rows == m["samples"] > 5000
+
+
+def test_lockstep_progress_garbage(tmp_path, lockstep_env):
+    """ConsumerProgress claiming to be declared consumers (the gate, recorder, metrics_node) with
+    last_step = 2**64-1 (-1 as int64), 2**63 and a jump back to 0, while the gate holds the
+    vehicle: the vehicle must reject them (``rejected_progress`` > 0 in its timing summary) and
+    stay held; then the recorder is stopped for 1 s: the bag still has every step."""
+    cid = "lockstep_progress_garbage"
+    _note(cid, "lockstep", "ConsumerProgress from 'fault_gate', 'recorder', 'metrics_node' with last_step "
+          "2**64-1, 2**63 and 0 while the vehicle is held; then the recorder SIGSTOPped for 1 s",
+          "vehicle stays held; rejected_progress > 0; bag with every step", "")
+    observed: dict[str, Any] = {}
+
+    def inject(gate: fh.FlowGate, graph, held: int) -> None:
+        msgs = [ConsumerProgress(consumer=c, last_step=s) for c, s in
+                ((fh.GATE_CONSUMER, 2**64 - 1), ("recorder", 2**64 - 1), ("metrics_node", 2**63), ("recorder", 0))]
+        start = fh.mark(graph)
+        gate.inject(ConsumerProgress, gate.cv.PROGRESS_TOPIC, gate.cv.control_qos(10), msgs, min_subscribers=1)
+        # still held: the vehicle says so again (once a second) at the same step
+        line = fh.wait_after(graph, start, fh.HELD_LINE, 5.0)
+        observed["held_after"] = re.search(fh.HELD_LINE, line).group(1) if line else None
+        observed["step_seen"] = gate.last_step
+        gate.hold = None
+        graph.wait_for(r"first message on", 5)  # the recorder is up (it was before the hold)
+        recorder = graph_children(graph.proc.pid)["pitch-record"]
+        os.kill(recorder, signal.SIGSTOP)
+        try:
+            time.sleep(1.0)  # the fault itself: a recorder that stops reading for 1 s
+        finally:
+            os.kill(recorder, signal.SIGCONT)
+        observed["held"] = held
+
+    summary, graph = fh.run_lockstep(tmp_path, lockstep_env, inject, *LOCKSTEP_SETS)
+    losses = _record_losses(summary)
+    try:
+        rows = bags.vehicle_states(Path(summary["bag"])).rows
+    except bags.BagError as exc:
+        rows = str(exc).split(": ", 1)[-1]
+    rejected = summary["vehicle_timing"].get("rejected_progress")
+    _REPORT[cid]["observed"] = (f"held at step {observed['held']}, after the garbage "
+                                f"{'still held at ' + observed['held_after'] if observed['held_after'] else 'NOT held'}"
+                                f"; recorded steps: {rows}; losses {losses or 'none'}; rejected_progress {rejected}")
+    assert observed["held_after"] == str(observed["held"]), "the garbage progress released the vehicle"
+    assert not losses, losses
+    assert isinstance(rows, int) and rows == summary["metrics"]["samples"], rows
+    assert "did not report step" not in graph.output
+    assert rejected is not None and rejected > 0, "vehicle_timing has no rejected_progress > 0 (helper B adds it)"
+
+
+def _clock_and_pitch_garbage(gate: fh.FlowGate, graph, held: int) -> None:
+    clocks = []
+    for sec in (2**31 - 1, 0, 3600):  # far future, back to the start, an hour ahead
+        c = Clock()
+        c.clock.sec = sec
+        clocks.append(c)
+    # metrics, brake and road nodes run on /clock (use_sim_time); the recorder records it
+    gate.inject(Clock, "/clock", gate.cv.stream_qos(10), clocks, min_subscribers=3)
+    k = gate.last_step  # the last batch sample: the steps after it wait for their batch
+    # out of order first (a node that clears its queue on it must not then drop the NaN by luck)
+    pitches = [SprungPitch(step=3, pitch=0.5, pitch_accel=50.0),  # far out of order, behind
+               SprungPitch(step=k + 1, pitch=math.nan, pitch_accel=math.nan),
+               SprungPitch(step=k + 2, pitch=math.inf, pitch_accel=0.0),
+               SprungPitch(step=held + 5, pitch=-math.inf, pitch_accel=math.nan)]  # ahead of the vehicle
+    for p in pitches:
+        p.header.stamp.sec, p.header.stamp.nanosec = gate.cv.stamp_from_step(p.step)
+    gate.inject(SprungPitch, gate.cv.PITCH_TOPIC, gate.cv.latched_qos(10), pitches, min_subscribers=1)
+
+
+def test_lockstep_hostile_clock_and_pitch(tmp_path, lockstep_env, lockstep_clean):
+    """/clock jumping (2**31-1 s, 0, 3600 s) to the use_sim_time nodes, and /sprung/pitch garbage
+    into metrics with pitch_source = topic (NaN and inf at steps still waiting for their batch,
+    a far out-of-order step, a step ahead of the vehicle): the metrics (RideMetrics publishes on
+    the samples' stamps, NODES.md) are those of the clean run, the garbage is dropped and counted."""
+    cid = "lockstep_hostile_clock_and_pitch"
+    _note(cid, "lockstep", "/clock garbage (2**31-1 s, 0, 3600 s) and /sprung/pitch NaN, inf, out-of-order and "
+          "ahead-of-vehicle samples into metrics (pitch_source = topic) while the vehicle is held",
+          "every ride and braking measure equal to the clean run's; the garbage counted", "")
+    summary, graph = fh.run_lockstep(tmp_path, lockstep_env, _clock_and_pitch_garbage, *LOCKSTEP_SETS)
+    got, want = summary["metrics"], lockstep_clean["metrics"]
+    diff = _same_measures({"ride": got["ride"], "braking": got["braking"]},
+                          {"ride": want["ride"], "braking": want["braking"]})
+    dropped = [ln for ln in graph.output.splitlines()
+               if "[metrics_node]" in ln and re.search(r"ignoring /sprung/pitch sample \d+: pitch = (nan|inf)", ln)]
+    _REPORT[cid]["observed"] = (f"measures {'equal to the clean run' if not diff else 'DIFFER: ' + '; '.join(diff[:3])}; "
+                                f"pitch_samples_missed {got.get('pitch_samples_missed')} (clean "
+                                f"{want.get('pitch_samples_missed')}); metrics said: "
+                                + (dropped[0].split(']: ', 1)[-1][:160] if dropped else "nothing"))
+    assert not diff, diff
+    assert got["samples"] == want["samples"] and got["samples_missed"] == 0
+    assert dropped, "metrics_node did not say it dropped the non-finite /sprung/pitch samples"

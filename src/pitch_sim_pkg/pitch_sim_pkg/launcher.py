@@ -426,7 +426,10 @@ def lockstep_record_topics() -> list[str]:
 
 
 def write_params_file(params: dict[str, dict[str, Any]], path: Path) -> None:
-    body = {node: {"ros__parameters": values} for node, values in params.items()}
+    # rclpy applies the matching sections in file order: the wildcard first, so that a node's own
+    # value wins (written last, "/**: use_sim_time: false" turned it off for every consumer)
+    order = sorted(params, key=lambda node: node != "/**")
+    body = {node: {"ros__parameters": params[node]} for node in order}
     path.write_text(yaml.safe_dump(body, sort_keys=False), encoding="utf-8")
 
 

@@ -108,6 +108,13 @@ class MetricsNode(Node):
 
     # --- samples ------------------------------------------------------------------------------
     def _on_pitch(self, msg: SprungPitch) -> None:
+        if not (math.isfinite(msg.pitch) and math.isfinite(msg.pitch_accel)):
+            # dropped before it can be paired with a batch sample (its batch's copy is used)
+            self.rejected += 1
+            self.get_logger().error(f"ignoring /sprung/pitch sample {msg.step}: pitch = {msg.pitch:g}, "
+                                    f"pitch_accel = {msg.pitch_accel:g} (must be finite) ({self.rejected} "
+                                    "rejected so far)", throttle_duration_sec=1.0)
+            return
         q = self.pitch_q
         if q and msg.step <= q[-1][0]:
             q.clear()  # the stream went back: a restart, or its history re-sent after a re-match
