@@ -25,6 +25,8 @@ import time
 
 import numpy as np
 
+from pitch_sim_pkg.domain_lock import claim_domain
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LISTENER = os.path.join(ROOT, "tests", "graph_helpers.py")
 FLOOR = os.path.join(ROOT, "bench", "pacing_floor.py")
@@ -155,10 +157,7 @@ def main() -> int:
     ap.add_argument("--lockstep-runs", type=int, default=2)
     ap.add_argument("--graph-arg", action="append", default=[], help="extra pitch-graph argument (realtime run)")
     a = ap.parse_args()
-    sys.path.insert(0, os.path.join(ROOT, "tests"))
-    from conftest import _claim_domain  # the tests' lock files: no other run shares the domain
-
-    domain, _lock = _claim_domain()
+    domain, _lock = claim_domain()  # the tests' lock files: no other run shares the domain
     env = _env(domain)
     lines = ["## Node graph (bench/bench_graph.py)", ""]
     lines.append("The graph as `pitch-graph` runs it: road_profile_node, brake_node, metrics_node, "

@@ -12,12 +12,10 @@ import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "src", "pitch_sim_pkg"))
-
-from pitch_sim_pkg.core import study  # noqa: E402
-from pitch_sim_pkg.core.params import vehicle  # noqa: E402
-from pitch_sim_pkg.core.ride_sim import RideStepper  # noqa: E402
-from pitch_sim_pkg.core.road import road_spec, synthesize  # noqa: E402
+from pitch_sim_pkg.core import study
+from pitch_sim_pkg.core.params import vehicle
+from pitch_sim_pkg.core.ride_sim import RideStepper
+from pitch_sim_pkg.core.road import road_spec, synthesize
 
 FREQ_REPEATS = int(os.environ.get("BENCH_FREQ_REPEATS", "9"))
 TIME_REPEATS = int(os.environ.get("BENCH_TIME_REPEATS", "3"))

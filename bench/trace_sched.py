@@ -27,6 +27,8 @@ import time
 
 import numpy as np
 
+from pitch_sim_pkg.domain_lock import claim_domain
+
 TRACEFS = "/sys/kernel/tracing"
 SWITCH = re.compile(r"\s(\d+\.\d+): sched_switch: prev_comm=(.*?) prev_pid=(\d+) .*?"
                     r"==> next_comm=(.*?) next_pid=(\d+) ")
@@ -90,11 +92,7 @@ def main() -> int:
     if os.geteuid() != 0:
         print("trace_sched: needs root (tracefs)", file=sys.stderr)
         return 1
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    sys.path.insert(0, os.path.join(root, "tests"))
-    from conftest import _claim_domain  # a ROS domain no other run uses
-
-    domain, _lock = _claim_domain()
+    domain, _lock = claim_domain()  # a ROS domain no other run uses
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     bags = tempfile.mkdtemp(prefix="trace_sched_")
     graph = subprocess.Popen(["pitch-graph", "ride", "--mode", "realtime", "--duration-s",

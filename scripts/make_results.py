@@ -11,19 +11,18 @@ from __future__ import annotations
 
 import datetime
 import os
-import subprocess
 import sys
 
 import numpy as np
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
-sys.path.insert(0, os.path.join(ROOT, "src", "pitch_sim_pkg"))
+from pitch_sim_pkg import plotting
+from pitch_sim_pkg.core import paper, study
+from pitch_sim_pkg.core.measures import cpsr_from_pm, pitch_margin, pm_bounds, psr_from_pm, suspension_measures
+from pitch_sim_pkg.core.params import CONFIG_NAMES, CONFIGURATIONS, TUNING_NAMES, TUNINGS, vehicle
+from pitch_sim_pkg.core.ride_model import natural_frequencies
+from pitch_sim_pkg.provenance import provenance
 
-from pitch_sim_pkg import plotting  # noqa: E402
-from pitch_sim_pkg.core import paper, study  # noqa: E402
-from pitch_sim_pkg.core.measures import cpsr_from_pm, pitch_margin, pm_bounds, psr_from_pm, suspension_measures  # noqa: E402
-from pitch_sim_pkg.core.params import CONFIG_NAMES, CONFIGURATIONS, TUNING_NAMES, TUNINGS, vehicle  # noqa: E402
-from pitch_sim_pkg.core.ride_model import natural_frequencies  # noqa: E402
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 
 DOCS = os.path.join(ROOT, "docs")
 FIG = os.path.join(DOCS, "figures")
@@ -56,10 +55,10 @@ def _ranges(values: np.ndarray, grid: np.ndarray) -> str:
 
 def main() -> int:
     os.makedirs(FIG, exist_ok=True)
-    git = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    made_from = provenance(ROOT).stamp()
     lines = ["# Results", "",
              f"Ride sections written by `scripts/make_results.py` on "
-             f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC (git {git or 'unknown'}); "
+             f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC ({made_from}); "
              "do not edit them by hand. Assumptions (MODEL.md defaults, `docs/RIDE.md`): wheelbase 5.5 m, "
              "unsprung masses 700/1100 kg, tire rates 1.8/3.5 MN/m, damping ratio 0.2 per axle, "
              "smooth/medium/rough = ISO 8608 classes A/B/C (Gd(n0) = 16/64/256e-6 m³, w = 2, band "
@@ -134,10 +133,11 @@ def main() -> int:
               "Per measure: how many of the 12 non-S1 entries lie on the same side of 1 as the paper's, "
               "the mean |ours − paper|, and the largest difference (frequency method).", ""]
     rows = []
+    same_side = {}
     for k, name in (("nca_vertical", "vertical NCA"), ("nca_pitch", "pitch NCA"), ("ncd", "NCD"), ("ncst", "NCST")):
         ours = np.array([r[k] for r in freq_tab if r["tuning"] != "S1"])
         pap = np.array([r["paper_" + k] for r in freq_tab if r["tuning"] != "S1"])
-        same = int(np.sum(np.sign(ours - 1) == np.sign(pap - 1)))
+        same = same_side[name] = int(np.sum(np.sign(ours - 1) == np.sign(pap - 1)))
         per_cfg = []
         for c in CONFIG_NAMES:
             o = np.array([r[k] for r in freq_tab if r["config"] == c and r["tuning"] != "S1"])
@@ -157,8 +157,9 @@ def main() -> int:
     lines += ["- Mean |ours − paper| over the 16 non-trivial entries of each configuration: "
               + ", ".join(f"{c} {v:.3f}" for c, v in mean_cfg.items())
               + ". Likely causes of the differences: the assumed tire and unsprung properties and the "
-              "wheelbase filtering of the assumed 5.5 m wheelbase. The pitch NCA agrees in sign with the "
-              "paper most often (table above).", ""]
+              "wheelbase filtering of the assumed 5.5 m wheelbase. Most often on the paper's side of 1: "
+              + ", ".join(f"{n} ({v}/12)" for n, v in same_side.items() if v == max(same_side.values()))
+              + ".", ""]
     # time vs freq
     keys = study.RIDE_KEYS
     F = np.array([[r[k] for k in keys] for r in freq_rows])

@@ -16,87 +16,20 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import subprocess
 import sys
 import tempfile
 from datetime import datetime, timezone
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-DOC = ROOT / "docs" / "RELIABILITY.md"
-BEGIN, END = "<!-- faults:begin -->", "<!-- faults:end -->"
-SOAK_BEGIN, SOAK_END = "<!-- soak:begin -->", "<!-- soak:end -->"
-
-INTRO = """# Reliability
-
-What the system does when things go wrong, and the evidence: the fault suite
-(`tests/test_faults.py`, part of `make test`) and the soak run (`scripts/soak.py`, not part of
-`make test`). The two sections below are written by `scripts/reliability_report.py` and
-`scripts/soak.py`; do not edit them by hand (edit this introduction freely).
-
-## Policy
-
-- **Reject and keep the old value.** A bad value (a parameter out of its range, a NaN, a
-  message that contradicts the ones before it) is rejected as a whole, with ONE line naming the
-  value and the allowed range; the node keeps its last good value (parameter, road, brake
-  program, statistics) and goes on. Parameter checks are the core's (`ParameterError`), so the
-  CLI, the YAML loader, `pitch-graph` and the live nodes reject the same values with the same
-  sentence. Value checks of messages live beside the conversions (`nodes/conversions.py`), the
-  nodes only report.
-- **Hold and flag stale inputs.** A realtime vehicle never waits and never invents a zero: when
-  its road runs out or its brake lease expires it holds the last value, sets the `stale_inputs`
-  bit of every VehicleState, counts the steps (`stale_road_steps`, `stale_brake_steps`, also in
-  RideMetrics and the launcher's summary) and warns once a second. A lockstep vehicle waits for
-  the input instead (bounded warnings name what it waits for).
-- **One-line errors.** Every command-line tool exits 2 with exactly one line on stderr, no
-  traceback, for a bad argument, a bad parameter set or an unusable bag (missing, not MCAP,
-  truncated, foreign); `pitch-graph` validates everything before it starts any process.
-- **No bag lost.** The recorder flushes its chunk every 0.5 s; a killed recorder leaves a bag
-  that `pitch-record --repair` makes readable again, losing at most the last flush interval.
-
-## What the fault suite does
-
-One shared realtime graph (road, brake, metrics and vehicle nodes and the recorder as separate
-processes, started without the launcher so that one node can die without stopping the others), a
-monitor in the test process subscribed to /sprung/pitch, /vehicle/state and /metrics/ride that
-checks every received value is finite, then:
-
-1. malformed messages on every input topic of every node (RoadProfile, BrakeCommand,
-   ConsumerProgress, VehicleState for the road and brake nodes, VehicleStateBatch for the metrics
-   node, the brake demand topic), each followed by: the expected line in the node's log, the
-   specific recovery check (road still fresh, brake input fresh again, metrics finite and
-   advancing), the vehicle still publishing, every process alive, nothing non-finite published;
-2. kill -9 and restart of every node in turn (road, brake, metrics, recorder, vehicle);
-3. a bad runtime parameter on the live vehicle; a clean stop (exit 0, no traceback) and every
-   bag of the run (the killed recorder's one repaired) opened with rosbags AnyReader;
-
-plus the command-line faults: bad arguments of every tool, bad parameter sets given to
-`pitch-graph` (nothing may start: no banner, no bag, no run directory), truncated and foreign bags
-given to `pitch-tables`, `pitch-replay` and `pitch-record --repair`.
-"""
-
-
-def ensure_doc() -> str:
-    """The current doc text, created with the introduction and both markers when missing."""
-    if DOC.exists():
-        text = DOC.read_text()
-    else:
-        text = INTRO
-    if BEGIN not in text:
-        text = text.rstrip("\n") + f"\n\n{BEGIN}\n## Fault cases\n\n(not run yet)\n{END}\n"
-    if SOAK_BEGIN not in text:
-        text = text.rstrip("\n") + f"\n\n{SOAK_BEGIN}\n## Soak run\n\n(not run yet)\n{SOAK_END}\n"
-    return text
-
+from reliability_doc import DOC, FAULTS_BEGIN as BEGIN, FAULTS_END as END, ROOT, ensure_doc, machine, \
+    made_from, replace_section
 
 def _cell(text: str) -> str:
     return str(text).replace("|", "\\|").replace("\n", " ").strip()
 
 
 def fault_section(report: dict, returncode: int | None) -> str:
-    from soak import git_rev, machine
-
     cases = report.get("cases", [])
     passed = sum(1 for c in cases if c.get("outcome") == "passed")
     failed = [c for c in cases if c.get("outcome") != "passed"]
@@ -108,7 +41,7 @@ def fault_section(report: dict, returncode: int | None) -> str:
          "Written by `scripts/reliability_report.py` from the fault suite's JSON; do not edit by hand.", "",
          f"- date: {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
          f"- machine: {machine()}",
-         f"- git: {git_rev()}",
+         f"- git: {made_from()}",
          f"- result: **{passed} of {len(cases)} cases pass**"
          + (f", {len(failed)} fail" if failed else "")
          + (f" (pytest exit status {returncode})" if returncode is not None else "")
@@ -135,9 +68,6 @@ def fault_section(report: dict, returncode: int | None) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    sys.path.insert(0, str(ROOT / "scripts"))
-    from soak import replace_section
-
     p = argparse.ArgumentParser(prog="reliability_report.py", description=__doc__.split("\n\n")[0])
     p.add_argument("--json", help="where the suite writes its JSON (default: a temporary file)")
     p.add_argument("--from-json", help="do not run the suite; use this JSON")

@@ -22,8 +22,6 @@ import argparse
 import json
 import math
 import os
-import platform
-import re
 import signal
 import subprocess
 import sys
@@ -33,11 +31,10 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-DOC = ROOT / "docs" / "RELIABILITY.md"
-BEGIN, END = "<!-- soak:begin -->", "<!-- soak:end -->"
-sys.path.insert(0, str(ROOT / "tests"))
-sys.path.insert(0, str(ROOT / "scripts"))
+from pitch_sim_pkg.domain_lock import claim_domain
+from reliability_doc import DOC, SOAK_BEGIN, SOAK_END, ensure_doc, machine, made_from, replace_section
+
+BEGIN, END = SOAK_BEGIN, SOAK_END
 
 
 # --- the process tree -----------------------------------------------------------------------
@@ -156,13 +153,6 @@ class ClockWatch:
 
 
 # --- the run -------------------------------------------------------------------------------------
-def claim_domain() -> tuple[int, object]:
-    """A ROS domain no concurrent test run uses (the lock files of tests/conftest.py)."""
-    from conftest import _claim_domain  # noqa: PLC2701 - one implementation of the lock
-
-    return _claim_domain()
-
-
 def run_soak(minutes: float, scenario: str, sample_s: float, workdir: Path) -> dict:
     domain, lock = claim_domain()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
@@ -255,25 +245,6 @@ def recording_stats(bag: str | None) -> dict:
 
 
 # --- the doc -------------------------------------------------------------------------------------
-def machine() -> str:
-    try:
-        model = next(ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name"))
-    except (OSError, StopIteration):
-        model = platform.processor() or "?"
-    mem = next((int(ln.split()[1]) / 1048576 for ln in open("/proc/meminfo") if ln.startswith("MemTotal")), math.nan)
-    return f"{os.cpu_count()} cores, {mem:.1f} GiB, {model}, {platform.system()} {platform.release()}"
-
-
-def git_rev() -> str:
-    try:
-        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
-                             text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "diff", "--quiet"], cwd=ROOT, timeout=10).returncode != 0
-        return rev + (" (with uncommitted changes)" if dirty else "")
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
 def fmt(v, nd: int = 1) -> str:
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "–"
@@ -295,7 +266,7 @@ def section(r: dict) -> str:
          f"{r['wall_s']:.0f} s incl. start-up and stop)",
          f"- date: {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
          f"- machine: {machine()} (shared with other work: numbers are of a loaded machine)",
-         f"- git: {git_rev()}",
+         f"- git: {made_from()}",
          f"- pitch-graph exit status {r['returncode']}"
          + ("; interrupted by Ctrl-C" if r["interrupted"] else "")
          + ("; **a traceback was printed**" if r["traceback"] else "; no traceback"), ""]
@@ -354,14 +325,6 @@ def section(r: dict) -> str:
                      f"{fmt(v['lost'])} | {fmt(v['published_before_first'])} |")
     L += ["", END]
     return "\n".join(L)
-
-
-def replace_section(text: str, begin: str, end: str, new: str) -> str:
-    """``text`` with the block from ``begin`` to ``end`` replaced by ``new`` (appended if absent)."""
-    rx = re.compile(re.escape(begin) + r".*?" + re.escape(end), re.S)
-    if rx.search(text):
-        return rx.sub(lambda _m: new, text)
-    return text.rstrip("\n") + "\n\n" + new + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -6,35 +6,17 @@ machine never share a domain) and keeps discovery on the loopback interface.
 
 from __future__ import annotations
 
-import fcntl
 import os
-import random
 
 import pytest
 
+from pitch_sim_pkg.domain_lock import claim_domain
 from procs import RosProcess  # noqa: F401  (re-exported for tests)
-
-_LOCK_DIR = "/tmp"
-
-
-def _claim_domain() -> tuple[int, object]:
-    """Return a free ROS domain id in 1..100 and the open lock file that holds it."""
-    ids = list(range(1, 101))
-    random.shuffle(ids)
-    for domain in ids:
-        fh = open(os.path.join(_LOCK_DIR, f"pitch_sim_domain_{domain}.lock"), "w")
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            fh.close()
-            continue
-        return domain, fh
-    raise RuntimeError("no free ROS_DOMAIN_ID in 1..100 (100 concurrent test runs?)")
 
 
 @pytest.fixture(scope="session")
 def ros_domain() -> int:
-    domain, lock = _claim_domain()
+    domain, lock = claim_domain()
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     # Discovery stays on this machine (no multicast onto the network).
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"

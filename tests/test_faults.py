@@ -35,6 +35,7 @@ from rosgraph_msgs.msg import Clock
 
 import fault_helpers as fh
 from pitch_sim_pkg import bags
+from pitch_sim_pkg.domain_lock import claim_domain
 from procs import graph_children
 
 pytestmark = pytest.mark.ros
@@ -202,9 +203,7 @@ CLI_CASES = [
 def cli_domain():
     """A ROS domain of its own for the CLI cases: a graph started by mistake (a bad parameter set
     accepted) or interrupted at start-up must not disturb the shared live graph."""
-    from conftest import _claim_domain
-
-    domain, lock = _claim_domain()
+    domain, lock = claim_domain()
     yield domain
     lock.close()
 
@@ -752,9 +751,7 @@ LOCKSTEP_SETS = ("metrics_node.pitch_source=topic",)  # every lockstep run: /spr
 @pytest.fixture(scope="module")
 def lockstep_env():
     """A ROS domain of its own: the realtime graph above publishes the same topics."""
-    from conftest import _claim_domain
-
-    domain, lock = _claim_domain()
+    domain, lock = claim_domain()
     yield dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED="1", RCUTILS_COLORIZED_OUTPUT="0",
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     lock.close()
