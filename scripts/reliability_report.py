@@ -36,12 +36,13 @@ def fault_section(report: dict, returncode: int | None) -> str:
     groups = (("cli", "Command-line faults and bad parameter sets"),
               ("input", "Malformed messages on the input topics (shared realtime graph)"),
               ("kill", "kill -9 and restart during the realtime run"),
-              ("params", "Bad runtime parameter"), ("bags", "End of the run: clean stop, no bag lost"))
+              ("params", "Bad runtime parameter"), ("bags", "End of the run: clean stop, no bag lost"),
+              ("lockstep", "A lockstep graph: garbage flow-control progress, /clock and /sprung/pitch"))
     L = [BEGIN, "## Fault cases", "",
          "Written by `scripts/reliability_report.py` from the fault suite's JSON; do not edit by hand.", "",
          f"- date: {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
          f"- machine: {machine()}",
-         f"- git: {made_from()}",
+         f"- {made_from()}",
          f"- result: **{passed} of {len(cases)} cases pass**"
          + (f", {len(failed)} fail" if failed else "")
          + (f" (pytest exit status {returncode})" if returncode is not None else "")

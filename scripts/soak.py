@@ -266,7 +266,7 @@ def section(r: dict) -> str:
          f"{r['wall_s']:.0f} s incl. start-up and stop)",
          f"- date: {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
          f"- machine: {machine()} (shared with other work: numbers are of a loaded machine)",
-         f"- git: {made_from()}",
+         f"- {made_from()}",
          f"- pitch-graph exit status {r['returncode']}"
          + ("; interrupted by Ctrl-C" if r["interrupted"] else "")
          + ("; **a traceback was printed**" if r["traceback"] else "; no traceback"), ""]
