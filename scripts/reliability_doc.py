@@ -61,6 +61,12 @@ checks every received value is finite, then:
 2. kill -9 and restart of every node in turn (road, brake, metrics, recorder, vehicle);
 3. a bad runtime parameter on the live vehicle; a clean stop (exit 0, no traceback) and every
    bag of the run (the killed recorder's one repaired) opened with rosbags AnyReader;
+4. a lockstep graph (`pitch-graph braking --mode lockstep`, recording) held at a known step by a
+   consumer in the test process: ConsumerProgress garbage from declared consumers (2**64-1, 2**63,
+   a jump back) plus a recorder stopped for 1 s (the vehicle stays held, rejects and counts the
+   garbage, the bag has every step), and /clock and /sprung/pitch garbage (NaN, inf, out of
+   order) into the use_sim_time nodes and metrics with pitch_source = topic (every measure equal
+   to a clean run's);
 
 plus the command-line faults: bad arguments of every tool, bad parameter sets given to
 `pitch-graph` (nothing may start: no banner, no bag, no run directory), truncated and foreign bags

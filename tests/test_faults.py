@@ -1,7 +1,7 @@
 """The fault suite: a table of faults, each with what is done, the expected clear message and
 the checks (docs/RELIABILITY.md).
 
-Three groups, all with real processes:
+Four groups, all with real processes:
 - CLI faults (bad arguments of every tool, bad parameter sets given to pitch-graph, truncated and
   foreign bags): exit status 2, exactly one line on stderr naming the value (and the allowed
   range), no traceback, nothing started.
@@ -11,6 +11,10 @@ Three groups, all with real processes:
   value this process receives on /sprung/pitch, /vehicle/state and /metrics/ride is finite.
 - kill -9 and restart of each node in turn during that run: the others keep running, the
   restarted node rejoins, the crashed bag is repaired and every bag opens with rosbags AnyReader.
+- A lockstep graph (pitch-graph, its own ROS domain) held at a known step by a consumer in this
+  process (fault_helpers.FlowGate): garbage on /flow/progress (the vehicle stays held, counts it in
+  ``rejected_progress``, the bag has every step), /clock and /sprung/pitch garbage (the metrics
+  equal a clean run's).
 
 With PITCH_SIM_FAULT_REPORT=path.json each case's id, description, expected message, observed
 outcome and pass/fail are written there (scripts/reliability_report.py makes the doc's table).
