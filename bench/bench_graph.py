@@ -241,6 +241,7 @@ def main() -> int:
     lines += ["### Lockstep, braking scenario (Eq. 20, 100 km/h to V < 1 m/s), flow control", "",
               "| variant | throughput (x real time), runs | samples missed (metrics) | in the bag / steps | CPU % vehicle / metrics / recorder |",
               "|---|---|---|---|---|"]
+    lossy = []  # (variant, what) of every run that lost samples
     for name, extra in variants:
         rtfs, missed, cnt, cpus = [], [], "", ""
         for _ in range(a.lockstep_runs):
@@ -249,14 +250,20 @@ def main() -> int:
             missed.append(ls["res"]["metrics"].get("samples_missed"))
             c = ls["counts"]
             n_steps = ls["vt"]["steps"] + 1
+            n_batches = -(-n_steps // 50)  # pitch-graph's lockstep batch_size
+            if missed[-1] != 0:
+                lossy.append((name, f"metrics missed {missed[-1]}"))
+            if c and c.get("/vehicle/state_batch") != n_batches:
+                lossy.append((name, f"bag has {c.get('/vehicle/state_batch')} of {n_batches} batches"))
             cnt = (f"/sprung/pitch {c.get('/sprung/pitch', 'not recorded')}; state batches "
-                   f"{c.get('/vehicle/state_batch')} of {-(-n_steps // 50)} ({n_steps} samples)" if c else "no bag")
+                   f"{c.get('/vehicle/state_batch')} of {n_batches} ({n_steps} samples)" if c else "no bag")
             cp = ls["res"]["cpu_percent"]
             cpus = " / ".join(fmt(cp.get(k), ".0f") for k in ("vehicle_node", "metrics_node", "recorder"))
         lines.append(f"| {name} | {', '.join(fmt(r, '.2f') for r in rtfs)} | {missed} | {cnt} | {cpus} |")
     lines.append("")
     lines.append("Throughput is sim time / wall time of the vehicle's stepping loop (start-up excluded). "
-                 "Zero loss: every step reached the metrics node (samples missed = 0) and the bag.")
+                 + ("Every run: every step reached the metrics node (samples missed = 0) and the bag."
+                    if not lossy else "Runs that lost samples: " + "; ".join(f"{n}: {w}" for n, w in lossy) + "."))
     print("\n".join(lines))
     return 0
 
