@@ -221,7 +221,10 @@ def apply_study_road(params: dict[str, dict[str, Any]], user_set: set[tuple[str,
 
 def write_params_file(params: dict[str, dict[str, Any]], path: Path) -> None:
     """``params`` (node -> values) as a ROS 2 params file at ``path``."""
-    body = {node: {"ros__parameters": values} for node, values in params.items()}
+    # rclpy applies the matching sections in file order: the wildcard first, so that a node's own
+    # value wins (written last, "/**: use_sim_time: false" turned it off for every consumer)
+    order = sorted(params, key=lambda node: node != "/**")
+    body = {node: {"ros__parameters": params[node]} for node in order}
     path.write_text(yaml.safe_dump(body, sort_keys=False), encoding="utf-8")
 
 
