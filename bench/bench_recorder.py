@@ -62,12 +62,11 @@ def record_once(rate_hz: float, duration_s: float) -> dict:
     for line in pub.stdout:
         if line.startswith("matched"):
             break
-    cpu0, t0 = _cpu_s(rec.pid), time.monotonic()
+    cpu0 = _cpu_s(rec.pid)
     out = pub.stdout.read()
     pub.wait(timeout=duration_s * 5 + 60)
-    t_pub = time.monotonic() - t0
     time.sleep(0.5)  # the drain after the last message
-    cpu1, t1 = _cpu_s(rec.pid), time.monotonic()
+    cpu1 = _cpu_s(rec.pid)
     rec.send_signal(2)
     rec.communicate(timeout=60)
     published = {m.group(1): int(m.group(2)) for m in re.finditer(r"published (\S+) (\d+)", out)}
@@ -131,7 +130,7 @@ def tables_timing(quick: bool) -> list[str]:
     times = []
     for _ in range(3):
         t = time.perf_counter()
-        res = tables.rows_from_bags([bag])
+        tables.rows_from_bags([bag])
         times.append(time.perf_counter() - t)
     from pitch_sim_pkg import bags
 

@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 
-from pitch_sim_pkg import plotting
+from pitch_sim_pkg.cli import plotting
 from pitch_sim_pkg.core import paper, study
 from pitch_sim_pkg.core.measures import cpsr_from_pm, pitch_margin, pm_bounds, psr_from_pm, suspension_measures
 from pitch_sim_pkg.core.params import CONFIG_NAMES, CONFIGURATIONS, TUNING_NAMES, TUNINGS, vehicle
@@ -194,7 +194,7 @@ def main() -> int:
             v = np.array([r[k] for r in sw])
             i = int(np.argmin(v))
             rows.append([c, name, f"{pm[i]:+.3f}", f"{v[i]:.3f}", f"{v[0]:.3f}", f"{v[-1]:.3f}"])
-    lines += [table_md(["config", "measure", "PM at minimum", "minimum", f"at lowest PM", "at highest PM"], rows), ""]
+    lines += [table_md(["config", "measure", "PM at minimum", "minimum", "at lowest PM", "at highest PM"], rows), ""]
     lines += [f"![PM sweep, configuration {c}](figures/sweep_config_{c}.png)" for c in CONFIG_NAMES] + [""]
     lines += ["Where each measure is better than S1 (below 1), read from the sweep:", ""]
     for c in CONFIG_NAMES:

@@ -16,10 +16,10 @@ import time
 
 import numpy as np
 
-from pitch_sim_pkg import plotting_braking
-from pitch_sim_pkg.cli.output import render
+from pitch_sim_pkg.cli import plotting_braking
 from pitch_sim_pkg.core.braking_model import BrakingOptions
 from pitch_sim_pkg.core.braking_sim import braking_metrics, reference_stop, simulate_stop
+from pitch_sim_pkg.output import render
 from pitch_sim_pkg.core.braking_study import fig12_view, run_study, trend_violations
 from pitch_sim_pkg.core.params import all_paper_vehicles
 from pitch_sim_pkg.provenance import provenance

@@ -33,7 +33,7 @@ What the system does when things go wrong, and the evidence: the fault suite
   value and the allowed range; the node keeps its last good value (parameter, road, brake
   program, statistics) and goes on. Parameter checks are the core's (`ParameterError`), so the
   CLI, the YAML loader, `pitch-graph` and the live nodes reject the same values with the same
-  sentence. Value checks of messages live beside the conversions (`nodes/conversions.py`), the
+  sentence. Value checks of messages live in the graph contract (`contract/validate.py`), the
   nodes only report.
 - **Hold and flag stale inputs.** A realtime vehicle never waits and never invents a zero: when
   its road runs out or its brake lease expires it holds the last value, sets the `stale_inputs`

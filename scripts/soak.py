@@ -33,6 +33,8 @@ from pathlib import Path
 
 from pitch_sim_pkg.domain_lock import claim_domain
 from reliability_doc import DOC, SOAK_BEGIN, SOAK_END, ensure_doc, machine, made_from, replace_section
+from pitch_sim_pkg.contract.topics import CLOCK_TOPIC
+from pitch_sim_pkg.nodes.qos import stream_qos
 
 BEGIN, END = SOAK_BEGIN, SOAK_END
 
@@ -107,7 +109,6 @@ class ClockWatch:
         from rclpy.executors import SingleThreadedExecutor
         from rosgraph_msgs.msg import Clock
 
-        from pitch_sim_pkg.nodes import conversions as cv
 
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
@@ -123,7 +124,7 @@ class ClockWatch:
             self.latest = sample
             self.count += 1
 
-        self.node.create_subscription(Clock, cv.CLOCK_TOPIC, on_clock, cv.stream_qos(100))
+        self.node.create_subscription(Clock, CLOCK_TOPIC, on_clock, stream_qos(100))
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
@@ -350,8 +351,6 @@ def main(argv: list[str] | None = None) -> int:
     text = section(r)
     print(text)
     if not a.no_doc:
-        from reliability_report import ensure_doc
-
         DOC.write_text(replace_section(ensure_doc(), BEGIN, END, text))
         print(f"soak: wrote the soak section of {DOC}", file=sys.stderr)
     print(f"soak: run directory {workdir}", file=sys.stderr)

@@ -11,7 +11,9 @@ import os
 import pytest
 
 from pitch_sim_pkg.domain_lock import claim_domain
-from procs import RosProcess  # noqa: F401  (re-exported for tests)
+from procs import RosProcess
+
+__all__ = ["RosProcess"]  # re-exported for tests
 
 
 @pytest.fixture(scope="session")

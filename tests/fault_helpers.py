@@ -23,8 +23,12 @@ from typing import Any, Callable, Sequence
 from pitch_msgs_pkg.msg import ConsumerProgress, VehicleStateBatch
 
 from graph_helpers import InProcessNode
-from pitch_sim_pkg.nodes import conversions as cv
 from procs import RosProcess
+from pitch_sim_pkg.contract.clock import STEP_NS, stamp_from_step, stamp_to_s
+from pitch_sim_pkg.contract.fields import vehicle_state_fields
+from pitch_sim_pkg.contract.topics import (
+    BRAKE_TOPIC, GRAPH_TOPICS, METRICS_TOPIC, PITCH_TOPIC, PROGRESS_TOPIC, ROAD_TOPIC, STATE_BATCH_TOPIC, STATE_TOPIC)
+from pitch_sim_pkg.nodes.qos import control_qos, latched_qos, stream_qos
 
 #: header.frame_id of the VehicleState messages this process injects (the vehicle's is "sprung_cg"),
 #: so the monitor can tell them from the graph's own.
@@ -151,9 +155,7 @@ class Monitor(InProcessNode):
     def __enter__(self) -> "Monitor":
         super().__enter__()
         from pitch_msgs_pkg.msg import BrakeCommand, RideMetrics, RoadProfile, SprungPitch, VehicleState
-        from pitch_sim_pkg.nodes import conversions as cv
 
-        self.cv = cv
         self.lock = threading.Lock()
         self.pitch = Seen()
         self.state = Seen()
@@ -163,13 +165,13 @@ class Monitor(InProcessNode):
         self.last_metrics: Any = None
         self.last_road: Any = None
         self.last_brake: Any = None
-        self.state_fields = tuple(f for f in cv.vehicle_state_fields() if f not in STATE_NAN_ALLOWED)
+        self.state_fields = tuple(f for f in vehicle_state_fields() if f not in STATE_NAN_ALLOWED)
         n = self.node
-        n.create_subscription(SprungPitch, cv.PITCH_TOPIC, self._on_pitch, cv.stream_qos(1000))
-        n.create_subscription(VehicleState, cv.STATE_TOPIC, self._on_state, cv.stream_qos(100))
-        n.create_subscription(RideMetrics, cv.METRICS_TOPIC, self._on_metrics, cv.stream_qos(100))
-        n.create_subscription(RoadProfile, cv.ROAD_TOPIC, self._on_road, cv.latched_qos(100))
-        n.create_subscription(BrakeCommand, cv.BRAKE_TOPIC, self._on_brake, cv.latched_qos(1))
+        n.create_subscription(SprungPitch, PITCH_TOPIC, self._on_pitch, stream_qos(1000))
+        n.create_subscription(VehicleState, STATE_TOPIC, self._on_state, stream_qos(100))
+        n.create_subscription(RideMetrics, METRICS_TOPIC, self._on_metrics, stream_qos(100))
+        n.create_subscription(RoadProfile, ROAD_TOPIC, self._on_road, latched_qos(100))
+        n.create_subscription(BrakeCommand, BRAKE_TOPIC, self._on_brake, latched_qos(1))
         self.publishers: list[Any] = []
         return self
 
@@ -230,7 +232,7 @@ class Monitor(InProcessNode):
     # queries
     def sim_time(self) -> float:
         s = self.last_state
-        return -1.0 if s is None else self.cv.stamp_to_s(s.header.stamp)
+        return -1.0 if s is None else stamp_to_s(s.header.stamp)
 
     def nonfinite(self) -> list:
         return self.pitch.nonfinite + self.state.nonfinite + self.metrics.nonfinite
@@ -264,8 +266,8 @@ class Monitor(InProcessNode):
         (keep it until the effect was seen: a reliable writer destroyed at once may drop)."""
         pub = self.node.create_publisher(msg_type, topic, qos)
         self.publishers.append(pub)
-        own = 1 if topic in (self.cv.PITCH_TOPIC, self.cv.STATE_TOPIC, self.cv.METRICS_TOPIC,
-                             self.cv.ROAD_TOPIC, self.cv.BRAKE_TOPIC) else 0
+        own = 1 if topic in (PITCH_TOPIC, STATE_TOPIC, METRICS_TOPIC,
+                             ROAD_TOPIC, BRAKE_TOPIC) else 0
         self.wait_until(lambda: pub.get_subscription_count() >= max(
             min_subscribers + own, self.node.count_subscribers(topic)), timeout_s,
             f"subscribers of {topic}")
@@ -307,18 +309,17 @@ def make_bag(path: Path, steps: int = 3000) -> Path:
 
     from pitch_msgs_pkg.msg import SprungPitch, VehicleState, VehicleStateBatch
     from pitch_sim_pkg import bags
-    from pitch_sim_pkg.nodes import conversions as cv
 
     with bags.BagWriter(path, compression="none", chunk_size=16 * 1024) as w:
-        for topic in (cv.PITCH_TOPIC, cv.STATE_TOPIC, cv.STATE_BATCH_TOPIC):
-            w.add_topic(topic, cv.GRAPH_TOPICS[topic])
+        for topic in (PITCH_TOPIC, STATE_TOPIC, STATE_BATCH_TOPIC):
+            w.add_topic(topic, GRAPH_TOPICS[topic])
         batch = VehicleStateBatch()
         for k in range(steps):
-            t_ns = k * cv.STEP_NS
-            sec, nsec = cv.stamp_from_step(k)
+            t_ns = k * STEP_NS
+            sec, nsec = stamp_from_step(k)
             p = SprungPitch(step=k, pitch=1e-3 * math.sin(k * 1e-2))
             p.header.stamp.sec, p.header.stamp.nanosec = sec, nsec
-            w.write(cv.PITCH_TOPIC, serialize_message(p), t_ns)
+            w.write(PITCH_TOPIC, serialize_message(p), t_ns)
             s = VehicleState(step=k, speed=10.0, distance=0.01 * k, cg_to_front=1.0, cg_to_rear=2.0,
                              tire_load_static_front=5e4, tire_load_static_rear=1e5,
                              tire_load_front=5e4, tire_load_rear=1e5, brake_demand_time=math.nan)
@@ -326,10 +327,10 @@ def make_bag(path: Path, steps: int = 3000) -> Path:
             batch.samples.append(s)
             if len(batch.samples) == 10:
                 batch.header.stamp = s.header.stamp
-                w.write(cv.STATE_BATCH_TOPIC, serialize_message(batch), t_ns)
+                w.write(STATE_BATCH_TOPIC, serialize_message(batch), t_ns)
                 batch = VehicleStateBatch()
             if k % 20 == 0:
-                w.write(cv.STATE_TOPIC, serialize_message(s), t_ns)
+                w.write(STATE_TOPIC, serialize_message(s), t_ns)
     return path
 
 
@@ -496,13 +497,12 @@ class FlowGate(InProcessNode):
                 os.environ.pop("ROS_DOMAIN_ID")
             else:
                 os.environ["ROS_DOMAIN_ID"] = saved
-        self.cv = cv
         self.progress = ConsumerProgress(consumer=GATE_CONSUMER)
-        self.pub = self.node.create_publisher(ConsumerProgress, cv.PROGRESS_TOPIC, cv.control_qos(10))
+        self.pub = self.node.create_publisher(ConsumerProgress, PROGRESS_TOPIC, control_qos(10))
         # transient local: a gate that matches after the vehicle stopped for it still gets the
         # batches already sent (a volatile reader would wait for new ones forever)
-        self.node.create_subscription(VehicleStateBatch, cv.STATE_BATCH_TOPIC, self._on_batch,
-                                      cv.latched_qos(1000))
+        self.node.create_subscription(VehicleStateBatch, STATE_BATCH_TOPIC, self._on_batch,
+                                      latched_qos(1000))
         self.node.create_timer(0.05, self._ack)
         return self
 

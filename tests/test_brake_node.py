@@ -6,6 +6,11 @@ import pytest
 
 from graph_helpers import InProcessNode
 from procs import RosProcess
+from pitch_sim_pkg.contract.clock import stamp_to_s
+from pitch_sim_pkg.contract.topics import (
+    BRAKE_DEMAND_SERVICE, BRAKE_DEMAND_TOPIC, BRAKE_TOPIC, STATE_TOPIC)
+from pitch_sim_pkg.nodes.messages import actuation_from_command
+from pitch_sim_pkg.nodes.qos import latched_qos
 
 pytestmark = pytest.mark.ros
 
@@ -15,20 +20,19 @@ def test_program_lease_and_demand_now(ros_env):
     from std_srvs.srv import Trigger
 
     from pitch_sim_pkg.core.brake_actuation import BrakeActuation, pressure_kpa
-    from pitch_sim_pkg.nodes import conversions as cv
 
     got = []
     args = ["brake_node", "--ros-args", "-p", "demand_time_s:=.inf", "-p", "lease_s:=0.5",
             "-p", "rise_time_s:=0.3"]
     with InProcessNode("brake_test") as t, RosProcess(args, env=ros_env) as brake:
-        t.node.create_subscription(BrakeCommand, cv.BRAKE_TOPIC, got.append, cv.latched_qos(1))
+        t.node.create_subscription(BrakeCommand, BRAKE_TOPIC, got.append, latched_qos(1))
         t.wait_until(lambda: got, 30, "a brake command")
         first = got[-1]
         assert math.isnan(first.demand_time) and first.phase == BrakeCommand.PHASE_IDLE
         assert first.valid_until == pytest.approx(0.5)
-        assert cv.actuation_from_command(first) == BrakeActuation(demand_time_s=None, rise_time_s=0.3)
+        assert actuation_from_command(first) == BrakeActuation(demand_time_s=None, rise_time_s=0.3)
         # the vehicle's time advances: the lease is renewed ahead of it
-        pub = t.node.create_publisher(VehicleState, cv.STATE_TOPIC, cv.latched_qos(10))
+        pub = t.node.create_publisher(VehicleState, STATE_TOPIC, latched_qos(10))
         t.wait_until(lambda: pub.get_subscription_count() > 0, 30, "the brake node to match")
         s = VehicleState()
         s.header.stamp.sec = 2
@@ -36,16 +40,16 @@ def test_program_lease_and_demand_now(ros_env):
         pub.publish(s)
         t.wait_until(lambda: got[-1].valid_until >= 2.5 - 1e-9, 30, "a renewed lease")
         # demand now (Trigger): at the latest simulation time seen
-        res = t.call(Trigger, cv.BRAKE_DEMAND_SERVICE, Trigger.Request())
+        res = t.call(Trigger, BRAKE_DEMAND_SERVICE, Trigger.Request())
         assert res.success, res.message
         t.wait_until(lambda: got[-1].demand_time == 2.0, 30, "the demand in the command")
-        res = t.call(Trigger, cv.BRAKE_DEMAND_SERVICE, Trigger.Request())
+        res = t.call(Trigger, BRAKE_DEMAND_SERVICE, Trigger.Request())
         assert not res.success and "already braking" in res.message
         s.header.stamp.sec = 3  # 1 s after the demand: 0.75 s lag, then 0.25 of 0.3 s rise
         pub.publish(s)
-        t.wait_until(lambda: cv.stamp_to_s(got[-1].header.stamp) == 3.0, 30, "a command at t = 3 s")
+        t.wait_until(lambda: stamp_to_s(got[-1].header.stamp) == 3.0, 30, "a command at t = 3 s")
         c = got[-1]
-        act = cv.actuation_from_command(c)
+        act = actuation_from_command(c)
         assert c.pressure == pytest.approx(pressure_kpa(3.0, act)) and c.phase == BrakeCommand.PHASE_RISE
         # torques reported with the vehicle's static split (1 : 3)
         assert c.torque_front == pytest.approx(0.25 * c.pressure * 98.2)
@@ -60,14 +64,13 @@ def test_demand_on_the_topic_and_a_second_demand(ros_env):
     from pitch_msgs_pkg.msg import BrakeCommand, VehicleState
     from std_msgs.msg import Empty
 
-    from pitch_sim_pkg.nodes import conversions as cv
 
     got = []
     args = ["brake_node", "--ros-args", "-p", "demand_time_s:=.inf", "-p", "lease_s:=0.5"]
     with InProcessNode("brake_topic_test") as t, RosProcess(args, env=ros_env) as brake:
-        t.node.create_subscription(BrakeCommand, cv.BRAKE_TOPIC, got.append, cv.latched_qos(1))
-        pub_state = t.node.create_publisher(VehicleState, cv.STATE_TOPIC, cv.latched_qos(10))
-        pub_demand = t.node.create_publisher(Empty, cv.BRAKE_DEMAND_TOPIC, 10)
+        t.node.create_subscription(BrakeCommand, BRAKE_TOPIC, got.append, latched_qos(1))
+        pub_state = t.node.create_publisher(VehicleState, STATE_TOPIC, latched_qos(10))
+        pub_demand = t.node.create_publisher(Empty, BRAKE_DEMAND_TOPIC, 10)
         t.wait_until(lambda: got and pub_state.get_subscription_count() > 0
                      and pub_demand.get_subscription_count() > 0, 30, "the brake node to match")
         assert math.isnan(got[-1].demand_time)
@@ -82,14 +85,14 @@ def test_demand_on_the_topic_and_a_second_demand(ros_env):
         t.wait_until(lambda: got[-1].demand_time == got[-1].demand_time, 30, "a command with a demand")
         c = got[-1]
         assert all(math.isnan(m.demand_time) for m in got[:n_before])
-        assert c.demand_time == 2.5 and cv.stamp_to_s(c.header.stamp) == 2.5
+        assert c.demand_time == 2.5 and stamp_to_s(c.header.stamp) == 2.5
         assert c.phase == BrakeCommand.PHASE_REACTION_LAG and c.pressure == 0.0
         assert c.valid_until == 3.0
         brake.wait_for(r"brake demand at t = 2\.500 s", timeout_s=10)
         # a second demand, 0.9 s later (braking since 2.5 s): ignored, the program unchanged
         s.header.stamp.sec, s.header.stamp.nanosec = 3, 400_000_000
         pub_state.publish(s)
-        t.wait_until(lambda: cv.stamp_to_s(got[-1].header.stamp) == pytest.approx(3.4), 30,
+        t.wait_until(lambda: stamp_to_s(got[-1].header.stamp) == pytest.approx(3.4), 30,
                      "a command at t = 3.4 s")
         pub_demand.publish(Empty())
         brake.wait_for(r"ignoring a brake demand at t = 3\.400 s: already braking since t = 2\.500 s",

@@ -27,7 +27,6 @@ import math
 import os
 import re
 import signal
-import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,7 +38,12 @@ from rosgraph_msgs.msg import Clock
 
 import fault_helpers as fh
 from pitch_sim_pkg import bags
+from pitch_sim_pkg.contract.clock import stamp_from_step, stamp_to_s
+from pitch_sim_pkg.contract.fields import STALE_BRAKE, STALE_ROAD
+from pitch_sim_pkg.contract.topics import (BRAKE_TOPIC, PROGRESS_TOPIC, ROAD_TOPIC, STATE_BATCH_TOPIC,
+                                           STATE_TOPIC)
 from pitch_sim_pkg.domain_lock import claim_domain
+from pitch_sim_pkg.nodes.qos import control_qos, latched_qos
 from procs import graph_children
 
 pytestmark = pytest.mark.ros
@@ -347,7 +351,7 @@ def _road_variant(**changes):
                 m.header.stamp.sec = max(0, m.header.stamp.sec - v)
             else:
                 setattr(m, k, v)
-        return ctx.mon.publish(RoadProfile, ctx.mon.cv.ROAD_TOPIC, ctx.mon.cv.latched_qos(1), [m],
+        return ctx.mon.publish(RoadProfile, ROAD_TOPIC, latched_qos(1), [m],
                                min_subscribers=1)
     return act
 
@@ -365,7 +369,7 @@ def _brake_variant(**changes):
                 m.valid_until = t + 0.1
             else:
                 setattr(m, k, v)
-        return ctx.mon.publish(BrakeCommand, ctx.mon.cv.BRAKE_TOPIC, ctx.mon.cv.latched_qos(1), [m],
+        return ctx.mon.publish(BrakeCommand, BRAKE_TOPIC, latched_qos(1), [m],
                                min_subscribers=1)
     return act
 
@@ -379,7 +383,7 @@ def _state_variant(**changes):
         m.header.frame_id = fh.INJECTED_FRAME
         for k, v in changes.items():
             setattr(m, k, v)
-        return ctx.mon.publish(VehicleState, ctx.mon.cv.STATE_TOPIC, ctx.mon.cv.latched_qos(1), [m],
+        return ctx.mon.publish(VehicleState, STATE_TOPIC, latched_qos(1), [m],
                                min_subscribers=2)
     return act
 
@@ -393,15 +397,15 @@ def _batch_variant(step_ahead: int, **changes):
         s = fh.copy_msg(ctx.mon.last_state)
         s.header.frame_id = fh.INJECTED_FRAME
         s.step = s.step + step_ahead
-        s.header.stamp.sec, s.header.stamp.nanosec = ctx.mon.cv.stamp_from_step(min(s.step, 2**40))
+        s.header.stamp.sec, s.header.stamp.nanosec = stamp_from_step(min(s.step, 2**40))
         for k, v in changes.items():
             setattr(s, k, v)
         b = VehicleStateBatch()
         b.header.stamp = s.header.stamp
         b.samples = [s]
         ctx.notes.append(ctx.mon.last_metrics.samples_missed)
-        return ctx.mon.publish(VehicleStateBatch, ctx.mon.cv.STATE_BATCH_TOPIC,
-                               ctx.mon.cv.latched_qos(10), [b], min_subscribers=1)
+        return ctx.mon.publish(VehicleStateBatch, STATE_BATCH_TOPIC,
+                               latched_qos(10), [b], min_subscribers=1)
     return act
 
 
@@ -413,7 +417,7 @@ def _progress_garbage(ctx: Ctx):
         m = ConsumerProgress()
         m.consumer, m.last_step = name, step
         msgs.append(m)
-    return ctx.mon.publish(ConsumerProgress, ctx.mon.cv.PROGRESS_TOPIC, ctx.mon.cv.control_qos(10),
+    return ctx.mon.publish(ConsumerProgress, PROGRESS_TOPIC, control_qos(10),
                            msgs, min_subscribers=1)
 
 
@@ -465,8 +469,8 @@ def metrics_finite(ctx: Ctx, missed_before: int | None = None) -> str:
     if missed_before is not None:
         jump = m.samples_missed - missed_before
         assert jump < 1000, f"samples_missed jumped by {jump} after one bogus sample"
-    t0 = mon.cv.stamp_to_s(m.header.stamp)
-    mon.wait_until(lambda: mon.cv.stamp_to_s(mon.last_metrics.header.stamp) > t0 + 0.5, 10,
+    t0 = stamp_to_s(m.header.stamp)
+    mon.wait_until(lambda: stamp_to_s(mon.last_metrics.header.stamp) > t0 + 0.5, 10,
                    "RideMetrics stamps advancing (the node still takes the vehicle's samples)")
     return "metrics finite and advancing"
 
@@ -622,9 +626,9 @@ def _restart_check(name: str, old_step: int):
     def check(ctx: Ctx) -> str:
         mon = ctx.mon
         if name == "road_profile_node":
-            return recovers(ctx, mon.cv.STALE_ROAD, "stale_road_steps", "road")
+            return recovers(ctx, STALE_ROAD, "stale_road_steps", "road")
         if name == "brake_node":
-            return recovers(ctx, mon.cv.STALE_BRAKE, "stale_brake_steps", "brake")
+            return recovers(ctx, STALE_BRAKE, "stale_brake_steps", "brake")
         if name == "metrics_node":
             return metrics_finite(ctx)
         if name == "recorder":

@@ -2,7 +2,6 @@
 stale inputs when a node dies, the launcher's fail-fast."""
 
 import json
-import math
 import os
 import signal
 import time
@@ -12,6 +11,8 @@ import pytest
 
 from graph_helpers import InProcessNode, listener_cmd, load
 from procs import RosProcess, graph_children as _children, temp_dir
+from pitch_sim_pkg.contract.clock import stamp_to_s
+from pitch_sim_pkg.contract.topics import METRICS_TOPIC
 
 pytestmark = pytest.mark.ros
 
@@ -133,14 +134,13 @@ metrics_node:
 
 def test_killing_brake_or_road_node_is_flagged_and_reported(ros_env):
     from pitch_msgs_pkg.msg import RideMetrics
-    from pitch_sim_pkg.nodes import conversions as cv
 
     d = temp_dir()
     procs = _stale_graph(ros_env, d)
     got: list = []
     try:
         with InProcessNode("stale_test") as t:
-            t.node.create_subscription(RideMetrics, cv.METRICS_TOPIC, got.append, 100)
+            t.node.create_subscription(RideMetrics, METRICS_TOPIC, got.append, 100)
             t.wait_until(lambda: len(got) > 5, 60, "RideMetrics")
             assert got[-1].stale_brake_steps == 0 and got[-1].stale_road_steps == 0
             procs["brake_node"].kill()
@@ -149,8 +149,8 @@ def test_killing_brake_or_road_node_is_flagged_and_reported(ros_env):
             procs["road_profile_node"].kill()
             t.wait_until(lambda: got[-1].stale_road_steps > 0, 20, "stale road steps reported")
             # the vehicle keeps stepping: simulation time keeps advancing
-            t0 = cv.stamp_to_s(got[-1].header.stamp)
-            t.wait_until(lambda: cv.stamp_to_s(got[-1].header.stamp) > t0 + 1.0, 20, "time advancing")
+            t0 = stamp_to_s(got[-1].header.stamp)
+            t.wait_until(lambda: stamp_to_s(got[-1].header.stamp) > t0 + 1.0, 20, "time advancing")
             assert got[-1].stale_brake_steps > m.stale_brake_steps
             # nothing lost after start-up (a late-matched first batch is counted, not hidden)
             assert got[-1].samples_missed == m.samples_missed

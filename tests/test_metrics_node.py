@@ -9,6 +9,10 @@ import pytest
 
 from graph_helpers import InProcessNode
 from procs import RosProcess, temp_dir
+from pitch_sim_pkg.contract.clock import stamp_from_step, stamp_to_s
+from pitch_sim_pkg.contract.topics import (
+    METRICS_TOPIC, PITCH_TOPIC, PROGRESS_TOPIC, STATE_BATCH_TOPIC)
+from pitch_sim_pkg.nodes.qos import latched_qos
 
 pytestmark = pytest.mark.ros
 
@@ -38,7 +42,6 @@ def _columns(n: int, p) -> dict:
 def _batches(cols: dict, p, B: int) -> list:
     """The columns as VehicleStateBatch messages of B samples, brake demand at t = 0."""
     from pitch_msgs_pkg.msg import VehicleState, VehicleStateBatch
-    from pitch_sim_pkg.nodes import conversions as cv
 
     n = len(cols["speed"])
     out = []
@@ -47,7 +50,7 @@ def _batches(cols: dict, p, B: int) -> list:
         for k in range(k0, k0 + B):
             s = VehicleState()
             s.step = k
-            s.header.stamp.sec, s.header.stamp.nanosec = cv.stamp_from_step(k)
+            s.header.stamp.sec, s.header.stamp.nanosec = stamp_from_step(k)
             for name, arr in cols.items():
                 setattr(s, name, float(arr[k]))
             s.tire_load_static_front, s.tire_load_static_rear = p.static_tire_front, p.static_tire_rear
@@ -78,7 +81,6 @@ def _check_against_core(res: dict, cols: dict, p) -> None:
 def test_metrics_equal_core_measures_and_summary_at_shutdown(ros_env):
     from pitch_msgs_pkg.msg import ConsumerProgress, RideMetrics, VehicleStateBatch
     from pitch_sim_pkg.core.params import vehicle
-    from pitch_sim_pkg.nodes import conversions as cv
 
     p = vehicle("I", "S1")
     n, B = 3000, 50
@@ -89,14 +91,14 @@ def test_metrics_equal_core_measures_and_summary_at_shutdown(ros_env):
             "consumer_name:=metrics_node", "-p", "window_s:=1.0"]
     got, acks = [], []
     with InProcessNode("metrics_test") as tn, RosProcess(args, env=ros_env) as metrics:
-        tn.node.create_subscription(RideMetrics, cv.METRICS_TOPIC, got.append, 100)
-        tn.node.create_subscription(ConsumerProgress, cv.PROGRESS_TOPIC, acks.append, 100)
-        pub = tn.node.create_publisher(VehicleStateBatch, cv.STATE_BATCH_TOPIC, cv.latched_qos(200))
+        tn.node.create_subscription(RideMetrics, METRICS_TOPIC, got.append, 100)
+        tn.node.create_subscription(ConsumerProgress, PROGRESS_TOPIC, acks.append, 100)
+        pub = tn.node.create_publisher(VehicleStateBatch, STATE_BATCH_TOPIC, latched_qos(200))
         tn.wait_until(lambda: pub.get_subscription_count() > 0, 30, "metrics_node to subscribe")
         for batch in _batches(cols, p, B):
             pub.publish(batch)
         tn.wait_until(lambda: acks and acks[-1].last_step == n - 1, 30, "progress of the last step")
-        tn.wait_until(lambda: got and cv.stamp_to_s(got[-1].header.stamp) >= 2.9 - 1e-9, 30,
+        tn.wait_until(lambda: got and stamp_to_s(got[-1].header.stamp) >= 2.9 - 1e-9, 30,
                       "RideMetrics up to the last 0.1 s of simulation time")
         assert metrics.stop() == 0
     assert acks[-1].consumer == "metrics_node"
@@ -115,7 +117,6 @@ def test_pitch_source_topic_takes_the_pitch_from_sprung_pitch(ros_env):
     /sprung/pitch, measures its values, and uses (and counts) the batch's copy for the lost one."""
     from pitch_msgs_pkg.msg import ConsumerProgress, SprungPitch, VehicleStateBatch
     from pitch_sim_pkg.core.params import vehicle
-    from pitch_sim_pkg.nodes import conversions as cv
 
     p = vehicle("I", "S1")
     n, B, lost = 3000, 50, 1234
@@ -127,9 +128,9 @@ def test_pitch_source_topic_takes_the_pitch_from_sprung_pitch(ros_env):
             "consumer_name:=metrics_node", "-p", "pitch_source:=topic"]
     acks = []
     with InProcessNode("metrics_topic_test") as tn, RosProcess(args, env=ros_env) as metrics:
-        tn.node.create_subscription(ConsumerProgress, cv.PROGRESS_TOPIC, acks.append, 100)
-        pub = tn.node.create_publisher(VehicleStateBatch, cv.STATE_BATCH_TOPIC, cv.latched_qos(200))
-        pub_pitch = tn.node.create_publisher(SprungPitch, cv.PITCH_TOPIC, cv.latched_qos(n))
+        tn.node.create_subscription(ConsumerProgress, PROGRESS_TOPIC, acks.append, 100)
+        pub = tn.node.create_publisher(VehicleStateBatch, STATE_BATCH_TOPIC, latched_qos(200))
+        pub_pitch = tn.node.create_publisher(SprungPitch, PITCH_TOPIC, latched_qos(n))
         tn.wait_until(lambda: pub.get_subscription_count() > 0 and pub_pitch.get_subscription_count() > 0,
                       30, "metrics_node to subscribe to both topics")
         m = SprungPitch()
@@ -138,7 +139,7 @@ def test_pitch_source_topic_takes_the_pitch_from_sprung_pitch(ros_env):
             for k in range(k0, k0 + B):
                 if k != lost:
                     m.step = k
-                    m.header.stamp.sec, m.header.stamp.nanosec = cv.stamp_from_step(k)
+                    m.header.stamp.sec, m.header.stamp.nanosec = stamp_from_step(k)
                     m.pitch, m.pitch_accel = float(cols["pitch"][k]), float(cols["pitch_accel"][k])
                     pub_pitch.publish(m)
         tn.wait_until(lambda: acks and acks[-1].last_step == n - 1, 30, "progress of the last step")

@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 from pitch_sim_pkg import bags
-from pitch_sim_pkg.nodes import conversions as cv
 from procs import RosProcess
+from pitch_sim_pkg.contract.topics import BRAKE_TOPIC, CLOCK_TOPIC, METRICS_TOPIC, STATE_BATCH_TOPIC
 
 pytestmark = pytest.mark.ros
 
@@ -40,14 +40,14 @@ def test_replay_into_metrics_node_reproduces_live_metrics(ros_env, tmp_path):
     mparams = info.params["params"]["metrics_node"]
 
     replayed_json = tmp_path / "replayed.json"
-    cmd = ["metrics_node", "--ros-args", "-r", f"{cv.METRICS_TOPIC}:=/metrics/replayed",
+    cmd = ["metrics_node", "--ros-args", "-r", f"{METRICS_TOPIC}:=/metrics/replayed",
            "-p", f"summary_json:={replayed_json}", "-p", "use_sim_time:=true"]
     for name in ("window_s", "publish_rate_hz", "stop_speed_mps", "pitch_source"):
         if name in mparams:
             cmd += ["-p", f"{name}:={mparams[name]}"]
     with RosProcess(cmd, env=ros_env, stop_timeout_s=20) as metrics:
-        play = subprocess.run(["pitch-replay", str(bag), "--topics", cv.STATE_BATCH_TOPIC,
-                               cv.CLOCK_TOPIC, cv.BRAKE_TOPIC, "--wait-subscribers"],
+        play = subprocess.run(["pitch-replay", str(bag), "--topics", STATE_BATCH_TOPIC,
+                               CLOCK_TOPIC, BRAKE_TOPIC, "--wait-subscribers"],
                               env=ros_env, capture_output=True, text=True, timeout=180)
         assert play.returncode == 0, play.stderr
         assert metrics.stop() == 0, metrics.output

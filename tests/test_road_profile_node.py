@@ -7,6 +7,9 @@ import pytest
 
 from graph_helpers import InProcessNode
 from procs import RosProcess, temp_dir
+from pitch_sim_pkg.contract.topics import ROAD_TOPIC, STATE_TOPIC
+from pitch_sim_pkg.nodes.messages import road_from_segments
+from pitch_sim_pkg.nodes.qos import latched_qos
 
 pytestmark = pytest.mark.ros
 
@@ -14,17 +17,16 @@ pytestmark = pytest.mark.ros
 def test_segments_equal_the_library_road_and_follow_the_vehicle(ros_env):
     from pitch_msgs_pkg.msg import RoadProfile, VehicleState
     from pitch_sim_pkg.core.road import road_spec, synthesize
-    from pitch_sim_pkg.nodes import conversions as cv
 
     args = ["road_profile_node", "--ros-args", "-p", "road:=B", "-p", "seed:=7", "-p",
             "length_m:=400.0", "-p", "look_ahead_m:=30.0", "-p", "segment_length_m:=10.0"]
     segs = {}
     with InProcessNode("road_test") as t, RosProcess(args, env=ros_env) as road:
-        t.node.create_subscription(RoadProfile, cv.ROAD_TOPIC, lambda m: segs.__setitem__(m.segment_index, m),
-                                   cv.latched_qos(100))
+        t.node.create_subscription(RoadProfile, ROAD_TOPIC, lambda m: segs.__setitem__(m.segment_index, m),
+                                   latched_qos(100))
         t.wait_until(lambda: 3 in segs, 30, "the initial road window")
         assert max(segs) == 3  # covers [0, 40] m: look-ahead 30 m from the rear axle at 0
-        pub = t.node.create_publisher(VehicleState, cv.STATE_TOPIC, cv.latched_qos(10))
+        pub = t.node.create_publisher(VehicleState, STATE_TOPIC, latched_qos(10))
         state = VehicleState()
         state.distance = 100.0
         t.wait_until(lambda: pub.get_subscription_count() > 0, 30, "the road node to match")
@@ -33,7 +35,7 @@ def test_segments_equal_the_library_road_and_follow_the_vehicle(ros_env):
         assert max(segs) == 13
         assert road.proc.poll() is None
     want = synthesize(road_spec("B"), 400.0, 0.05, 7)
-    got = cv.road_from_segments([segs[i] for i in sorted(segs)])
+    got = road_from_segments([segs[i] for i in sorted(segs)])
     assert got.start_distance == 0.0 and got.spacing == want.spacing
     n = got.elevation.size
     np.testing.assert_array_equal(got.elevation, want.elevation[:n])
@@ -53,7 +55,6 @@ def test_bad_profile_file_exits_2_with_one_line(ros_env):
 
 def test_measured_profile_file_is_published(ros_env):
     from pitch_msgs_pkg.msg import RoadProfile
-    from pitch_sim_pkg.nodes import conversions as cv
 
     d = temp_dir()
     path = os.path.join(d, "road.csv")
@@ -63,9 +64,9 @@ def test_measured_profile_file_is_published(ros_env):
     with InProcessNode("road_file_test") as t, \
          RosProcess(["road_profile_node", "--ros-args", "-p", "road:=file", "-p", f"profile_file:={path}",
                      "-p", "spacing_m:=0.1", "-p", "look_ahead_m:=100.0"], env=ros_env):
-        t.node.create_subscription(RoadProfile, cv.ROAD_TOPIC, lambda m: segs.__setitem__(m.segment_index, m),
-                                   cv.latched_qos(100))
+        t.node.create_subscription(RoadProfile, ROAD_TOPIC, lambda m: segs.__setitem__(m.segment_index, m),
+                                   latched_qos(100))
         t.wait_until(lambda: len(segs) >= 3, 30, "the file's segments")
-    got = cv.road_from_segments([segs[i] for i in sorted(segs)])
+    got = road_from_segments([segs[i] for i in sorted(segs)])
     assert segs[0].road_class == "file"
     np.testing.assert_allclose(got.elevation, 0.01 * np.sin(x[:got.elevation.size]), atol=1e-12)

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,8 +13,9 @@ import pytest
 from pitch_sim_pkg import bags
 from pitch_sim_pkg.core import study
 from pitch_sim_pkg.core.params import vehicle
-from pitch_sim_pkg.nodes import conversions as cv
 from procs import RosProcess
+from pitch_sim_pkg.contract.topics import ROAD_TOPIC, STATE_BATCH_TOPIC
+from pitch_sim_pkg.nodes.messages import road_from_segments
 
 pytestmark = pytest.mark.ros
 
@@ -66,7 +66,7 @@ def test_braking_bag_gives_pitch_study_braking(ros_env, tmp_path):
     _assert_rows_equal(got, expected, expected.keys())
     # nothing lost on the way: counts received = published on every topic
     summary = json.loads(bags.read_metadata_yaml(bag)["custom_data"]["pitch_sim.record_summary"])
-    assert summary[cv.STATE_BATCH_TOPIC]["lost"] == 0, summary
+    assert summary[STATE_BATCH_TOPIC]["lost"] == 0, summary
     for topic, s in summary.items():  # /sprung/pitch only with pitch-graph --record-pitch
         assert s["lost"] == 0, (topic, s)
 
@@ -91,8 +91,8 @@ def test_short_ride_bag_gives_the_pitch_study_ride_row(ros_env, tmp_path):
     assert expected["config"] == "I" and expected["road"] == "medium"
     _assert_rows_equal(got, expected, expected.keys())
     # the road node published the library's samples of that case (bit for bit)
-    segs = [bags.deserialize(d, ty) for _, ty, _, d in bags.iter_raw(bag, [cv.ROAD_TOPIC])]
-    road = cv.road_from_segments(segs)
+    segs = [bags.deserialize(d, ty) for _, ty, _, d in bags.iter_raw(bag, [ROAD_TOPIC])]
+    road = road_from_segments(segs)
     p = vehicle("I", "S1")
     lib = study.study_roads(["medium"], [70.0], p.wheelbase, 2.0, study.WARMUP_S)[("medium", 70.0)]
     assert road.seed == lib.seed == study.DEFAULT_SEED + 102

@@ -8,6 +8,8 @@ import pytest
 
 from graph_helpers import InProcessNode, listener_cmd, load
 from procs import RosProcess, temp_dir
+from pitch_sim_pkg.contract.topics import PITCH_TOPIC, PROGRESS_TOPIC
+from pitch_sim_pkg.nodes.qos import control_qos, latched_qos
 
 pytestmark = pytest.mark.ros
 
@@ -68,7 +70,6 @@ def test_lockstep_garbage_progress_is_rejected_and_cannot_open_the_gate(ros_env)
     vehicle stays max_lead_steps ahead of the last honest ack until honest acks come."""
     from pitch_msgs_pkg.msg import ConsumerProgress, SprungPitch
 
-    from pitch_sim_pkg.nodes import conversions as cv
 
     lead, n = 50, 200
     timing = os.path.join(temp_dir(), "timing.json")
@@ -78,9 +79,9 @@ def test_lockstep_garbage_progress_is_rejected_and_cannot_open_the_gate(ros_env)
             "-p", "end:=duration", "-p", f"duration_s:={n / 1000}", "-p", f"timing_json:={timing}"]
     steps: list[int] = []
     with InProcessNode("progress_probe") as t, RosProcess(args, env=ros_env) as vehicle:
-        t.node.create_subscription(SprungPitch, cv.PITCH_TOPIC, lambda m: steps.append(m.step),
-                                   cv.latched_qos(lead + 100))
-        pub = t.node.create_publisher(ConsumerProgress, cv.PROGRESS_TOPIC, cv.control_qos(10))
+        t.node.create_subscription(SprungPitch, PITCH_TOPIC, lambda m: steps.append(m.step),
+                                   latched_qos(lead + 100))
+        pub = t.node.create_publisher(ConsumerProgress, PROGRESS_TOPIC, control_qos(10))
         ack = ConsumerProgress(consumer="probe", last_step=2**64 - 1)
         t.wait_until(lambda: steps and max(steps) == lead - 1, 30, f"step {lead - 1} (the first lead)")
         deadline = time.monotonic() + 30

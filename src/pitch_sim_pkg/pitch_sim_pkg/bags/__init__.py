@@ -27,14 +27,52 @@ read_topics, vehicle_states, ...). The public API is re-exported here, so ``bags
 keeps working. No rclpy in this package, and no import of nodes/.
 """
 
-from pitch_sim_pkg.bags.names import bag_name, mcap_file_of, utc_stamp  # noqa: F401
-from pitch_sim_pkg.bags.readers import (  # noqa: F401
+from pitch_sim_pkg.bags.names import bag_name, mcap_file_of, utc_stamp
+from pitch_sim_pkg.bags.readers import (
     Table, find_bags, iter_raw, read_metadata_yaml, read_topics, state_topic, step_gaps,
     vehicle_states)
-from pitch_sim_pkg.bags.inspection import BagInfo, RepairReport, inspect, repair, validate  # noqa: F401
-from pitch_sim_pkg.bags.schema import (  # noqa: F401
-    PITCH_PACKAGE, PITCH_TOPICS, STATE_TYPES, BagError, deserialize, msgdef, normalize_type,
-    offered_qos, reliable_qos, serialize, typestore)
-from pitch_sim_pkg.bags.writer import (  # noqa: F401
+from pitch_sim_pkg.bags.inspection import BagInfo, RepairReport, inspect, repair, validate
+from pitch_sim_pkg.bags.schema import (
+    PITCH_PACKAGE, PITCH_TOPICS, BagError, deserialize, msgdef, offered_qos, reliable_qos, serialize, typestore)
+from pitch_sim_pkg.contract.topics import STATE_TYPES, normalize_type
+from pitch_sim_pkg.bags.writer import (
     BAG_VERSION, COMPRESSIONS, DEFAULT_CHUNK_SIZE, DEFAULT_FLUSH_INTERVAL_S, MCAP_MAGIC,
     META_RECORD, ROSBAG2_RECORD, BagWriter)
+
+__all__ = [
+    "bag_name",
+    "BAG_VERSION",
+    "BagError",
+    "BagInfo",
+    "BagWriter",
+    "COMPRESSIONS",
+    "DEFAULT_CHUNK_SIZE",
+    "DEFAULT_FLUSH_INTERVAL_S",
+    "deserialize",
+    "find_bags",
+    "inspect",
+    "iter_raw",
+    "mcap_file_of",
+    "MCAP_MAGIC",
+    "META_RECORD",
+    "msgdef",
+    "normalize_type",
+    "offered_qos",
+    "PITCH_PACKAGE",
+    "PITCH_TOPICS",
+    "read_metadata_yaml",
+    "read_topics",
+    "reliable_qos",
+    "repair",
+    "RepairReport",
+    "ROSBAG2_RECORD",
+    "serialize",
+    "state_topic",
+    "STATE_TYPES",
+    "step_gaps",
+    "Table",
+    "typestore",
+    "utc_stamp",
+    "validate",
+    "vehicle_states",
+]

@@ -15,7 +15,8 @@ from mcap.reader import make_reader
 
 from pitch_sim_pkg.bags.names import mcap_file_of
 from pitch_sim_pkg.bags.inspection import BagInfo, validate
-from pitch_sim_pkg.bags.schema import STATE_TYPES, BagError, typestore
+from pitch_sim_pkg.bags.schema import BagError, typestore
+from pitch_sim_pkg.contract.topics import STATE_TYPES
 from pitch_sim_pkg.contract.clock import stamp_to_s
 
 

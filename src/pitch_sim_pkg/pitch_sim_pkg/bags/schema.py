@@ -11,8 +11,7 @@ from ament_index_python.packages import get_package_share_directory
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from pitch_sim_pkg.contract import qos as qos_intents
-from pitch_sim_pkg.contract.topics import (GRAPH_TOPICS, PITCH_PACKAGE, STATE_TYPES,  # noqa: F401
-                                          normalize_type)
+from pitch_sim_pkg.contract.topics import GRAPH_TOPICS, PITCH_PACKAGE
 
 #: The graph's topics and their types (contract/topics.py, the one place they are defined). A
 #: bag is "pitch_sim's" when it carries at least one pitch_msgs_pkg type; a topic listed here with

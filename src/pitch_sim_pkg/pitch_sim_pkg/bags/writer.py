@@ -14,7 +14,8 @@ import yaml
 from mcap.writer import CompressionType, Writer
 
 from pitch_sim_pkg.bags.names import utc_stamp
-from pitch_sim_pkg.bags.schema import BagError, msgdef, normalize_type, reliable_qos
+from pitch_sim_pkg.bags.schema import BagError, msgdef, reliable_qos
+from pitch_sim_pkg.contract.topics import normalize_type
 
 #: MCAP metadata record holding the run's parameters and (on clean close) the receive counts.
 META_RECORD = "pitch_sim"
