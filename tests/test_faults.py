@@ -40,10 +40,10 @@ import fault_helpers as fh
 from pitch_sim_pkg import bags
 from pitch_sim_pkg.contract.clock import stamp_from_step, stamp_to_s
 from pitch_sim_pkg.contract.fields import STALE_BRAKE, STALE_ROAD
-from pitch_sim_pkg.contract.topics import (BRAKE_TOPIC, PROGRESS_TOPIC, ROAD_TOPIC, STATE_BATCH_TOPIC,
-                                           STATE_TOPIC)
+from pitch_sim_pkg.contract.topics import (BRAKE_TOPIC, PITCH_TOPIC, PROGRESS_TOPIC, ROAD_TOPIC,
+                                           STATE_BATCH_TOPIC, STATE_TOPIC)
 from pitch_sim_pkg.domain_lock import claim_domain
-from pitch_sim_pkg.nodes.qos import control_qos, latched_qos
+from pitch_sim_pkg.nodes.qos import control_qos, latched_qos, stream_qos
 from procs import graph_children
 
 pytestmark = pytest.mark.ros
@@ -822,7 +822,7 @@ def test_lockstep_progress_garbage(tmp_path, lockstep_env):
         msgs = [ConsumerProgress(consumer=c, last_step=s) for c, s in
                 ((fh.GATE_CONSUMER, 2**64 - 1), ("recorder", 2**64 - 1), ("metrics_node", 2**63), ("recorder", 0))]
         start = fh.mark(graph)
-        gate.inject(ConsumerProgress, gate.cv.PROGRESS_TOPIC, gate.cv.control_qos(10), msgs, min_subscribers=1)
+        gate.inject(ConsumerProgress, PROGRESS_TOPIC, control_qos(10), msgs, min_subscribers=1)
         # still held: the vehicle says so again (once a second) at the same step
         line = fh.wait_after(graph, start, fh.HELD_LINE, 5.0)
         observed["held_after"] = re.search(fh.HELD_LINE, line).group(1) if line else None
@@ -861,7 +861,7 @@ def _clock_and_pitch_garbage(gate: fh.FlowGate, graph, held: int) -> None:
         c.clock.sec = sec
         clocks.append(c)
     # metrics, brake and road nodes run on /clock (use_sim_time); the recorder records it
-    gate.inject(Clock, "/clock", gate.cv.stream_qos(10), clocks, min_subscribers=3)
+    gate.inject(Clock, "/clock", stream_qos(10), clocks, min_subscribers=3)
     k = gate.last_step  # the last batch sample: the steps after it wait for their batch
     # out of order first (a node that clears its queue on it must not then drop the NaN by luck)
     pitches = [SprungPitch(step=3, pitch=0.5, pitch_accel=50.0),  # far out of order, behind
@@ -869,8 +869,8 @@ def _clock_and_pitch_garbage(gate: fh.FlowGate, graph, held: int) -> None:
                SprungPitch(step=k + 2, pitch=math.inf, pitch_accel=0.0),
                SprungPitch(step=held + 5, pitch=-math.inf, pitch_accel=math.nan)]  # ahead of the vehicle
     for p in pitches:
-        p.header.stamp.sec, p.header.stamp.nanosec = gate.cv.stamp_from_step(p.step)
-    gate.inject(SprungPitch, gate.cv.PITCH_TOPIC, gate.cv.latched_qos(10), pitches, min_subscribers=1)
+        p.header.stamp.sec, p.header.stamp.nanosec = stamp_from_step(p.step)
+    gate.inject(SprungPitch, PITCH_TOPIC, latched_qos(10), pitches, min_subscribers=1)
 
 
 def test_lockstep_hostile_clock_and_pitch(tmp_path, lockstep_env, lockstep_clean):
