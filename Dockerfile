@@ -2,16 +2,20 @@
 #
 #   docker build -t pitch_sim .
 #   docker run --rm pitch_sim ros2 run pitch_sim_pkg vehicle_node
-#   docker run --rm pitch_sim ros2 launch pitch_sim_pkg pitch_sim.launch.py scenario:=braking
+#   docker compose up          # the simulator and a listener in two containers (compose.yaml)
 #
-# NOT BUILT on the development machines (no Docker daemon there); tests/test_dockerfile.py checks
-# what can be checked without one. It mirrors the local bootstrap: the same ROS packages (from apt
-# instead of PyPI wheels), the same pinned Python packages, the same colcon build of src/.
+# NOT BUILT on the development machines (no Docker daemon there); tests/test_dockerfile.py,
+# tests/test_docker_lint.py and tests/test_docker_discovery.py check what can be checked without
+# one (README.md, "Docker", lists what stays unverified). It mirrors the local bootstrap: the same
+# ROS packages (from apt instead of PyPI wheels), the same pinned Python packages, the same colcon
+# build of src/.
 FROM ros:kilted-ros-base
 
 ARG DEBIAN_FRONTEND=noninteractive
 # apt twins of the pinned ros-* wheels in requirements.txt, plus what only the image has
-# (ros2 CLI, launch, rosbag2 with its MCAP storage plugin).
+# (ros2 CLI, launch, rosbag2 with its MCAP storage plugin). Not version-pinned: the ROS apt
+# repository keeps only the latest build of each package, so a pin would break the next build.
+# hadolint ignore=DL3008
 RUN apt-get update && apt-get install -y --no-install-recommends \
       ros-kilted-rclpy \
       ros-kilted-std-msgs \
@@ -19,22 +23,30 @@ RUN apt-get update && apt-get install -y --no-install-recommends \
       ros-kilted-builtin-interfaces \
       ros-kilted-rosgraph-msgs \
       ros-kilted-rcl-interfaces \
+      ros-kilted-ament-index-python \
       ros-kilted-rmw-fastrtps-cpp \
       ros-kilted-ament-cmake \
       ros-kilted-ament-cmake-python \
       ros-kilted-rosidl-default-generators \
       ros-kilted-rosidl-default-runtime \
+      ros-kilted-ros2run \
       ros-kilted-ros2launch \
       ros-kilted-launch-ros \
       ros-kilted-ros2bag \
       ros-kilted-rosbag2-storage-mcap \
       ros-kilted-ros2topic \
-      python3-pip python3-numpy python3-scipy python3-yaml python3-matplotlib \
+      python3-pip \
       build-essential cmake \
     && rm -rf /var/lib/apt/lists/*
 
-# The same pins as requirements.txt for what Ubuntu does not package.
-RUN pip3 install --break-system-packages --no-cache-dir \
+# The Python packages at requirements.txt's versions (every one has a cp312 wheel), not Ubuntu's
+# older numpy/scipy: the constraint file pins their dependencies too. --ignore-installed because
+# pip cannot uninstall the apt python3-numpy the ROS packages pull in (it has no RECORD file);
+# the pinned copies go to /usr/local, which comes first on sys.path.
+COPY requirements.txt /tmp/pitch_sim_requirements.txt
+RUN pip3 install --break-system-packages --no-cache-dir --ignore-installed \
+      --constraint /tmp/pitch_sim_requirements.txt \
+      numpy scipy matplotlib pyyaml \
       mcap==1.6.0 mcap-ros2-support==0.6.0 rosbags==0.11.9 tqdm==4.70.1
 
 WORKDIR /ros2_ws
@@ -43,6 +55,12 @@ RUN . /opt/ros/kilted/setup.sh \
  && colcon build --symlink-install --event-handlers console_cohesion+ --cmake-args -DBUILD_TESTING=OFF
 
 COPY docker/entrypoint.sh /pitch_sim_entrypoint.sh
-ENV ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+# Discovery is left at ROS's default (ROS_AUTOMATIC_DISCOVERY_RANGE unset = SUBNET), as in ROS's
+# own images: other containers on the network and the host must see /sprung/pitch.
+# Bags default to /ros2_ws/bags (mount a host directory there).
+ENV PITCH_SIM_ROOT=/ros2_ws
+# `docker stop` sends what a ROS node takes as Ctrl-C: the recorder closes its bag, the vehicle
+# prints its timing summary.
+STOPSIGNAL SIGINT
 ENTRYPOINT ["/pitch_sim_entrypoint.sh"]
 CMD ["ros2", "run", "pitch_sim_pkg", "vehicle_node"]
