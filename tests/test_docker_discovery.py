@@ -1,0 +1,112 @@
+"""Two hosts on one subnet, modelled by two network namespaces joined by a veth pair (as two
+containers on one bridge network are), each with its own /dev/shm: a SprungPitch talker in one
+and a listener in the other discover each other over DDS with the image's discovery settings
+(the Dockerfile's and the entrypoint's ROS/DDS variables, nothing else), and do not with the old
+ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (issue 17).
+
+The addresses are a /30 that exists only inside the namespaces this test creates and deletes: no
+traffic leaves them. Skipped, with the reason, where namespaces cannot be created.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+
+import pytest
+
+from procs import RosProcess
+from test_dockerfile import DOCKERFILE, ENTRYPOINT, dockerfile_env, shell_env
+
+pytestmark = pytest.mark.ros
+
+ADDRESSES = ("10.231.47.1", "10.231.47.2")  # one /30, only inside the test's namespaces
+PREFIX_LEN = 30
+# Every variable that steers ROS 2 / DDS discovery: the test's own (conftest keeps the suite on
+# loopback) are dropped, and the image's put in their place.
+DISCOVERY_PREFIXES = ("ROS_", "FASTDDS_", "FASTRTPS_", "CYCLONEDDS_", "RMW_")
+LISTEN_COUNT = 20
+
+
+def ip(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["ip", *args], capture_output=True, text=True, timeout=20)
+
+
+def must(result: subprocess.CompletedProcess) -> None:
+    assert result.returncode == 0, f"{result.args}: {result.stderr.strip()}"
+
+
+@pytest.fixture
+def two_hosts():
+    """Two namespaces joined by a veth pair, addressed in one /30; deleted afterwards."""
+    if os.geteuid() != 0 or not shutil.which("ip") or not shutil.which("unshare"):
+        pytest.skip("network namespaces need root, `ip` and `unshare`")
+    tag = str(os.getpid() % 100000)
+    names = (f"pitchsim_a{tag}", f"pitchsim_b{tag}")
+    devices = (f"psveth_a{tag}", f"psveth_b{tag}")  # <= 15 characters (IFNAMSIZ)
+    created = []
+    try:
+        for name in names:
+            result = ip("netns", "add", name)
+            if result.returncode != 0:
+                pytest.skip(f"`ip netns add` is not permitted here: {result.stderr.strip()}")
+            created.append(name)
+        must(ip("link", "add", devices[0], "netns", names[0], "type", "veth",
+                "peer", "name", devices[1], "netns", names[1]))
+        for name, device, address in zip(names, devices, ADDRESSES):
+            must(ip("-n", name, "addr", "add", f"{address}/{PREFIX_LEN}", "dev", device))
+            must(ip("-n", name, "link", "set", device, "up"))
+            must(ip("-n", name, "link", "set", "lo", "up"))
+            # No default route in the namespace: send discovery's multicast out of the veth.
+            must(ip("-n", name, "route", "add", "224.0.0.0/4", "dev", device))
+        yield names
+    finally:
+        for name in created:  # deleting a namespace deletes its end of the veth pair, and so both
+            ip("netns", "del", name)
+
+
+def image_env(**override: str) -> dict[str, str]:
+    """This environment with its discovery variables replaced by the image's."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(DISCOVERY_PREFIXES)}
+    image = {**dockerfile_env(DOCKERFILE), **shell_env(ENTRYPOINT)}
+    env.update({k: v for k, v in image.items() if k.startswith(DISCOVERY_PREFIXES)})
+    env.update(override)
+    env["PYTHONUNBUFFERED"] = "1"
+    env["RCUTILS_COLORIZED_OUTPUT"] = "0"
+    return env
+
+
+def in_namespace(name: str, cmd: list[str]) -> list[str]:
+    """`cmd` in namespace `name` with a private /dev/shm (a container's own), so Fast DDS's
+    shared-memory transport cannot carry what the network does not."""
+    return ["ip", "netns", "exec", name, "unshare", "--mount", "--propagation", "private",
+            "sh", "-c", 'mount -t tmpfs tmpfs /dev/shm && exec "$@"', "sh", *cmd]
+
+
+def listener_and_talker(names: tuple[str, str], env: dict[str, str], count: int):
+    listener = RosProcess(in_namespace(names[0], ["smoke_listener", "--ros-args", "-p", f"count:={count}"]),
+                          env=env)
+    talker = RosProcess(in_namespace(names[1], ["smoke_talker", "--ros-args", "-p", "count:=0"]), env=env)
+    return listener, talker
+
+
+def test_image_settings_discover_across_hosts(two_hosts):
+    env = image_env()
+    assert "ROS_AUTOMATIC_DISCOVERY_RANGE" not in env or env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
+    listener, talker = listener_and_talker(two_hosts, env, LISTEN_COUNT)
+    with listener, talker:
+        assert listener.wait(timeout_s=60) == 0, listener.output
+        listener.wait_for(rf"received {LISTEN_COUNT} SprungPitch messages", timeout_s=1)
+        assert talker.proc.poll() is None, f"the talker should still be publishing:\n{talker.output}"
+
+
+def test_localhost_discovery_range_hides_the_graph_across_hosts(two_hosts):
+    # The setting issue 17 removed: each namespace's loopback is its own, as a container's is.
+    # The talker publishes only once a subscriber matched, so none arrives if they never meet.
+    listener, talker = listener_and_talker(two_hosts, image_env(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"), 1)
+    with listener, talker:
+        with pytest.raises(TimeoutError):
+            listener.wait_for(r"received 1 SprungPitch messages", timeout_s=10)
+        assert listener.proc.poll() is None and talker.proc.poll() is None, \
+            f"both should still be waiting:\n{listener.output}\n{talker.output}"
