@@ -4,6 +4,11 @@ and a listener in the other discover each other over DDS with the image's discov
 (the Dockerfile's and the entrypoint's ROS/DDS variables, nothing else), and do not with the old
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (issue 17).
 
+`--network host`, modelled by one namespace whose two processes each have their own /dev/shm (a
+container shares the host's network, not its shared memory): Fast DDS's shared-memory transport
+then loses the data, and the README's host-network line (FASTDDS_BUILTIN_TRANSPORTS=UDPv4 in the
+container) brings it back.
+
 The addresses are a /30 that exists only inside the namespaces this test creates and deletes: no
 traffic leaves them. Skipped, with the reason, where namespaces cannot be created.
 """
@@ -17,7 +22,7 @@ import subprocess
 import pytest
 
 from procs import RosProcess
-from test_dockerfile import DOCKERFILE, ENTRYPOINT, dockerfile_env, shell_env
+from test_dockerfile import DOCKERFILE, ENTRYPOINT, docker_runs, dockerfile_env, option_values, shell_env
 
 pytestmark = pytest.mark.ros
 
@@ -66,6 +71,23 @@ def two_hosts():
             ip("netns", "del", name)
 
 
+@pytest.fixture
+def one_host():
+    """One namespace with only its loopback up: the host's network stack as `--network host`
+    shares it, kept off this machine's real interfaces; deleted afterwards."""
+    if os.geteuid() != 0 or not shutil.which("ip") or not shutil.which("unshare"):
+        pytest.skip("network namespaces need root, `ip` and `unshare`")
+    name = f"pitchsim_h{os.getpid() % 100000}"
+    result = ip("netns", "add", name)
+    if result.returncode != 0:
+        pytest.skip(f"`ip netns add` is not permitted here: {result.stderr.strip()}")
+    try:
+        must(ip("-n", name, "link", "set", "lo", "up"))
+        yield name
+    finally:
+        ip("netns", "del", name)
+
+
 def image_env(**override: str) -> dict[str, str]:
     """This environment with its discovery variables replaced by the image's."""
     env = {k: v for k, v in os.environ.items() if not k.startswith(DISCOVERY_PREFIXES)}
@@ -84,11 +106,21 @@ def in_namespace(name: str, cmd: list[str]) -> list[str]:
             "sh", "-c", 'mount -t tmpfs tmpfs /dev/shm && exec "$@"', "sh", *cmd]
 
 
-def listener_and_talker(names: tuple[str, str], env: dict[str, str], count: int):
+def listener_and_talker(names: tuple[str, str], env: dict[str, str], count: int,
+                        talker_env: dict[str, str] | None = None):
+    """A listener (exits after `count` messages) in names[0], a talker (until stopped) in names[1]."""
     listener = RosProcess(in_namespace(names[0], ["smoke_listener", "--ros-args", "-p", f"count:={count}"]),
                           env=env)
-    talker = RosProcess(in_namespace(names[1], ["smoke_talker", "--ros-args", "-p", "count:=0"]), env=env)
+    talker = RosProcess(in_namespace(names[1], ["smoke_talker", "--ros-args", "-p", "count:=0"]),
+                        env=talker_env or env)
     return listener, talker
+
+
+def readme_host_network_env() -> dict[str, str]:
+    """The -e variables of the README's `docker run --network host` line."""
+    lines = [options for options, _ in docker_runs() if option_values(options, "--network") == ["host"]]
+    assert len(lines) == 1, "the README should have one `docker run --network host` line"
+    return dict(e.split("=", 1) for e in option_values(lines[0], "-e", "--env"))
 
 
 def test_image_settings_discover_across_hosts(two_hosts):
@@ -110,3 +142,20 @@ def test_localhost_discovery_range_hides_the_graph_across_hosts(two_hosts):
             listener.wait_for(r"received 1 SprungPitch messages", timeout_s=10)
         assert listener.proc.poll() is None and talker.proc.poll() is None, \
             f"both should still be waiting:\n{listener.output}\n{talker.output}"
+
+
+def test_readme_host_network_line_reaches_the_host(one_host):
+    # The vehicle's container publishes, a node on the host (ROS defaults) listens.
+    listener, talker = listener_and_talker((one_host, one_host), image_env(), LISTEN_COUNT,
+                                           talker_env=image_env(**readme_host_network_env()))
+    with listener, talker:
+        assert listener.wait(timeout_s=60) == 0, listener.output
+
+
+def test_host_network_without_the_transport_setting_loses_the_data(one_host):
+    # Why the README's line needs it: both sides see one host and pick shared memory, whose
+    # segments the other side's /dev/shm does not have: no data arrives.
+    listener, talker = listener_and_talker((one_host, one_host), image_env(), 1)
+    with listener, talker:
+        with pytest.raises(TimeoutError):
+            listener.wait_for(r"received 1 SprungPitch messages", timeout_s=10)
