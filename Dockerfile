@@ -39,12 +39,13 @@ RUN apt-get update && apt-get install -y --no-install-recommends \
       build-essential cmake \
     && rm -rf /var/lib/apt/lists/*
 
-# The Python packages at requirements.txt's versions (every one has a cp312 wheel), not Ubuntu's
-# older numpy/scipy: the constraint file pins their dependencies too. --ignore-installed because
-# pip cannot uninstall the apt python3-numpy the ROS packages pull in (it has no RECORD file);
-# the pinned copies go to /usr/local, which comes first on sys.path.
+# The Python packages at requirements.txt's versions, not Ubuntu's older numpy/scipy: the
+# constraint file pins their dependencies too. Wheels only: each has a cp312 wheel at its pin,
+# resolved by hand (README.md, "Docker"). --ignore-installed: pip cannot uninstall the apt
+# python3-numpy the ROS packages pull in (no RECORD file); the pinned copies go to /usr/local,
+# which comes first on sys.path.
 COPY requirements.txt /tmp/pitch_sim_requirements.txt
-RUN pip3 install --break-system-packages --no-cache-dir --ignore-installed \
+RUN pip3 install --break-system-packages --no-cache-dir --ignore-installed --only-binary=:all: \
       --constraint /tmp/pitch_sim_requirements.txt \
       numpy scipy matplotlib pyyaml \
       mcap==1.6.0 mcap-ros2-support==0.6.0 rosbags==0.11.9 tqdm==4.70.1
@@ -59,8 +60,8 @@ COPY docker/entrypoint.sh /pitch_sim_entrypoint.sh
 # own images: other containers on the network and the host must see /sprung/pitch.
 # Bags default to /ros2_ws/bags (mount a host directory there).
 ENV PITCH_SIM_ROOT=/ros2_ws
-# `docker stop` sends what a ROS node takes as Ctrl-C: the recorder closes its bag, the vehicle
-# prints its timing summary.
+# `docker stop` sends what a ROS node takes as Ctrl-C (the recorder closes its bag, the vehicle
+# prints its timing summary); as PID 1 a process without a SIGTERM handler would ignore SIGTERM.
 STOPSIGNAL SIGINT
 ENTRYPOINT ["/pitch_sim_entrypoint.sh"]
 CMD ["ros2", "run", "pitch_sim_pkg", "vehicle_node"]
