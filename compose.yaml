@@ -19,6 +19,9 @@ services:
     networks: [ros]
 
   listener:
+    # Its own `build` too (the same image, from cache): older compose versions try to pull an
+    # image another service builds, and fail.
+    build: .
     image: pitch_sim
     depends_on: [sim]
     command: ["ros2", "topic", "hz", "/sprung/pitch"]
