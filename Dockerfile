@@ -1,7 +1,7 @@
 # pitch_sim on a ROS 2 Kilted image: `ros2 run`, `ros2 launch`, `ros2 bag` and `ros2 topic` work here.
 #
 #   docker build -t pitch_sim .
-#   docker run --rm pitch_sim ros2 run pitch_sim_pkg vehicle_node
+#   docker run --rm --cap-add SYS_NICE --ulimit rtprio=99 pitch_sim ros2 run pitch_sim_pkg vehicle_node
 #   docker compose up          # the simulator and a listener in two containers (compose.yaml)
 #
 # NOT BUILT on the development machines (no Docker daemon there); tests/test_dockerfile.py,

@@ -1,5 +1,5 @@
 # The simulator in one container, a listener in another, on one bridge network:
-#   docker compose up --build        # the listener prints the rate of /sprung/pitch (~1000 Hz)
+#   docker compose up --build        # the listener prints the rate of /sprung/pitch
 # The same as two `docker run` lines: README.md, "Docker". Not run here (no Docker daemon).
 name: pitch_sim
 
