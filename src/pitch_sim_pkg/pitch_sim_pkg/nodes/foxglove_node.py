@@ -1,0 +1,202 @@
+"""pitch-foxglove: the graph's topics live in Foxglove, over the Foxglove WebSocket protocol.
+
+The node subscribes to the graph's topics raw (``raw=True``: the serialized CDR bytes, nothing
+deserialized) and serves them with ``foxglove-sdk``'s WebSocket server (subprotocol
+``foxglove.websocket.v1``, default ``ws://127.0.0.1:8765``). Each topic is advertised as
+foxglove_bridge advertises a ROS 2 topic: ``encoding: cdr``, schema name the type
+(``pitch_msgs_pkg/msg/SprungPitch``), ``schemaEncoding: ros2msg`` and as schema the .msg file's
+text followed by each dependency's (a line of 80 ``=``, ``MSG: pkg/Name``, its text), so Foxglove
+decodes the bytes exactly as it does from foxglove_bridge, comments and units included.
+
+A topic is subscribed once it has a publisher, with the durability its publishers offer (as
+pitch-record does): a transient-local topic's history (the road, the brake program) reaches a
+view started late. Only topics a client subscribed are forwarded. ``max_rate_hz`` > 0 thins the
+per-step topics (/sprung/pitch, /vehicle/state, /vehicle/state_batch, /clock) to at most that
+many messages per second of wall time each, for a browser; the event topics always pass.
+
+Bad input (a port in use, a host that does not resolve, a topic that is not the graph's): one
+line on stderr, exit 2.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import time
+from typing import Any, Callable
+
+import foxglove
+from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+from ament_index_python.resources import get_resource
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.nodes import conversions as cv
+from pitch_sim_pkg.nodes.recorder_node import message_class
+from pitch_sim_pkg.nodes.ros_params import NodeParameters, Param
+from pitch_sim_pkg.nodes.runner import spin_node
+
+NODE_NAME = "pitch_foxglove"
+DEFAULT_PORT = 8765
+#: Topics published every step (or every few): the ones ``max_rate_hz`` thins.
+STEP_TOPICS = (cv.PITCH_TOPIC, cv.STATE_TOPIC, cv.STATE_BATCH_TOPIC, cv.CLOCK_TOPIC)
+#: Reader depth: a lockstep vehicle bursts up to max_lead_steps (2000) steps ahead.
+READER_DEPTH = 2000
+#: Wall-clock period of looking for publishers of the topics not subscribed yet (s).
+DISCOVERY_PERIOD_S = 0.2
+
+# foxglove_bridge's (and rosbag2's) reading of a .msg file's field types (message_definition_
+# cache.cpp): a type at the start of a line, an optional array suffix, then white space.
+_FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
+_PRIMITIVES = frozenset({"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16",
+                         "uint16", "int32", "uint32", "int64", "uint64", "string"})
+_SEPARATOR = "=" * 80 + "\n"
+
+
+def msg_file_text(package: str, name: str) -> str:
+    """The text of ``package``'s ``name``.msg as installed (ament index: rosidl_interfaces)."""
+    try:
+        share = get_package_share_directory(package)
+        index, _ = get_resource("rosidl_interfaces", package)
+    except (PackageNotFoundError, LookupError):
+        raise ParameterError(f"no message package {package!r} installed") from None
+    for line in index.splitlines():
+        if os.path.basename(line) == f"{name}.msg":
+            with open(os.path.join(share, line), encoding="utf-8") as fh:
+                return fh.read()
+    raise ParameterError(f"{package} has no message {name}")
+
+
+def ros2msg_schema(msgtype: str, read: Callable[[str, str], str] = msg_file_text) -> str:
+    """The ``ros2msg`` schema of ``msgtype`` ('pkg/msg/Name') as foxglove_bridge builds it: the
+    .msg text, then every dependency once, depth first, in sorted order, each after a line of
+    80 '=' and ``MSG: pkg/Name``. ``read(package, name)`` returns a .msg file's text."""
+    seen: set[str] = set()
+
+    def text_of(package: str, name: str) -> str:
+        text = read(package, name)
+        deps = set()
+        for t in _FIELD_TYPE.findall(text):
+            if t not in _PRIMITIVES:
+                deps.add(t if "/" in t else f"{package}/{t}")
+        for dep in sorted(deps):
+            if dep not in seen:
+                seen.add(dep)
+                pkg, _, dep_name = dep.partition("/")
+                text += "\n" + _SEPARATOR + f"MSG: {dep}\n" + text_of(pkg, dep_name.split("/")[-1])
+        return text
+
+    package, _, name = msgtype.partition("/msg/")
+    return text_of(package, name)
+
+
+def _check_topics(topics: list[str]) -> None:
+    for t in topics:
+        if t not in cv.GRAPH_TOPICS:
+            raise ParameterError(f"topics: {t!r} is not a topic of the graph; allowed: "
+                                 + ", ".join(cv.GRAPH_TOPICS))
+    if len(set(topics)) != len(topics):
+        raise ParameterError(f"topics = {topics!r} names a topic twice")
+
+
+def param_specs() -> list[Param]:
+    """The node's parameters (host, port, topics: at the next start; max_rate_hz: at once)."""
+    return [
+        Param("host", "127.0.0.1", "address the WebSocket server listens on (0.0.0.0: every "
+              "interface, e.g. in Docker)", kind="str", runtime=False),
+        Param("port", DEFAULT_PORT, "TCP port of the WebSocket server (0: any free port, "
+              "logged)", kind="int", lo=0, hi=65535, runtime=False),
+        Param("topics", list(cv.GRAPH_TOPICS), "topics served (each a topic of the graph)",
+              kind="str_array", check=_check_topics, runtime=False),
+        Param("max_rate_hz", 0.0, "most messages per second of wall time forwarded on each "
+              "per-step topic (/sprung/pitch, /vehicle/state, /vehicle/state_batch, /clock); "
+              "0: every message", unit="Hz", lo=0.0),
+    ]
+
+
+class FoxgloveNode(Node):
+    """Forwards the graph's topics, raw, to Foxglove WebSocket clients; see the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        try:
+            self.prm = NodeParameters(self, param_specs(), on_change=self._on_change)
+        except InvalidParameterValueException as exc:  # a descriptor's range refused an override
+            raise ParameterError(str(exc).partition("Reason: ")[2]) from None
+        self.prm.check_all()
+        v = self.prm.values
+        self.min_period_ns = 0
+        self._on_change(["max_rate_hz"])
+        self.context_fg = foxglove.Context()
+        self.channels: dict[str, foxglove.Channel] = {}
+        for topic in v["topics"]:
+            msgtype = cv.GRAPH_TOPICS[topic]
+            schema = foxglove.Schema(name=msgtype, encoding="ros2msg",
+                                     data=ros2msg_schema(msgtype).encode("utf-8"))
+            self.channels[topic] = foxglove.Channel(topic, schema=schema, message_encoding="cdr",
+                                                    context=self.context_fg)
+        try:
+            self.server = foxglove.start_server(name="pitch_sim", host=v["host"], port=v["port"],
+                                                context=self.context_fg)
+        except RuntimeError as exc:
+            reason = str(exc).removeprefix("FoxgloveError: ")
+            raise ParameterError(f"cannot serve on {v['host']}:{v['port']}: {reason}") from None
+        self.subs: dict[str, Any] = {}
+        self.create_timer(DISCOVERY_PERIOD_S, self.discover)
+        self.discover()
+        self.get_logger().info(f"serving {len(self.channels)} topics on "
+                               f"ws://{v['host']}:{self.server.port}")
+
+    def _on_change(self, names: list[str]) -> None:
+        if "max_rate_hz" in names:
+            rate = self.prm.values["max_rate_hz"]
+            self.min_period_ns = int(round(1e9 / rate)) if rate > 0 else 0
+
+    def discover(self) -> None:
+        """Subscribe to each served topic once it has a publisher, with its publishers' durability."""
+        for topic, channel in self.channels.items():
+            if topic in self.subs:
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue
+            durable = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                          for i in infos)
+            qos = QoSProfile(depth=READER_DEPTH, history=HistoryPolicy.KEEP_LAST,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=(DurabilityPolicy.TRANSIENT_LOCAL if durable
+                                         else DurabilityPolicy.VOLATILE))
+            self.subs[topic] = self.create_subscription(
+                message_class(cv.GRAPH_TOPICS[topic]), topic,
+                self._forwarder(channel, topic in STEP_TOPICS), qos, raw=True)
+
+    def _forwarder(self, channel: foxglove.Channel, thinned: bool) -> Callable[[bytes], None]:
+        log = channel.base.log  # the bytes path of Channel.log, without its type dispatch
+        has_sinks = channel.has_sinks
+        last_ns = [-(1 << 62)]
+
+        def forward(data: bytes) -> None:
+            if not has_sinks():  # no client subscribed: nothing to do
+                return
+            if thinned and self.min_period_ns:
+                now = time.monotonic_ns()
+                if now - last_ns[0] < self.min_period_ns:
+                    return
+                last_ns[0] = now
+            log(data, None, None)
+        return forward
+
+    def stop(self) -> None:
+        """Stop the WebSocket server (clients see the connection close)."""
+        self.server.stop()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``pitch-foxglove`` and ``foxglove_node``."""
+    spin_node(NODE_NAME, FoxgloveNode, args, on_exit=FoxgloveNode.stop)
+
+
+if __name__ == "__main__":
+    main()
