@@ -39,6 +39,7 @@ from typing import Any, Iterable, Iterator, Mapping, Sequence
 import numpy as np
 import yaml
 
+from pitch_sim_pkg import cdr_arrays
 from pitch_sim_pkg.nodes import conversions
 
 PITCH_PACKAGE = "pitch_msgs_pkg"
@@ -727,7 +728,8 @@ def vehicle_states(bag: str | os.PathLike) -> Table:
     the steps have gaps."""
     info = validate(bag, require_any_of=STATE_TYPES)
     topic = state_topic(info)
-    table = read_topics(bag, [topic])[topic]
+    cols = cdr_arrays.read_columns(mcap_file_of(bag), topic)  # numpy from the CDR; None: rosbags
+    table = Table(cols) if cols is not None else read_topics(bag, [topic])[topic]
     if not table.rows:
         raise BagError(f"{info.path}: topic {topic} has no messages")
     steps = table["step"].astype(np.int64)
