@@ -32,6 +32,7 @@ from typing import Any, Mapping, Sequence
 import lz4.frame
 import numpy as np
 import zstandard
+from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import ChunkIndex
 from rosbags.typesys import get_types_from_msg
@@ -357,7 +358,7 @@ def read_columns(mcap_path: str | os.PathLike, topic: str) -> dict[str, np.ndarr
     ``log_time_ns`` included); None when this module cannot lay the topic out (use rosbags)."""
     try:
         return _read_columns(mcap_path, topic)
-    except Unsupported:
+    except (Unsupported, McapError, EOFError):  # (a damaged file: rosbags' path says what is wrong)
         return None
 
 
