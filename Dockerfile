@@ -3,6 +3,8 @@
 #   docker build -t pitch_sim .
 #   docker run --rm pitch_sim ros2 run pitch_sim_pkg vehicle_node
 #   docker run --rm pitch_sim ros2 launch pitch_sim_pkg pitch_sim.launch.py scenario:=braking
+#   docker run --rm -p 8765:8765 pitch_sim ros2 launch pitch_sim_pkg pitch_sim.launch.py \
+#       foxglove:=true foxglove_host:=0.0.0.0      # live view: Foxglove -> ws://localhost:8765
 #
 # NOT BUILT on the development machines (no Docker daemon there); tests/test_dockerfile.py checks
 # what can be checked without one. It mirrors the local bootstrap: the same ROS packages (from apt
@@ -35,7 +37,7 @@ RUN apt-get update && apt-get install -y --no-install-recommends \
 
 # The same pins as requirements.txt for what Ubuntu does not package.
 RUN pip3 install --break-system-packages --no-cache-dir \
-      mcap==1.6.0 mcap-ros2-support==0.6.0 rosbags==0.11.9 tqdm==4.70.1
+      foxglove-sdk==0.30.3 mcap==1.6.0 mcap-ros2-support==0.6.0 rosbags==0.11.9 tqdm==4.70.1
 
 WORKDIR /ros2_ws
 COPY src/ src/
@@ -44,5 +46,7 @@ RUN . /opt/ros/kilted/setup.sh \
 
 COPY docker/entrypoint.sh /pitch_sim_entrypoint.sh
 ENV ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+# pitch-foxglove's WebSocket (foxglove.sdk.v1); listen on 0.0.0.0 in the container to reach it
+EXPOSE 8765
 ENTRYPOINT ["/pitch_sim_entrypoint.sh"]
 CMD ["ros2", "run", "pitch_sim_pkg", "vehicle_node"]

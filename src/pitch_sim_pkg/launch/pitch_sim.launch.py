@@ -1,4 +1,5 @@
 """ros2 launch pitch_sim_pkg pitch_sim.launch.py [scenario:=braking|ride] [params_file:=FILE]
+                                                [foxglove:=true] [foxglove_host:=H] [foxglove_port:=P]
 
 For Docker users with a full ROS 2 install: the same nodes and the same scenario YAMLs as the
 local launcher ``pitch-graph`` (which is what runs here: launch/launch_ros are not installable
@@ -9,6 +10,10 @@ the vehicle exits). The scenario YAMLs are passed as they are; for what pitch-gr
 
     ros2 run pitch_sim_pkg pitch-graph ride --study-road --write-params /tmp/ride.yaml
     ros2 launch pitch_sim_pkg pitch_sim.launch.py params_file:=/tmp/ride.yaml
+
+``foxglove:=true`` also starts pitch-foxglove (the live view: Foxglove app -> Open connection ->
+Foxglove WebSocket -> ws://localhost:8765); in Docker pass ``foxglove_host:=0.0.0.0`` and
+``-p 8765:8765``.
 """
 
 import os
@@ -16,6 +21,7 @@ import os
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, EmitEvent, RegisterEventHandler
+from launch.conditions import IfCondition
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration, PythonExpression
@@ -29,6 +35,8 @@ NODES = (
     ("metrics_node", "metrics_node"),
     ("vehicle_node", "vehicle_node"),
 )
+#: (executable, node name) of the optional live view (foxglove:=true), started before the graph.
+FOXGLOVE = ("foxglove_node", "pitch_foxglove")
 
 
 def generate_launch_description():
@@ -41,7 +49,17 @@ def generate_launch_description():
                               description="scenario YAML of the package: braking or ride"),
         DeclareLaunchArgument("params_file", default_value=default_file,
                               description="a params file instead of the scenario's"),
+        DeclareLaunchArgument("foxglove", default_value="false",
+                              description="true: also serve the topics to Foxglove (pitch-foxglove)"),
+        DeclareLaunchArgument("foxglove_host", default_value="127.0.0.1",
+                              description="pitch-foxglove's listen address (0.0.0.0 in Docker)"),
+        DeclareLaunchArgument("foxglove_port", default_value="8765",
+                              description="pitch-foxglove's WebSocket port"),
     ]
+    actions.append(Node(package=PACKAGE, executable=FOXGLOVE[0], name=FOXGLOVE[1], output="screen",
+                        parameters=[{"host": LaunchConfiguration("foxglove_host"),
+                                     "port": LaunchConfiguration("foxglove_port")}],
+                        condition=IfCondition(LaunchConfiguration("foxglove"))))
     # As pitch-graph does: the metrics node reports progress, the vehicle drains it at the end.
     extra = {"vehicle_node": {"consumers": "metrics_node"},
              "metrics_node": {"consumer_name": "metrics_node"}}

@@ -54,3 +54,15 @@ def test_scenario_yamls_are_params_files_for_those_nodes():
         for section, body in data.items():
             assert "ros__parameters" in body, section
             assert section in names | {"pitch_graph"}, section
+
+
+def test_optional_foxglove_node_is_a_console_script_off_by_default():
+    tree = _tree()
+    fox = next(tuple(ast.literal_eval(n.value)) for n in ast.walk(tree) if isinstance(n, ast.Assign)
+               and any(getattr(t, "id", "") == "FOXGLOVE" for t in n.targets))
+    assert fox[0] in _console_scripts()
+    args = {ast.literal_eval(c.args[0]): k.value.value
+            for c in ast.walk(tree) if isinstance(c, ast.Call)
+            and getattr(c.func, "id", "") == "DeclareLaunchArgument"
+            for k in c.keywords if k.arg == "default_value" and isinstance(k.value, ast.Constant)}
+    assert args["foxglove"] == "false" and args["foxglove_port"] == "8765"
