@@ -375,24 +375,22 @@ def _read_columns(mcap_path: str | os.PathLike, topic: str) -> dict[str, np.ndar
         if schema is None or schema.encoding != "ros2msg":
             raise Unsupported(f"{topic}: no ros2msg schema")
         msgtype = _normalize(schema.name)
-        types = types_from_schema(msgtype, schema.data.decode("utf-8"))
-        # per distinct message length: the layouts seen, and the messages (rows, sort keys)
-        by_len: dict[int, list[tuple[Layout, list[np.ndarray], list[np.ndarray]]]] = {}
+        text = schema.data.decode("utf-8")
+        # per message length: the messages' bytes (views into the chunks) and sort keys
+        by_len: dict[int, tuple[list[memoryview], list[np.ndarray]]] = {}
         for ci in summary.chunk_indexes:
             if chan.id not in ci.message_index_offsets:
                 continue
             index = _message_index(fh, ci.message_index_offsets[chan.id])
-            if not len(index):
-                continue
-            _gather_chunk(_chunk_records(fh, ci), index, ci.chunk_start_offset, types, msgtype, by_len)
-    groups = [g for gs in by_len.values() for g in gs]
-    if not groups:
+            if len(index):
+                _gather_chunk(_chunk_records(fh, ci), index, ci.chunk_start_offset, by_len)
+    if not by_len:
         raise Unsupported(f"{topic}: no messages")
-    return _assemble(groups)
+    return _assemble(msgtype, text, by_len)
 
 
-def _gather_chunk(records: bytes, index: np.ndarray, chunk_start: int, types: Mapping,
-                  msgtype: str, by_len: dict) -> None:
+def _gather_chunk(records: bytes, index: np.ndarray, chunk_start: int, by_len: dict) -> None:
+    """Append the chunk's messages of the channel (``index``: its MessageIndex pairs) by length."""
     buf = np.frombuffer(records, dtype=np.uint8)
     offs = index[:, 1].astype(np.int64)
     if offs.max() + _MSG_DATA_OFFSET > len(buf) or np.any(buf[offs] != _OP_MESSAGE):
@@ -404,26 +402,15 @@ def _gather_chunk(records: bytes, index: np.ndarray, chunk_start: int, types: Ma
     keys = np.stack([log_time, np.full(len(offs), chunk_start, dtype=np.uint64),
                      offs.astype(np.uint64)], axis=1)
     starts = offs + _MSG_DATA_OFFSET
-    for length in np.unique(data_len):
-        sel = np.flatnonzero(data_len == length)
+    lengths = np.unique(data_len)
+    for length in lengths:
+        sel = np.flatnonzero(data_len == length) if len(lengths) > 1 else slice(None)
         n = int(length)
-        # slicing the bytes object per message: far cheaper than a fancy index of every byte
-        joined = b"".join([records[a:a + n] for a in starts[sel].tolist()])
-        rows = np.frombuffer(joined, dtype=np.uint8).reshape(len(sel), n)
-        pending = np.ones(len(sel), dtype=bool)
-        known = by_len.setdefault(n, [])
-        while pending.any():
-            for layout, rows_list, keys_list in known:
-                fits = pending & _matches(layout, rows)
-                if fits.any():
-                    rows_list.append(rows if fits.all() else rows[fits])
-                    keys_list.append(keys[sel[fits]])
-                    pending &= ~fits
-            if pending.any():
-                if sum(len(v) for v in by_len.values()) >= MAX_LAYOUTS:
-                    raise Unsupported("too many distinct layouts")
-                first = int(np.flatnonzero(pending)[0])
-                known.append((layout_of(types, msgtype, rows[first].tobytes()), [], []))
+        parts, key_parts = by_len.setdefault(n, ([], []))
+        # memoryview slices, joined once per length in _assemble: the bytes are copied once
+        view = memoryview(records)
+        parts.extend([view[a:a + n] for a in starts[sel].tolist()])
+        key_parts.append(keys[sel])
 
 
 def _gather(buf: np.ndarray, starts: np.ndarray, size: int) -> np.ndarray:
@@ -442,46 +429,89 @@ def _matches(layout: Layout, rows: np.ndarray) -> np.ndarray:
     return np.all(got[:, 1:] == want[1:], axis=1) & ((got[:, 0] & 0xFFFF) == want[0])
 
 
-def _assemble(groups: Sequence[tuple[Layout, list[np.ndarray], list[np.ndarray]]]
+#: Layouts (and parsed types) seen in this process, by (type, schema text): pitch-tables reads
+#: hundreds of bags of the same layouts; walking a batch's layout costs milliseconds.
+_KNOWN: dict[tuple[str, str], tuple[dict[str, Any], dict[int, list[Layout]]]] = {}
+
+
+def _assemble(msgtype: str, text: str,
+              by_len: Mapping[int, tuple[list[memoryview], list[np.ndarray]]]
               ) -> dict[str, np.ndarray]:
-    """The groups' columns, rows in log-time order: each block of messages is decoded while in
-    the CPU cache (BLOCK_BYTES) and written straight to its rows of the output."""
-    groups = [g for g in groups if g[1]]
-    keys = [np.concatenate(g[2]) for g in groups]
-    counts = [np.full(len(k), len(g[0].rows), dtype=np.int64) for g, k in zip(groups, keys)]
-    key, n = np.concatenate(keys), np.concatenate(counts)
+    """The columns, rows in log-time order. Pass 1 gives each message its layout (one vectorized
+    check per block and known layout); pass 2 decodes each block while it is in the CPU cache
+    and writes it straight to its rows of the output."""
+    if (msgtype, text) not in _KNOWN:
+        if len(_KNOWN) >= MAX_LAYOUTS:
+            _KNOWN.clear()
+        _KNOWN[(msgtype, text)] = (types_from_schema(msgtype, text), {})
+    types, known = _KNOWN[(msgtype, text)]
+    # pass 1: per length, the rows (one array), and per block the layout of each message
+    work = []  # (layout, rows of a block or a subset, index of its messages in `key`)
+    keys, counts, base = [], [], 0
+    for n, (parts, key_parts) in by_len.items():
+        rows_all = np.frombuffer(b"".join(parts), dtype=np.uint8).reshape(-1, n)
+        k = np.concatenate(key_parts)
+        cnt = np.zeros(len(k), dtype=np.int64)
+        layouts = known.setdefault(n, [])
+        step = max(1, BLOCK_BYTES // n)
+        for b0 in range(0, len(rows_all), step):
+            rows = rows_all[b0:b0 + step]
+            pending = np.ones(len(rows), dtype=bool)
+            i = 0
+            while pending.any():
+                if i == len(layouts):  # none fits: lay out the first message left
+                    if len(layouts) >= MAX_LAYOUTS:
+                        raise Unsupported("too many distinct layouts")
+                    first = int(np.flatnonzero(pending)[0])
+                    layouts.append(layout_of(types, msgtype, rows[first].tobytes()))
+                layout = layouts[i]
+                fits = pending & _matches(layout, rows)
+                if fits.any():
+                    sel = np.flatnonzero(fits)
+                    whole = bool(fits.all())
+                    work.append((layout, rows if whole else rows[sel],
+                                 base + b0 + (np.arange(len(rows)) if whole else sel)))
+                    cnt[b0 + sel] = len(layout.rows)
+                    pending &= ~fits
+                i += 1
+        keys.append(k)
+        counts.append(cnt)
+        base += len(k)
+    key, n_msg = np.concatenate(keys), np.concatenate(counts)
     order = np.lexsort((key[:, 2], key[:, 1], key[:, 0]))
-    n_sorted = n[order]
-    total = int(n.sum())
-    dest = np.empty(len(n), dtype=np.int64)  # first output row of each message (concat order)
+    n_sorted = n_msg[order]
+    total = int(n_msg.sum())
+    dest = np.empty(len(n_msg), dtype=np.int64)  # first output row of each message
     dest[order] = np.cumsum(n_sorted) - n_sorted
+    # pass 2
     out: dict[str, np.ndarray] = {}
     strings: dict[str, list[tuple[Any, np.ndarray]]] = {}
-    msg0 = 0
-    for layout, rows_list, _ in groups:
-        rows_per = len(layout.rows)
-        plan = _plan(layout)
-        for block in _blocks(rows_list):
-            dec = decode_group(layout, block, plan)
-            d = dest[msg0:msg0 + len(block)]
-            msg0 += len(block)
-            contiguous = bool(np.all(np.diff(d) == rows_per))
-            where: Any = (slice(int(d[0]), int(d[0]) + len(block) * rows_per) if contiguous
-                          else (d[:, None] + np.arange(rows_per)).reshape(-1))
-            if out and set(dec) | set(strings) != set(out) | set(strings):
-                raise Unsupported("layouts with different fields on one topic")
-            for k, v in dec.items():
-                v = _as_python_would(v)
-                if v.dtype.kind == "U":  # widths may differ between blocks
-                    strings.setdefault(k, []).append((where, v))
-                    out.setdefault(k, None)
-                    continue
-                col = out.get(k)
-                if col is None:
-                    col = out[k] = np.empty(total, dtype=v.dtype)
-                elif col.dtype != v.dtype:
-                    raise Unsupported(f"{k}: different types on one topic")
-                col[where] = v
+    plans: dict[int, _Plan] = {}
+    names: list[str] | None = None
+    for layout, rows, msg_idx in work:
+        plan = plans.get(id(layout)) or plans.setdefault(id(layout), _plan(layout))
+        dec = decode_group(layout, rows, plan)
+        if names is None:
+            names = list(dec)
+        elif list(dec) != names:
+            raise Unsupported("layouts with different fields on one topic")
+        per = len(layout.rows)
+        d = dest[msg_idx]
+        contiguous = len(d) == 1 or bool(np.all(np.diff(d) == per))
+        where: Any = (slice(int(d[0]), int(d[0]) + len(d) * per) if contiguous
+                      else (d[:, None] + np.arange(per)).reshape(-1))
+        for k, v in dec.items():
+            v = _as_python_would(v)
+            if v.dtype.kind == "U":  # widths may differ between blocks
+                strings.setdefault(k, []).append((where, v))
+                out.setdefault(k, v)
+                continue
+            col = out.get(k)
+            if col is None:
+                col = out[k] = np.empty(total, dtype=v.dtype)
+            elif col.dtype != v.dtype:
+                raise Unsupported(f"{k}: different types on one topic")
+            col[where] = v
     for k, parts in strings.items():
         width = max(v.dtype.itemsize for _, v in parts) // 4
         col = out[k] = np.empty(total, dtype=f"<U{width}")
@@ -489,19 +519,3 @@ def _assemble(groups: Sequence[tuple[Layout, list[np.ndarray], list[np.ndarray]]
             col[where] = v
     out["log_time_ns"] = _as_python_would(np.repeat(key[order, 0], n_sorted))
     return out
-
-
-def _blocks(rows_list: list[np.ndarray]):
-    """The messages of ``rows_list`` in contiguous blocks of about BLOCK_BYTES: a column read
-    strides over whole messages (kilobytes for a batch), fast while the block stays in the CPU
-    cache, several times slower beyond it."""
-    cur: list[np.ndarray] = []
-    size = 0
-    for rows in rows_list:
-        cur.append(rows)
-        size += rows.nbytes
-        if size >= BLOCK_BYTES:
-            yield np.ascontiguousarray(np.concatenate(cur) if len(cur) > 1 else cur[0])
-            cur, size = [], 0
-    if cur:
-        yield np.ascontiguousarray(np.concatenate(cur) if len(cur) > 1 else cur[0])
