@@ -95,3 +95,11 @@ def test_dockerignore_keeps_local_artifacts_out():
     ignored = (ROOT / ".dockerignore").read_text().split()
     for path in (".venv", "ros2_ws/build", "ros2_ws/install", ".git"):
         assert path in ignored
+
+
+def test_image_serves_the_live_view():
+    """pitch-foxglove's package is installed (pinned as in requirements.txt, checked above) and
+    its default port is exposed."""
+    assert re.search(r"\bfoxglove-sdk==", DOCKERFILE)
+    assert re.search(r"^EXPOSE\s+8765\b", DOCKERFILE, re.M)
+    assert "foxglove:=true" in (ROOT / "README.md").read_text()
