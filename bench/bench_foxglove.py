@@ -24,6 +24,8 @@ import time
 
 from websockets.sync.client import connect
 
+from bench_recorder import _cpu_s  # CPU time of a process from /proc (bench/ is on sys.path)
+
 DOMAIN = 213  # outside the tests' 1..100, run_cmd's 101..200 and the other benches'
 SUBPROTOCOLS = ["foxglove.websocket.v1", "foxglove.sdk.v1"]
 
@@ -31,12 +33,6 @@ SUBPROTOCOLS = ["foxglove.websocket.v1", "foxglove.sdk.v1"]
 def _env() -> dict:
     return dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                 PYTHONUNBUFFERED="1")
-
-
-def _cpu_s(pid: int) -> float:
-    with open(f"/proc/{pid}/stat") as fh:
-        fields = fh.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def _port(proc: subprocess.Popen, timeout_s: float = 30.0) -> int:
