@@ -243,10 +243,11 @@ def _plan(layout: Layout) -> _Plan:
     return _Plan(words, columns)
 
 
-def decode_group(layout: Layout, rows_u8: np.ndarray, plan: _Plan | None = None
-                 ) -> dict[str, np.ndarray]:
+def decode_group(layout: Layout, rows_u8: np.ndarray, plan: _Plan | None = None,
+                 flat: bool = True) -> dict[str, np.ndarray]:
     """Columns of M messages of ``layout`` (``rows_u8``: M x length uint8), each M*rows long,
-    message-major (the samples of message 0, then of message 1, ...).
+    message-major (the samples of message 0, then of message 1, ...); ``flat=False``: each an
+    (M, rows) array, possibly a strided view (for a caller that copies it into place anyway).
 
     CDR aligns every primitive to its size from the origin, so the message body viewed as words
     of 1, 2, 4 or 8 bytes holds each field in one word: per word size, ONE gather takes every
@@ -260,18 +261,18 @@ def decode_group(layout: Layout, rows_u8: np.ndarray, plan: _Plan | None = None
         # the body after the encapsulation header as words of `size` bytes: a view, no copy
         w = np.ndarray((m, (length - _CDR_ORIGIN) // size), dtype=f"<u{size}", buffer=rows_u8,
                        offset=_CDR_ORIGIN, strides=(length, size))
-        got = np.ascontiguousarray(w[:, idx].transpose(1, 0, 2))  # (fields, M, rows)
-        for (name, dt), g in zip(names, got):
-            words[name] = g.reshape(-1).view(dt)
+        got = w[:, idx]  # (M, fields, rows)
+        for f, (name, dt) in enumerate(names):
+            words[name] = got[:, f, :].view(dt)
     out: dict[str, np.ndarray] = {}
     for key, cols in plan.columns:
         first = cols[0]
         if first.kind == "num":
             out[key] = words[key]
         elif first.kind == "const":
-            out[key] = np.full(m * n, first.value, dtype=np.asarray([first.value]).dtype)
+            out[key] = np.full((m, n), first.value, dtype=np.asarray([first.value]).dtype)
         elif first.kind == "str":
-            out[key] = _decode_strings(rows_u8, cols)
+            out[key] = _decode_strings(rows_u8, cols).reshape(m, n)
         else:
             base = next(k for k, cs in plan.columns
                         if cs[0].kind == "time_s" and cs[0].offset == first.offset)
@@ -280,7 +281,7 @@ def decode_group(layout: Layout, rows_u8: np.ndarray, plan: _Plan | None = None
                 out[key] = sec.astype(np.float64) + nsec.astype(np.float64) * 1e-9
             else:
                 out[key] = sec.astype(np.int64) * 1_000_000_000 + nsec.astype(np.int64)
-    return out
+    return {k: v.reshape(-1) for k, v in out.items()} if flat else out
 
 
 def _decode_strings(rows_u8: np.ndarray, cols: Sequence[Column]) -> np.ndarray:
@@ -298,6 +299,11 @@ def _decode_strings(rows_u8: np.ndarray, cols: Sequence[Column]) -> np.ndarray:
                             .view(f"S{c.size}").reshape(m), "utf-8")
              if c.size else np.full(m, "", dtype="<U1") for c in cols]
     return np.stack(parts, axis=1).reshape(-1)
+
+
+#: The dtype np.asarray gives a list of rosbags' Python values, by numpy dtype kind.
+_PYTHON_DTYPE = {"i": np.dtype(np.int64), "u": np.dtype(np.int64), "f": np.dtype(np.float64),
+                 "b": np.dtype(np.bool_)}
 
 
 def _as_python_would(col: np.ndarray) -> np.ndarray:
@@ -488,9 +494,10 @@ def _assemble(msgtype: str, text: str,
     strings: dict[str, list[tuple[Any, np.ndarray]]] = {}
     plans: dict[int, _Plan] = {}
     names: list[str] | None = None
+    unsigned: set[str] = set()  # uint64 columns, stored as int64 bits until the end
     for layout, rows, msg_idx in work:
         plan = plans.get(id(layout)) or plans.setdefault(id(layout), _plan(layout))
-        dec = decode_group(layout, rows, plan)
+        dec = decode_group(layout, rows, plan, flat=False)
         if names is None:
             names = list(dec)
         elif list(dec) != names:
@@ -501,17 +508,25 @@ def _assemble(msgtype: str, text: str,
         where: Any = (slice(int(d[0]), int(d[0]) + len(d) * per) if contiguous
                       else (d[:, None] + np.arange(per)).reshape(-1))
         for k, v in dec.items():
-            v = _as_python_would(v)
             if v.dtype.kind == "U":  # widths may differ between blocks
-                strings.setdefault(k, []).append((where, v))
+                strings.setdefault(k, []).append((where, v.reshape(-1)))
                 out.setdefault(k, v)
                 continue
+            if v.dtype == np.uint64:
+                unsigned.add(k)
+                v = v.view(np.int64)
             col = out.get(k)
             if col is None:
-                col = out[k] = np.empty(total, dtype=v.dtype)
-            elif col.dtype != v.dtype:
+                col = out[k] = np.empty(total, dtype=_PYTHON_DTYPE[v.dtype.kind])
+            elif col.dtype != _PYTHON_DTYPE[v.dtype.kind]:
                 raise Unsupported(f"{k}: different types on one topic")
-            col[where] = v
+            if contiguous:  # straight from the gathered words into place: one copy
+                col[where].reshape(v.shape)[...] = v
+            else:
+                col[where] = v.reshape(-1)
+    for k in unsigned:  # np.asarray of Python ints: int64 if they fit, else uint64
+        if np.any(out[k] < 0):
+            out[k] = out[k].view(np.uint64)
     for k, parts in strings.items():
         width = max(v.dtype.itemsize for _, v in parts) // 4
         col = out[k] = np.empty(total, dtype=f"<U{width}")
