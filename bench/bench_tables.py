@@ -109,8 +109,8 @@ def main() -> int:
     print()
     print(f"Extrapolated, not measured: the 225-bag ride study ({STUDY_SAMPLES / 1e6:.1f} M "
           f"samples) at the 'after' cost: {est:.0f} s of CPU for the rows, plus the command's "
-          f"start ({per_bag_fixed * len(paths):.1f} s here, once) and reading ~4.1 GB of bags "
-          f"from disk (page cache cold: disk-bound); before: "
+          f"start ({per_bag_fixed * len(paths):.1f} s here, once) and reading the study's 4.1 GB "
+          f"of bags (docs/BENCHMARKS_STUDY_BAGS.md) from disk when not in the page cache; before: "
           f"{STUDY_SAMPLES * us['before (rosbags)']['tables'] * 1e-6:.0f} s.")
     return 0
 
