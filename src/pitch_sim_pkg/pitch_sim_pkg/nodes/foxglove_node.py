@@ -173,7 +173,7 @@ class FoxgloveNode(Node):
                 self._forwarder(channel, topic in STEP_TOPICS), qos, raw=True)
 
     def _forwarder(self, channel: foxglove.Channel, thinned: bool) -> Callable[[bytes], None]:
-        log = channel.base.log  # the bytes path of Channel.log, without its type dispatch
+        log = channel.log
         has_sinks = channel.has_sinks
         last_ns = [-(1 << 62)]
 
@@ -185,7 +185,7 @@ class FoxgloveNode(Node):
                 if now - last_ns[0] < self.min_period_ns:
                     return
                 last_ns[0] = now
-            log(data, None, None)
+            log(data)
         return forward
 
     def stop(self) -> None:
