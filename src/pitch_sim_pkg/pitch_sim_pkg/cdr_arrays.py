@@ -3,10 +3,11 @@
 The rosbags path (deserialize each message into Python objects, then append every field to a list)
 costs ~15 us per VehicleState sample. Here the MCAP file is read through its own index: for each
 chunk holding the topic, the chunk's MessageIndex gives the offset of every message of the channel;
-the chunk is decompressed once and the messages of one byte length are gathered into a 2-D uint8
-array in one numpy operation, viewed with a structured dtype whose field offsets come from the
-topic's own schema (the ``ros2msg`` text in the bag), so a bag of another version of a message is
-decoded with its own layout.
+the chunk is decompressed once and the messages of one byte length are joined into a 2-D uint8
+array; the body viewed as words of 1, 2, 4 or 8 bytes gives every field with one gather per word
+size, at offsets computed from the topic's own schema (the ``ros2msg`` text in the bag), so a bag
+of another version of a message is decoded with its own layout. Blocks of ~1 MB are decoded while
+in the CPU cache and written straight to their rows of the output (log-time order).
 
 CDR (XCDR1, as rmw_fastrtps writes it): a 4-byte encapsulation header (byte 1 = 1: little
 endian), then the fields in order, each primitive aligned to its size relative to the end of that
