@@ -3,6 +3,8 @@
 #   docker build -t pitch_sim .
 #   docker run --rm --cap-add SYS_NICE --ulimit rtprio=99 pitch_sim ros2 run pitch_sim_pkg vehicle_node
 #   docker compose up          # the simulator and a listener in two containers (compose.yaml)
+#   docker run --rm -p 8765:8765 pitch_sim ros2 launch pitch_sim_pkg pitch_sim.launch.py \
+#       foxglove:=true foxglove_host:=0.0.0.0      # live view: Foxglove -> ws://localhost:8765
 #
 # NOT BUILT on the development machines (no Docker daemon there); tests/test_dockerfile.py,
 # tests/test_docker_lint.py and tests/test_docker_discovery.py check what can be checked without
@@ -48,7 +50,7 @@ COPY requirements.txt /tmp/pitch_sim_requirements.txt
 RUN pip3 install --break-system-packages --no-cache-dir --ignore-installed --only-binary=:all: \
       --constraint /tmp/pitch_sim_requirements.txt \
       numpy scipy matplotlib pyyaml \
-      mcap==1.6.0 mcap-ros2-support==0.6.0 rosbags==0.11.9 tqdm==4.70.1
+      foxglove-sdk==0.30.3 mcap==1.6.0 mcap-ros2-support==0.6.0 rosbags==0.11.9 tqdm==4.70.1
 
 WORKDIR /ros2_ws
 COPY src/ src/
@@ -63,5 +65,7 @@ ENV PITCH_SIM_ROOT=/ros2_ws
 # `docker stop` sends what a ROS node takes as Ctrl-C (the recorder closes its bag, the vehicle
 # prints its timing summary); as PID 1 a process without a SIGTERM handler would ignore SIGTERM.
 STOPSIGNAL SIGINT
+# pitch-foxglove's WebSocket (foxglove.sdk.v1); listen on 0.0.0.0 in the container to reach it
+EXPOSE 8765
 ENTRYPOINT ["/pitch_sim_entrypoint.sh"]
 CMD ["ros2", "run", "pitch_sim_pkg", "vehicle_node"]

@@ -7,7 +7,7 @@ from __future__ import annotations
 import os
 import sys
 
-from pitch_sim_pkg.contract.parameters import node_specs
+from pitch_sim_pkg.contract.parameters import FOXGLOVE_NODE, foxglove_node_specs, node_specs
 from pitch_sim_pkg.contract.schema import spec_table
 
 MARK = "\n## Parameters\n"
@@ -20,7 +20,8 @@ def section() -> str:
            "are the core dataclasses' where one exists. Vehicle defaults shown for configuration "
            "I,\nS1 (they follow `config`/`tuning`). Absent / derived values: `.nan` (YAML) for a "
            "float parameter, `''` for a\nstring (what it means is in the allowed column).\n"]
-    for node, specs in node_specs().items():
+    nodes = dict(node_specs(), **{FOXGLOVE_NODE: {p.name: p for p in foxglove_node_specs()}})
+    for node, specs in nodes.items():
         out.append(f"\n### {node}\n\n| name | type | default | unit | allowed | description |\n"
                    "|---|---|---|---|---|---|")
         for r in spec_table(list(specs.values())):

@@ -13,6 +13,7 @@ import numpy as np
 import yaml
 from mcap.reader import make_reader
 
+from pitch_sim_pkg.bags import cdr_arrays
 from pitch_sim_pkg.bags.names import mcap_file_of
 from pitch_sim_pkg.bags.inspection import BagInfo, validate
 from pitch_sim_pkg.bags.schema import BagError, typestore
@@ -128,7 +129,8 @@ def vehicle_states(bag: str | os.PathLike) -> Table:
     the steps have gaps."""
     info = validate(bag, require_any_of=STATE_TYPES)
     topic = state_topic(info)
-    table = read_topics(bag, [topic])[topic]
+    cols = cdr_arrays.read_columns(mcap_file_of(bag), topic)  # numpy from the CDR; None: rosbags
+    table = Table(cols) if cols is not None else read_topics(bag, [topic])[topic]
     if not table.rows:
         raise BagError(f"{info.path}: topic {topic} has no messages")
     steps = table["step"].astype(np.int64)

@@ -21,6 +21,7 @@ import numpy as np
 
 from pitch_sim_pkg.contract.schema import (Param, check_values, field_default, is_absent,
                                            params_from_dataclass, to_core)
+from pitch_sim_pkg.contract.topics import GRAPH_TOPICS
 from pitch_sim_pkg.core import measures
 from pitch_sim_pkg.core import params as vp
 from pitch_sim_pkg.core import road as rd
@@ -33,6 +34,8 @@ VEHICLE_NODE = "vehicle_node"
 ROAD_NODE = "road_profile_node"
 BRAKE_NODE = "brake_node"
 METRICS_NODE = "metrics_node"
+FOXGLOVE_NODE = "pitch_foxglove"
+FOXGLOVE_DEFAULT_PORT = 8765  # Foxglove WebSocket's usual port
 
 MODES = ("realtime", "lockstep")
 MODELS = ("eq20", "eq1")
@@ -343,3 +346,26 @@ def check_scenario(params: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[st
     for node, check in group.items():
         check(defaults(node, out.get(node)))
     return out
+
+def _check_foxglove_topics(topics: list[str]) -> None:
+    for t in topics:
+        if t not in GRAPH_TOPICS:
+            raise ParameterError(f"topics: {t!r} is not a topic of the graph; allowed: "
+                                 + ", ".join(GRAPH_TOPICS))
+    if len(set(topics)) != len(topics):
+        raise ParameterError(f"topics = {topics!r} names a topic twice")
+
+
+def foxglove_node_specs() -> list[Param]:
+    """pitch-foxglove's parameters (host, port, topics: at the next start; max_rate_hz: at once)."""
+    return [
+        Param("host", "127.0.0.1", "address the WebSocket server listens on (0.0.0.0: every "
+              "interface, e.g. in Docker)", kind="str", runtime=False),
+        Param("port", FOXGLOVE_DEFAULT_PORT, "TCP port of the WebSocket server (0: any free port, "
+              "logged)", kind="int", lo=0, hi=65535, runtime=False),
+        Param("topics", list(GRAPH_TOPICS), "topics served (each a topic of the graph)",
+              kind="str_array", check=_check_foxglove_topics, runtime=False),
+        Param("max_rate_hz", 0.0, "most messages per second of wall time forwarded on each "
+              "per-step topic (/sprung/pitch, /vehicle/state, /vehicle/state_batch, /clock); "
+              "0: every message", unit="Hz", lo=0.0),
+    ]

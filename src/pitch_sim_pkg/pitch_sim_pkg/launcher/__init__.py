@@ -3,6 +3,7 @@
     pitch-graph [SCENARIO_OR_YAML] [--mode realtime|lockstep] [--set node.param=value ...]
                 [--no-record] [--bag-dir DIR] [--duration-s S] [--summary-json FILE]
                 [--study-road [--record-s S] [--warmup-s S] [--seed N]] [--write-params FILE]
+                [--foxglove [--foxglove-port PORT] [--foxglove-max-rate-hz HZ]]
 
 SCENARIO_OR_YAML is a scenario name (``braking``, ``ride``: ``config/<name>.yaml`` of the
 package) or a path to a YAML in the ROS 2 params-file format (``node: {ros__parameters: ...}``;
@@ -33,13 +34,16 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
+import re
 import signal
 import sys
 import tempfile
 from pathlib import Path
 from typing import Any
 
+from pitch_sim_pkg.contract.parameters import FOXGLOVE_DEFAULT_PORT
 from pitch_sim_pkg.contract.topics import LOCKSTEP_RECORD_TOPICS
 from pitch_sim_pkg.core.params import ParameterError
 from pitch_sim_pkg.launcher.config import (LAUNCHER_SECTION, MODES, NODE_ORDER, RECORDER_CONSUMER,
@@ -48,8 +52,11 @@ from pitch_sim_pkg.launcher.config import (LAUNCHER_SECTION, MODES, NODE_ORDER, 
                                            scenario_path, write_params_file)
 from pitch_sim_pkg.launcher.report import METRICS_JSON, TIMING_JSON, report, summary_rows
 from pitch_sim_pkg.launcher.supervise import (STOP_ORDER, Child, executable, stop_all, vehicle_cpu,
-                                              watch)
+                                              wait_for_line, watch)
 from pitch_sim_pkg.output import OneLineArgumentParser, UsageError
+
+FOXGLOVE_HOST = "127.0.0.1"  # pitch-foxglove's default host: the live view stays on this machine
+FOXGLOVE_START_S = 20.0  # bounded wait for its server to listen (imports + DDS start-up)
 
 #: The package's public names (tests, cli/run_cmd and scripts use them from here).
 __all__ = ["LAUNCHER_SECTION", "MODES", "NODE_ORDER", "ROAD_END_MARGIN_M", "SCENARIOS",
@@ -77,6 +84,23 @@ def recorder_command(args: argparse.Namespace, scenario: str, params: dict[str, 
     elif mode == "lockstep" and not args.record_pitch:
         cmd += ["--topics", *LOCKSTEP_RECORD_TOPICS]
     return bag_path, cmd
+
+
+def foxglove_child(args: argparse.Namespace, env: dict[str, str], cpus: set[int] | None) -> Child:
+    """pitch-foxglove (the live view), started before the vehicle and listening when this returns;
+    not a flow-control consumer: a browser never holds the simulation back."""
+    cmd = executable("pitch-foxglove") + ["--ros-args", "-p", f"port:={args.foxglove_port}",
+                                          "-p", f"max_rate_hz:={float(args.foxglove_max_rate_hz)!r}"]
+    child = Child("pitch-foxglove", cmd, env, args.quiet, cpus)
+    try:
+        wait_for_line(child, rf"serving \d+ topics on ws://{re.escape(FOXGLOVE_HOST)}:{args.foxglove_port}\b",
+                      FOXGLOVE_START_S)
+    except UsageError:
+        child.stop(2.0)
+        raise
+    print(f"pitch-graph: live view on ws://{FOXGLOVE_HOST}:{args.foxglove_port} "
+          "(Foxglove: Open connection -> Foxglove WebSocket; layout docs/foxglove/)", flush=True)
+    return child
 
 
 def run(args: argparse.Namespace) -> int:
@@ -125,6 +149,8 @@ def run(args: argparse.Namespace) -> int:
         if settings["record"]:
             bag_path, cmd = recorder_command(args, scenario, params, mode, run_dir)
             children.append(Child("recorder", cmd, env, args.quiet, others))
+        if args.foxglove:
+            children.append(foxglove_child(args, env, others))
         for n in nodes:
             cpus = all_cpus if n == "vehicle_node" else others  # the vehicle pins its own threads
             children.append(Child(n, executable(n) + ["--ros-args", "--params-file", str(params_file)],
@@ -136,6 +162,26 @@ def run(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGTERM, old_term)
 
     return report(scenario, mode, status, run_dir, bag_path, children, args.summary_json)
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a TCP port: an integer in [1, 65535]") from None
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"{value} is out of range: a TCP port is in [1, 65535]")
+    return value
+
+
+def _rate(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number (Hz, >= 0)") from None
+    if not (math.isfinite(value) and value >= 0.0):
+        raise argparse.ArgumentTypeError(f"{text} Hz is out of range: must be finite and >= 0")
+    return value
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -160,6 +206,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--warmup-s", type=float,
                    help="with --study-road: settling seconds, not measured (default 5)")
     p.add_argument("--seed", type=int, help="with --study-road: road seed base (default 2008)")
+    p.add_argument("--foxglove", action="store_true",
+                   help="also start pitch-foxglove: the live view for Foxglove on ws://127.0.0.1:PORT")
+    p.add_argument("--foxglove-port", type=_port, default=FOXGLOVE_DEFAULT_PORT,
+                   help=f"with --foxglove: its TCP port (default {FOXGLOVE_DEFAULT_PORT})")
+    p.add_argument("--foxglove-max-rate-hz", type=_rate, default=0.0,
+                   help="with --foxglove: most messages a second per 1 kHz topic (default 0: all)")
     p.add_argument("--summary-json", help="write the run's summary (metrics, timing, CPU) here")
     p.add_argument("--run-dir", help="directory for the merged params file and summaries")
     p.add_argument("--quiet", action="store_true", help="show only warnings and errors of the nodes")

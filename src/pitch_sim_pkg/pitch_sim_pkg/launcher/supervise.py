@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import os
 import shutil
+import re
 import signal
 import subprocess
 import sys
@@ -14,19 +15,43 @@ import time
 from typing import Any, Callable
 
 from pitch_sim_pkg.nodes.pacing import CPU_NONE, resolve_cpu
+from pitch_sim_pkg.output import UsageError
 from pitch_sim_pkg.procutil import die_with_parent
 
 # Stop order: the vehicle first (so the consumers see its last sample), the recorder last.
-STOP_ORDER = ("vehicle_node", "brake_node", "road_profile_node", "metrics_node", "recorder")
+STOP_ORDER = ("vehicle_node", "brake_node", "road_profile_node", "metrics_node", "pitch-foxglove",
+              "recorder")
 
 
 def executable(name: str) -> list[str]:
     exe = shutil.which(name)
     if exe:
         return [exe]
-    module = {"pitch-record": "pitch_sim_pkg.nodes.recorder_node"}.get(name, f"pitch_sim_pkg.nodes.{name}")
+    module = {"pitch-record": "pitch_sim_pkg.nodes.recorder_node",
+              "pitch-foxglove": "pitch_sim_pkg.nodes.foxglove_node"}.get(name, f"pitch_sim_pkg.nodes.{name}")
     return [sys.executable, "-m", module]
 
+
+
+def wait_for_line(child: Child, pattern: str, timeout_s: float) -> re.Match:
+    """Block until ``child`` prints a line matching ``pattern`` (a server child says it is up),
+    bounded; raises UsageError with the child's last line if it exits first or time runs out."""
+    regex = re.compile(pattern)
+    deadline = time.monotonic() + timeout_s
+    seen = 0
+    while time.monotonic() < deadline:
+        lines = child.lines
+        for line in lines[seen:]:
+            m = regex.search(line)
+            if m:
+                return m
+        seen = len(lines)
+        if child.poll() is not None:
+            child.reader.join(timeout=1.0)  # its last lines
+            last = child.lines[-1] if child.lines else f"exit status {child.returncode}"
+            raise UsageError(f"{child.name} did not start: {last}")
+        time.sleep(0.05)
+    raise UsageError(f"{child.name} did not say it was up within {timeout_s:g} s")
 
 
 def vehicle_cpu(params: dict[str, dict[str, Any]], mode: str) -> int | None:
