@@ -98,3 +98,32 @@ def test_lockstep_garbage_progress_is_rejected_and_cannot_open_the_gate(ros_env)
     summary = load(timing)
     assert summary["steps"] == n and summary["rejected_progress"] > 0
     assert sorted(set(steps)) == list(range(n + 1))  # complete
+
+
+def test_default_realtime_run_takes_sched_fifo_when_permitted(ros_env):
+    """`ros2 run pitch_sim_pkg vehicle_node` with its defaults gets the best set-up the machine
+    permits: here (root, CAP_SYS_NICE) the stepping thread runs at SCHED_FIFO 10."""
+    if os.geteuid() != 0:
+        pytest.skip("needs CAP_SYS_NICE (root) to be granted SCHED_FIFO")
+    with RosProcess(["vehicle_node"], env=ros_env) as p:
+        p.wait_for(r"stepping thread at SCHED_FIFO 10, executor thread at 9", timeout_s=30)
+        tasks = [int(t) for t in os.listdir(f"/proc/{p.proc.pid}/task")]
+        fifo = {t: os.sched_getparam(t).sched_priority for t in tasks
+                if os.sched_getscheduler(t) == os.SCHED_FIFO}
+        assert sorted(fifo.values()) == [9, 10], fifo
+        assert p.stop() == 0
+
+
+def test_without_privileges_one_line_each_and_runs_on(ros_env):
+    """Without CAP_SYS_NICE (a container without --cap-add SYS_NICE): one warning for the
+    niceness and one for SCHED_FIFO, each naming what to grant; the node runs on at 1 kHz."""
+    if os.geteuid() != 0:
+        pytest.skip("dropping CAP_SYS_NICE with setpriv needs root")
+    cmd = ["setpriv", "--inh-caps=-sys_nice", "--bounding-set=-sys_nice", "vehicle_node"]
+    with RosProcess(cmd, env=ros_env) as p:
+        p.wait_for(r"no brake publisher", timeout_s=30)  # step 1000: it runs on
+        assert p.stop() == 0
+    warnings = [line for line in p.output.splitlines() if "could not raise the scheduling" in line]
+    assert len(warnings) == 2, p.output
+    assert "nice -10 not permitted" in warnings[0] and "--cap-add SYS_NICE" in warnings[0]
+    assert "SCHED_FIFO 10 not permitted" in warnings[1] and "--ulimit rtprio=99" in warnings[1]

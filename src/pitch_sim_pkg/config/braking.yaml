@@ -11,7 +11,6 @@ pitch_graph:
 vehicle_node:
   ros__parameters:
     mode: realtime            # the scenario's mode (pitch-graph --mode overrides it)
-    fifo_priority: 10         # realtime: SCHED_FIFO for the stepping thread if permitted (else a warning)
     # cpu: -2                 # the last CPU for the stepping thread alone, busy-waiting (docs/NODES.md)
     end: stop                 # a braking run ends at the stop
     duration_s: 30.0          # longest stop (s): as simulate_stop's max_time_s

@@ -13,7 +13,6 @@ pitch_graph:
 vehicle_node:
   ros__parameters:
     mode: realtime            # the scenario's mode (pitch-graph --mode overrides it)
-    fifo_priority: 10         # realtime: SCHED_FIFO for the stepping thread if permitted (else a warning)
     # cpu: -2                 # the last CPU for the stepping thread alone, busy-waiting (docs/NODES.md)
     model: eq1                # the linear ride model
     initial_speed_kmh: 70.0

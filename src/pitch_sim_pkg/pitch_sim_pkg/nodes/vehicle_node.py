@@ -276,27 +276,39 @@ class VehicleNode(Node):
         return cpu
 
     def _raise_priority(self) -> None:
-        """Realtime: ask the OS for a larger CPU share (niceness, optionally SCHED_FIFO)."""
+        """Realtime: the best scheduling the OS permits (niceness, SCHED_FIFO), each said once."""
         v = self.prm.values
-        try:
-            if v["nice"] != 0:
-                # Linux: the calling (stepping) thread's niceness
+        log = self.get_logger()
+        if v["nice"] != 0:
+            try:  # Linux: the calling (stepping) thread's niceness
                 os.setpriority(os.PRIO_PROCESS, 0, v["nice"])
-            if v["fifo_priority"] > 0 and self.isolated_cpu is not None:
-                # A thread that never sleeps would hit the kernel's realtime throttling
-                # (sched_rt_runtime_us: 950 ms per s) and stall 50 ms every second.
-                self.get_logger().info("fifo_priority ignored on an isolated CPU (busy-waiting "
-                                       "SCHED_FIFO would be throttled)")
-            elif v["fifo_priority"] > 0:
-                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(v["fifo_priority"]))
+            except OSError as exc:
+                log.warning(f"could not raise the scheduling priority: nice {v['nice']} not "
+                            f"permitted ({exc.strerror}; grant CAP_SYS_NICE, e.g. Docker "
+                            "--cap-add SYS_NICE): normal niceness")
+        prio = v["fifo_priority"]
+        if prio > 0 and self.isolated_cpu is not None:
+            # A thread that never sleeps would hit the kernel's realtime throttling
+            # (sched_rt_runtime_us: 950 ms per s) and stall 50 ms every second.
+            log.info("fifo_priority ignored on an isolated CPU (busy-waiting SCHED_FIFO would be "
+                     "throttled)")
+        elif prio > 0:
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
                 if self.executor_tid:
                     # The executor thread holds the GIL while a callback runs: preempted there by
                     # an ordinary process, it would keep the stepping thread waiting (priority
                     # inversion). Just below the stepping thread; it runs a few callbacks a second.
                     os.sched_setscheduler(self.executor_tid, os.SCHED_FIFO,
-                                          os.sched_param(max(1, v["fifo_priority"] - 1)))
-        except (OSError, AttributeError) as exc:
-            self.get_logger().warning(f"could not raise the scheduling priority: {exc}")
+                                          os.sched_param(max(1, prio - 1)))
+            except OSError as exc:
+                log.warning(f"could not raise the scheduling priority: SCHED_FIFO {prio} not "
+                            f"permitted ({exc.strerror}; grant CAP_SYS_NICE or an rtprio limit, "
+                            f"e.g. `ulimit -r {prio}`, Docker --cap-add SYS_NICE --ulimit "
+                            "rtprio=99): normal scheduling")
+            else:
+                log.info(f"stepping thread at SCHED_FIFO {prio}, executor thread at "
+                         f"{max(1, prio - 1)}")
 
 
 def main(args: list[str] | None = None) -> None:
