@@ -77,7 +77,7 @@ def test_live_pitch_decodes_with_the_advertised_schema_as_the_vehicle_published(
             stream_qos(1000))
         with RosProcess(["brake_node", "--ros-args", "-p", "demand_time_s:=0.1"], env=ros_env), \
                 RosProcess(["vehicle_node", "--ros-args", "-p", "end:=duration",
-                            "-p", "duration_s:=3.0", "-p", "road_input:=flat"],
+                            "-p", "duration_s:=5.0", "-p", "road_input:=flat"],
                            env=ros_env) as vehicle:
             deadline = time.monotonic() + 60
             while time.monotonic() < deadline and vehicle.proc.poll() is None:
@@ -91,7 +91,7 @@ def test_live_pitch_decodes_with_the_advertised_schema_as_the_vehicle_published(
                     received.append((sub_id, msg[13:]))
             assert vehicle.wait(timeout_s=30) == 0
         # the plain subscriber may match later than the server's (discovery on a loaded machine)
-        t.wait_until(lambda: max(published, default=0) >= 2900, 10, "the plain subscriber's samples")
+        t.wait_until(lambda: max(published, default=0) >= 4900, 10, "the plain subscriber's samples")
     assert fox.proc.returncode == 0, fox.output
     decoded = [decode(payload) for _, payload in received]
     steps = [m.step for m in decoded]
