@@ -5,7 +5,7 @@
                      [--record-s 120] [--warmup-s 5] [--seed 2008]   (time method: study.py)
     pitch-study tables [--method freq|time]   Tables 4–6 (NCA, NCD, NCST) beside the paper's
     pitch-study sweep --config I              NCA/NCD/NCST as functions of PM (the tuning picture)
-    pitch-study braking ... / run ...         (registered from their own modules when present)
+    pitch-study braking ... / run ... / explore ...   (registered from their own modules when present)
 
 Every subcommand takes ``--format table|json|csv|markdown`` and ``--plot DIR``. Bad arguments
 and bad files print one line on stderr and exit with status 2.
@@ -30,7 +30,8 @@ from pitch_sim_pkg.core import study
 
 PROG = "pitch-study"
 #: Subcommands written in other modules: each has add_parser(subparsers) setting ``func``.
-EXTERNAL_COMMANDS: tuple[str, ...] = ("pitch_sim_pkg.cli.braking_cmd", "pitch_sim_pkg.cli.run_cmd")
+EXTERNAL_COMMANDS: tuple[str, ...] = ("pitch_sim_pkg.cli.braking_cmd", "pitch_sim_pkg.cli.run_cmd",
+                                      "pitch_sim_pkg.cli.explore_cmd")
 
 
 class _Parser(argparse.ArgumentParser):
