@@ -1,0 +1,151 @@
+"""core/explore.py: design space, sampling, load cases, uncertainty, the Pareto front and the
+recommendation, against closed forms and definitions."""
+
+import math
+import os
+
+import numpy as np
+import pytest
+
+from pitch_sim_pkg.core import explore as ex
+from pitch_sim_pkg.core.measures import pitch_margin, pm_bounds
+from pitch_sim_pkg.core.params import ParameterError, vehicle
+
+EXAMPLE = os.path.join(os.path.dirname(__file__), "..", "config", "explore_example.yaml")
+V = vehicle("I", "S1")
+
+
+def _dominates(a, b) -> bool:
+    return bool(np.all(a <= b) and np.any(a < b))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_pareto_front_is_exact(seed):
+    rng = np.random.default_rng(seed)
+    F = np.round(rng.random((300, 3)), 1)  # coarse grid: many ties and duplicates
+    front = set(ex.pareto_front(F).tolist())
+    assert front
+    for i in front:
+        assert not any(_dominates(F[j], F[i]) for j in range(len(F)))
+    for i in set(range(len(F))) - front:
+        assert any(_dominates(F[j], F[i]) for j in front)
+
+
+def test_recommend_knee_and_weights():
+    F = np.array([[0.0, 1.0], [0.45, 0.4], [1.0, 0.0]])
+    assert ex.recommend(F) == 1
+    assert ex.recommend(F, [1.0, 0.0]) == 0
+    assert ex.recommend(F, [0.0, 1.0]) == 2
+
+
+def test_sobol_points_seeded_and_inside_ranges():
+    space = ex.design_space({"ksf": [1e5, 4e5], "ksr": [5e5, 7e5], "damping_ratio_front": [0.1, 0.3]}, V)
+    a, b, c = (space.points(32, s, V) for s in (4, 4, 5))
+    assert a == b and a != c
+    ksf = np.array([p.ksf for p in a])
+    assert np.all((ksf >= 1e5) & (ksf <= 4e5)) and np.ptp(ksf) > 2e5
+    assert all(0.1 <= p.zeta_front <= 0.3 and p.zeta_rear is None for p in a)
+
+
+def test_pm_kb_space_gives_those_pm_and_kb():
+    space = ex.design_space({"pm": [-0.1, 0.2], "kb": 9e5}, V)
+    pts = space.points(16, 1, V)
+    pm = np.array([float(pitch_margin(p.ksf, p.ksr, V.D)) for p in pts])
+    assert np.all((pm >= -0.1 - 1e-12) & (pm <= 0.2 + 1e-12))
+    assert all(p.ksf + p.ksr == pytest.approx(9e5, rel=1e-12) for p in pts)
+
+
+@pytest.mark.parametrize("spec,match", [
+    ({}, "empty"),
+    ({"ksf": [5e5, 1e5], "ksr": [1e5, 2e5]}, "empty"),
+    ({"ksf": [1e5, math.inf], "ksr": [1e5, 2e5]}, "unbounded"),
+    ({"ksf": [1e5, 2e5]}, "unbounded: space.ksr is missing"),
+    ({"pm": [-0.7, 0.1], "kb": 9e5}, "lower bound -0.653"),
+    ({"pm": [-0.1, 0.4], "kb": 9e5}, "upper bound 0.347"),
+    ({"ksf": [0, 1e5], "ksr": [1e5, 2e5]}, "must be > 0"),
+    ({"ksf": [1e5, 2e5], "ksr": [1e5, 2e5], "kb": 9e5}, "both"),
+    ({"ksf": [1e5, 2e5], "ksr": [1e5, 2e5], "mass": 1}, "unknown design variable"),
+])
+def test_bad_design_spaces_one_line(spec, match):
+    with pytest.raises(ParameterError, match=match) as exc:
+        ex.design_space(spec, V)
+    assert "\n" not in str(exc.value)
+
+
+def test_pm_bounds_named_match_measures():
+    lo, hi = pm_bounds(V.D)
+    assert f"{float(lo):.4g}" == "-0.653" and f"{float(hi):.4g}" == "0.347"
+
+
+def test_payload_closed_forms():
+    m = 2000.0
+    at_cg = ex.payload_vehicle(V, m)
+    assert at_cg.D == pytest.approx(V.D, abs=1e-15) and at_cg.Is == V.Is and at_cg.ms == V.ms + m
+    over_front = ex.payload_vehicle(V, m, x_m=V.Lf)  # a load on the front axle goes to the front
+    assert over_front.static_suspension_front - V.static_suspension_front == pytest.approx(m * V.g, rel=1e-12)
+    assert over_front.static_suspension_rear == pytest.approx(V.static_suspension_rear, rel=1e-12)
+    # parallel axes about the new c.g.
+    shift = m * V.Lf / (V.ms + m)
+    assert over_front.Is == pytest.approx(V.Is + V.ms * shift ** 2 + m * (V.Lf - shift) ** 2, rel=1e-12)
+    with pytest.raises(ParameterError, match="outside the wheelbase"):
+        ex.payload_vehicle(V, 1e6, x_m=10.0)
+
+
+def test_uncertainty_seeded_per_case_not_per_call_order():
+    u = ex.uncertainty({"draws": 3, "seed": 9, "spread": {"ms": 0.1, "ktf": 0.05}})
+    a = [u.vehicle(V, j, m) for j in range(2) for m in range(3)]
+    b = [u.vehicle(V, j, m) for j in reversed(range(2)) for m in reversed(range(3))][::-1]
+    assert a == b
+    assert len({p.ms for p in a}) == 6
+    assert all(abs(p.ms / V.ms - 1) <= 0.3 + 1e-12 for p in a)  # clipped at 3 sigma
+    assert ex.Uncertainty().vehicle(V, 0, 0) is V
+    for bad, match in (({"spread": {"ksf": 0.1}}, "not an uncertain"), ({"spread": {"ms": 0.5}}, "0.333"),
+                       ({"draws": -1}, "draws")):
+        with pytest.raises(ParameterError, match=match):
+            ex.uncertainty(bad)
+
+
+def test_constraints_and_objectives():
+    c = ex.parse_constraint("peak_travel <= 0.08")
+    assert (c.name, c.op, c.limit) == ("peak_travel", "<=", 0.08)
+    assert c.violation(0.08) == 0.0 and c.violation(0.1) == pytest.approx(0.25)
+    assert ex.parse_constraint("psr>0.5").violation(0.4) == pytest.approx(0.2)
+    for bad, match in (("ncd", "form"), ("comfort < 1", "unknown quantity"), ("ncd < x", "not a number")):
+        with pytest.raises(ParameterError, match=match):
+            ex.parse_constraint(bad)
+    with pytest.raises(ParameterError, match="unknown objective 'comfort'"):
+        ex.check_objectives(["ncd", "comfort"])
+
+
+def test_case_result_independent_of_its_batch():
+    st = ex.Study(vehicle=V, loads=ex.load_cases(None, V), baseline=ex.Point(V.ksf, V.ksr))
+    cs = ex.cases(st, ex.design_space({"ksf": [1e5, 4e5], "ksr": [5e5, 7e5]}, V).points(6, 2, V))
+    together = ex.evaluate_batch(st, cs)
+    alone = [ex.evaluate_batch(st, [c])[0] for c in cs]
+    assert together == alone
+
+
+def test_example_yaml_parses_as_documented():
+    spec = ex.read_space_yaml(EXAMPLE)
+    space = ex.design_space(spec["space"], V)
+    assert space.names == ("ksf", "ksr", "damping_ratio_front", "damping_ratio_rear")
+    loads = ex.load_cases(spec["loads"], V)
+    assert [lc.name for lc in loads] == ["laden", "rear_heavy"]
+    # payload behind the c.g.: the c.g. moves rearward, D = (Lf − Lr)/L rises, the rear carries more
+    rear = loads[1].vehicle
+    assert rear.D > V.D and rear.static_suspension_rear > V.static_suspension_rear + 1000 * V.g
+    assert ex.uncertainty(spec["uncertainty"]).n == 4
+    assert ex.braking_scenario(spec["braking"]).initial_speed_mps == pytest.approx(100 / 3.6)
+    assert [str(ex.parse_constraint(c)) for c in spec["constraints"]] == ["ncst < 1.1", "peak_travel < 0.08"]
+
+
+def test_points_csv_errors(tmp_path):
+    p = tmp_path / "p.csv"
+    p.write_text("ksf,ksr\n3e5,-1\n")
+    with pytest.raises(ParameterError, match="line 2: ksr = -1 is out of range"):
+        ex.read_points_csv(str(p))
+    p.write_text("kf,kr\n1,2\n")
+    with pytest.raises(ParameterError, match="needs columns ksf,ksr"):
+        ex.read_points_csv(str(p))
+    p.write_text("ksf,ksr,csf,csr\n3e5,6e5,1e4,\n")
+    assert ex.read_points_csv(str(p)) == [ex.Point(3e5, 6e5, csf=1e4)]
