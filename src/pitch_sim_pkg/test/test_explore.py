@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from pitch_sim_pkg.core import explore as ex
+from pitch_sim_pkg.core import study
 from pitch_sim_pkg.core.measures import pitch_margin, pm_bounds
 from pitch_sim_pkg.core.params import ParameterError, vehicle
 
@@ -149,3 +150,18 @@ def test_points_csv_errors(tmp_path):
         ex.read_points_csv(str(p))
     p.write_text("ksf,ksr,csf,csr\n3e5,6e5,1e4,\n")
     assert ex.read_points_csv(str(p)) == [ex.Point(3e5, 6e5, csf=1e4)]
+
+
+def test_time_domain_road_seeds_are_per_case():
+    """Road seed 0 is the study's own road (seed 2008: pitch-study ride --method time); seed 1 is
+    another road, so the robustness statistics see two roads."""
+    ride = ex.ride_scenario({"method": "time", "roads": ["medium"], "speeds_kmh": [70],
+                             "record_s": 2.0, "warmup_s": 0.5, "road_seeds": 2})
+    st = ex.Study(vehicle=V, loads=ex.load_cases(None, V), baseline=ex.Point(V.ksf, V.ksr), ride=ride)
+    cs = ex.cases(st, [])
+    assert [c[3] for c in cs] == [0, 1]
+    r0, r1 = ex.evaluate_batch(st, cs)
+    row = study.ride_rows([(V, "medium", 70.0)], "time", record_s=2.0, warmup_s=0.5)[0]
+    assert r0["sum_pitch"] == pytest.approx(row["rms_pitch_accel"], rel=1e-12)
+    assert r0["sum_dlc"] == pytest.approx(row["dlc_front"] + row["dlc_rear"], rel=1e-12)
+    assert abs(r1["sum_pitch"] / r0["sum_pitch"] - 1) > 1e-3

@@ -3,6 +3,7 @@ engines are compared in test_engine.py): the paper's S1–S5 reproduce ``pitch-s
 the JSON document, an exact front, Parquet and plots, and the bad inputs of issue 14 part 6."""
 
 import json
+import re
 import socket
 import time
 
@@ -113,7 +114,7 @@ def test_bad_inputs_exit_2_one_line(capsys, tmp_path, space, extra, match):
     code, out, err = _run(capsys, *args)
     assert code == 2
     assert err.count("\n") == 1 and err.startswith("pitch-study: error: ")
-    assert __import__("re").search(match, err), err
+    assert re.search(match, err), err
     assert "Traceback" not in err
 
 

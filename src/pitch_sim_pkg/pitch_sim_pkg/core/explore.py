@@ -584,17 +584,24 @@ def min_batch(st: Study) -> int:
     return BRAKING_MIN_BATCH if st.needs_braking else 1
 
 
+#: Seconds per ride case (one vehicle on one road at one speed) on one core here, measured by
+#: bench/bench_explore.py on the shared 2-core machine: frequency domain; time domain per step.
+FREQ_RIDE_CASE_S = 1.5e-3
+TIME_RIDE_CASE_STEP_S = 3e-6
+BRAKING_STOP_S = 0.03  # a stop from 100 km/h in a batch of >= BRAKING_MIN_BATCH
+
+
 def case_cost_s(st: Study) -> float:
-    """Rough seconds a case costs on one core here (bench/bench_explore.py), for batch sizing."""
+    """Rough seconds a case (a design on one load case, road seed and draw) costs, for batch sizing."""
     cost = 0.0
     if st.needs_ride:
         n = len(st.ride.roads) * len(st.ride.speeds_kmh)
         if st.ride.method == "freq":
-            cost += 1.5e-4 * n
+            cost += FREQ_RIDE_CASE_S * n
         else:
-            cost += 2e-6 * n * (st.ride.record_s + st.ride.warmup_s) / 1e-3
+            cost += TIME_RIDE_CASE_STEP_S * n * (st.ride.record_s + st.ride.warmup_s) / 1e-3
     if st.needs_braking:
-        cost += 0.03 * (st.braking.initial_speed_mps / (100.0 / 3.6))
+        cost += BRAKING_STOP_S * (st.braking.initial_speed_mps / (100.0 / 3.6))
     return cost
 
 
