@@ -52,14 +52,14 @@ def test_no_stop_within_max_time_gives_nan_like_scalar():
 
 
 def test_case_result_does_not_depend_on_batch_company():
-    alone = simulate_stops([MIXED[1]], initial_speed_mps=10.0)[0]
-    with_others = simulate_stops(MIXED, initial_speed_mps=10.0)[1]
+    alone = simulate_stops([MIXED[1]], initial_speed_mps=6.0)[0]
+    with_others = simulate_stops(MIXED, initial_speed_mps=6.0)[1]
     assert alone == with_others
 
 
 def test_rows_match_braking_study_rows():
-    rows = braking_rows(MIXED[:1], initial_speed_mps=10.0)
-    ref, _ = braking_row(MIXED[0], initial_speed_mps=10.0)
+    rows = braking_rows(MIXED[:1], initial_speed_mps=6.0)
+    ref, _ = braking_row(MIXED[0], initial_speed_mps=6.0)
     assert list(rows[0]) == list(ROW_KEYS)
     for k in ROW_KEYS[2:]:
         assert rows[0][k] == pytest.approx(ref[k], rel=1e-9, abs=1e-15)
