@@ -106,15 +106,16 @@ def main() -> None:
                     sizes[k] = (len(pickle.dumps((functools.partial(ex.evaluate_batch, st), batch))),
                                 len(pickle.dumps(ex.evaluate_batch(st, batch[:min(len(batch), 4)]))) / min(len(batch), 4),
                                 size)
-    # batch vs scalar braking
+    # batch vs scalar braking, in CPU time of this process (other jobs on the machine change
+    # the wall time of one more than of the other)
     vs = [p.apply(V) for p in SPACE.points(1000, 4, V)]
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     simulate_stops(vs)
-    t_batch = (time.perf_counter() - t0) / len(vs)
-    t0 = time.perf_counter()
+    t_batch = (time.process_time() - t0) / len(vs)
+    t0 = time.process_time()
     for p in vs[:4]:
         simulate_stop(p).metrics()
-    t_scalar = (time.perf_counter() - t0) / 4
+    t_scalar = (time.process_time() - t0) / 4
 
     lines += ["| scenario | unit | serial | 1 worker | 2 workers | 2 workers / serial | explore cases a task |",
               "|---|---|---|---|---|---|---|"]
@@ -126,8 +127,8 @@ def main() -> None:
               f"(400 no-op tasks); a frequency-domain task of the default size runs "
               f"{eng.MIN_TASK_S:g}-{eng.MAX_TASK_S:g} s, so scheduling is "
               f"{overhead['noop'] / eng.MIN_TASK_S * 100:.1f} % or less of it.",
-              f"- Batch braking vs the scalar stepper: {t_batch * 1e3:.1f} ms a stop in a batch of "
-              f"1000 vs {t_scalar * 1e3:.0f} ms a stop alone: {t_scalar / t_batch:.0f}×.",
+              f"- Batch braking vs the scalar stepper (CPU time): {t_batch * 1e3:.1f} ms a stop in a "
+              f"batch of 1000 vs {t_scalar * 1e3:.0f} ms a stop alone: {t_scalar / t_batch:.0f}×.",
               ]
     w, n_ride, size, n_cases = overhead["freq100k"]
     lines.append(f"- 100 000-case frequency-domain exploration ({n_cases - 1} designs + baseline × 15 ride "
