@@ -28,6 +28,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterator, Sequence
 
+import dask
 from distributed import Client, LocalCluster, as_completed
 
 #: Environment variable naming a scheduler when ``--scheduler`` is not given (Dask's own name).
@@ -40,6 +41,12 @@ MIN_TASK_S = 0.2
 MAX_TASK_S = 10.0
 #: Tasks a run is cut into when the cases are many (load balance on up to ~100 workers).
 TARGET_TASKS = 256
+#: Environment of the embedded cluster's worker processes: distributed's default
+#: (``distributed.nanny.pre-spawn-environ``) without MALLOC_TRIM_THRESHOLD_, whose explicit value
+#: turns off glibc's dynamic mmap threshold, so every numpy temporary over 128 KiB is a fresh
+#: mmap and its page faults: the frequency- and time-domain cases ran 2× slower (measured,
+#: docs/SCALE.md). Single-threaded BLAS stays: one worker per core.
+WORKER_ENVIRON = {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1}
 
 
 class EngineError(Exception):
@@ -154,13 +161,14 @@ def engine(scheduler: str | None = None, n_workers: int | None = None,
         n = n_workers or os.cpu_count() or 1
         if n < 1:
             raise EngineError(f"workers = {n} is out of range: must be >= 1")
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=logging.ERROR)
-        try:
-            with Client(cluster, set_as_default=False) as client:
-                yield Engine(LOCAL, client)
-        finally:
-            cluster.close()
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": WORKER_ENVIRON}):
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   dashboard_address=":0", silence_logs=logging.ERROR)
+            try:
+                with Client(cluster, set_as_default=False) as client:
+                    yield Engine(LOCAL, client)
+            finally:
+                cluster.close()
         return
     try:
         client = Client(name, timeout=f"{float(timeout_s)}s", set_as_default=False)
