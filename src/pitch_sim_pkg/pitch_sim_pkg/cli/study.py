@@ -5,7 +5,7 @@
                      [--record-s 120] [--warmup-s 5] [--seed 2008]   (time method: study.py)
     pitch-study tables [--method freq|time]   Tables 4–6 (NCA, NCD, NCST) beside the paper's
     pitch-study sweep --config I              NCA/NCD/NCST as functions of PM (the tuning picture)
-    pitch-study braking ... / run ...         (registered from their own modules when present)
+    pitch-study braking ... / run ... / explore ...   (registered from their own modules when present)
 
 Every subcommand takes ``--format table|json|csv|markdown`` and ``--plot DIR``. Bad arguments
 and bad files print one line on stderr and exit with status 2.
@@ -20,7 +20,7 @@ from typing import Sequence
 import numpy as np
 from tqdm import tqdm
 
-from pitch_sim_pkg.cli import braking_cmd, plotting, run_cmd
+from pitch_sim_pkg.cli import braking_cmd, explore_cmd, plotting, run_cmd
 from pitch_sim_pkg.core import paper
 from pitch_sim_pkg.core.measures import (cpsr_from_pm, pitch_margin, pm_bounds, psr_from_pm,
                                          suspension_measures)
@@ -32,7 +32,7 @@ from pitch_sim_pkg.output import FORMATS, OneLineArgumentParser, UsageError, emi
 
 PROG = "pitch-study"
 #: Subcommands written in other modules: each has add_parser(subparsers) setting ``func``.
-EXTERNAL_COMMANDS = (braking_cmd, run_cmd)
+EXTERNAL_COMMANDS = (braking_cmd, run_cmd, explore_cmd)
 
 
 def _common(p: argparse.ArgumentParser, vehicle_file: bool = True) -> None:

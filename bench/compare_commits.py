@@ -1,0 +1,120 @@
+"""Side-by-side benchmark of two checkouts of pitch_sim, interleaved in one run.
+
+Each checkout must be built (`make build` in it). Rounds alternate the checkouts (A B, B A, ...),
+so a noisy minute of the shared machine hits both alike. Per round and checkout:
+
+- braking step cost: ``simulate_stop`` of configuration I, S1 from 100 km/h (the library loop over
+  the core stepper), the median of 5 repetitions, in microseconds per step;
+- lockstep throughput: ``pitch-graph braking --mode lockstep`` (recording on, flow control), sim
+  time / wall time of the vehicle's loop, and the samples the metrics node missed;
+- realtime: ``pitch-graph ride --duration-s D`` (recording on): steps published within 1 ms of
+  their deadline, and RTF.
+
+Prints one Markdown section with every value and the medians.
+
+    python bench/compare_commits.py --before DIR --after DIR [--rounds 3] [--realtime-s 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+
+from pitch_sim_pkg.domain_lock import claim_domain
+from pitch_sim_pkg.provenance import provenance
+
+STEP_COST = r"""
+import json, time
+from pitch_sim_pkg.core import params as vp
+from pitch_sim_pkg.core.braking_sim import simulate_stop
+p = vp.vehicle("I", "S1")
+simulate_stop(p)  # warm-up
+runs = []
+for _ in range(5):
+    t0 = time.perf_counter()
+    h = simulate_stop(p)
+    runs.append((time.perf_counter() - t0) / (len(h.t) - 1))
+runs.sort()
+print(json.dumps({"us_per_step": runs[2] * 1e6}))
+"""
+
+
+def in_checkout(root: str, cmd: str, env: dict, timeout_s: float) -> str:
+    """Run ``cmd`` (bash) in ``root``'s environment (its setup.sh); return stdout."""
+    p = subprocess.run(["bash", "-c", f"source {root}/setup.sh >/dev/null && {cmd}"], cwd=root,
+                       env=env, capture_output=True, text=True, timeout=timeout_s)
+    if p.returncode != 0:
+        raise RuntimeError(f"in {root}: {cmd} exited {p.returncode}:\n{p.stderr[-2000:]}")
+    return p.stdout
+
+
+def graph(root: str, args: str, env: dict, timeout_s: float) -> dict:
+    d = tempfile.mkdtemp(prefix="compare_")
+    summary = os.path.join(d, "summary.json")
+    in_checkout(root, f"pitch-graph {args} --quiet --summary-json {summary} --run-dir {d} "
+                f"--bag-dir {d}/bags", env, timeout_s)
+    with open(summary, encoding="utf-8") as fh:
+        return json.load(fh)
+
+
+def measure(root: str, env: dict, realtime_s: float) -> dict:
+    cost = json.loads(in_checkout(root, f"python -c '{STEP_COST}'", env, 300))["us_per_step"]
+    ls = graph(root, "braking --mode lockstep", env, 300)
+    rt = graph(root, f"ride --mode realtime --duration-s {realtime_s:g}", env, realtime_s + 120)
+    return {"us_per_step": cost, "lockstep_x": ls["vehicle_timing"]["rtf"],
+            "lockstep_missed": ls["metrics"].get("samples_missed"),
+            "rt_within_pct": rt["vehicle_timing"]["within_deadline_pct"],
+            "rt_rtf": rt["vehicle_timing"]["rtf"]}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--before", required=True, help="checkout before the change (built)")
+    ap.add_argument("--after", required=True, help="checkout after the change (built)")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--realtime-s", type=float, default=20.0, help="realtime run length (s)")
+    a = ap.parse_args()
+    domain, _lock = claim_domain()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               PYTHONUNBUFFERED="1")
+    names = {"before": a.before, "after": a.after}
+    results: dict[str, list[dict]] = {"before": [], "after": []}
+    for r in range(a.rounds):
+        order = ("before", "after") if r % 2 == 0 else ("after", "before")
+        for which in order:
+            print(f"compare: round {r + 1}/{a.rounds}, {which}", file=sys.stderr)
+            results[which].append(measure(names[which], env, a.realtime_s))
+    keys = [("us_per_step", "braking step cost (us/step, simulate_stop)", ".2f"),
+            ("lockstep_x", "lockstep throughput (x real time), braking, recording", ".2f"),
+            ("lockstep_missed", "lockstep: samples missed (metrics)", ""),
+            ("rt_within_pct", f"realtime ride {a.realtime_s:g} s: steps within 1 ms (%)", ".3f"),
+            ("rt_rtf", "realtime ride: RTF", ".6f")]
+    lines = ["## Before / after, side by side (bench/compare_commits.py)", "",
+             f"- before: {a.before}, {provenance(a.before).stamp()}",
+             f"- after: {a.after}, {provenance(a.after).stamp()}",
+             f"- {a.rounds} rounds, checkouts alternated (before first in odd rounds)", "",
+             "| measure | before: runs (median) | after: runs (median) | after / before (medians) |",
+             "|---|---|---|---|"]
+    for key, label, spec in keys:
+        cells = []
+        meds = []
+        for which in ("before", "after"):
+            vals = [res[key] for res in results[which]]
+            med = statistics.median(vals) if all(isinstance(v, (int, float)) for v in vals) else None
+            meds.append(med)
+            cells.append(", ".join(format(v, spec) for v in vals)
+                         + (f" ({format(med, spec)})" if med is not None else ""))
+        ratio = (f"{meds[1] / meds[0]:.3f}" if meds[0] not in (None, 0) and meds[1] is not None
+                 else "n/a")
+        lines.append(f"| {label} | {cells[0]} | {cells[1]} | {ratio} |")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
