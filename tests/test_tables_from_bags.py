@@ -98,3 +98,19 @@ def test_short_ride_bag_gives_the_pitch_study_ride_row(ros_env, tmp_path):
     assert road.seed == lib.seed == study.DEFAULT_SEED + 102
     assert road.spacing == lib.spacing
     assert np.array_equal(road.elevation[:lib.elevation.size], lib.elevation)
+
+
+def test_through_graph_rows_do_not_depend_on_the_engine(ros_env, tmp_path):
+    """pitch-study run on the Dask engine: serially in-process and on an embedded cluster of two
+    workers (two graphs at once, each on its own domain), the same rows in case order."""
+    def rows(scheduler_args: list[str], sub: str) -> list[dict]:
+        cmd = ["pitch-study", "run", "--through-graph", "braking", "--config", "I", "--tuning",
+               "S1", "S3", "--bag-dir", str(tmp_path / sub), "--format", "json", *scheduler_args]
+        done = subprocess.run(cmd, env=ros_env, capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr[-3000:]
+        return json.loads(done.stdout)
+
+    serial = rows(["--scheduler", "none"], "serial")
+    cluster = rows(["--jobs", "2"], "cluster")
+    assert [r["tuning"] for r in serial] == ["S1", "S3"]
+    assert serial == cluster

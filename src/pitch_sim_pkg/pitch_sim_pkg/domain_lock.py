@@ -15,12 +15,17 @@ LOCK_DIR = "/tmp"
 DOMAIN_IDS = range(1, 101)
 
 
-def claim_domain(lock_dir: str = LOCK_DIR) -> tuple[int, IO[str]]:
-    """A free ROS domain id and the open lock file that holds it (close it to release the id).
-    RuntimeError when every id is held."""
-    ids = list(DOMAIN_IDS)
-    random.shuffle(ids)  # concurrent claimers rarely race for the same file
-    for domain in ids:
+def claim_domain(lock_dir: str = LOCK_DIR, ids: range = DOMAIN_IDS,
+                 first: int | None = None) -> tuple[int, IO[str]]:
+    """A free ROS domain id of ``ids`` and the open lock file that holds it (close it to release
+    the id); ``first`` (e.g. the user's ROS_DOMAIN_ID) is tried before the others. RuntimeError
+    when every id is held."""
+    order = list(ids)
+    random.shuffle(order)  # concurrent claimers rarely race for the same file
+    if first is not None and first in ids:
+        order.remove(first)
+        order.insert(0, first)
+    for domain in order:
         fh = open(os.path.join(lock_dir, f"pitch_sim_domain_{domain}.lock"), "w")
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -28,5 +33,5 @@ def claim_domain(lock_dir: str = LOCK_DIR) -> tuple[int, IO[str]]:
             fh.close()
             continue
         return domain, fh
-    raise RuntimeError(f"no free ROS_DOMAIN_ID in {DOMAIN_IDS.start}..{DOMAIN_IDS.stop - 1} "
-                       f"({len(DOMAIN_IDS)} concurrent runs?)")
+    raise RuntimeError(f"no free ROS_DOMAIN_ID in {ids.start}..{ids.stop - 1} "
+                       f"({len(ids)} concurrent runs?)")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import time
 
 import pytest
 
@@ -86,3 +87,12 @@ def test_bad_jobs_exit_2(capsys):
     assert run_cmd.main(["run", "--through-graph", "braking", "--jobs", "0"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--jobs 0" in err[0]
+
+
+def test_unreachable_scheduler_exit_2_in_bounded_time(capsys, tmp_path):
+    t0 = time.monotonic()
+    assert run_cmd.main(["run", "--through-graph", "braking", "--config", "I", "--tuning", "S1",
+                         "--bag-dir", str(tmp_path), "--scheduler", "tcp://127.0.0.1:9"]) == 2
+    assert time.monotonic() - t0 < 30
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unreachable" in err[0], err

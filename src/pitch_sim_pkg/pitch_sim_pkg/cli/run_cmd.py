@@ -8,10 +8,15 @@
 
 Each selected case is one ``pitch-graph SCENARIO --mode lockstep`` run (deterministic, lossless:
 the recorder is a declared consumer of the vehicle), which writes one bag into DIR (default
-``bags/study_<scenario>_<UTC>``). Parallel jobs (``--jobs``) each get their own ROS_DOMAIN_ID
-(claimed with a lock file, as the tests do), so their graphs never see each other. At the end the
-rows are computed from the bags with ``pitch-tables``' code and printed; ``pitch-tables DIR``
-regenerates them (and Tables 4–6 once every case is there) at any time.
+``bags/study_<scenario>_<UTC>``). The cases run on the Dask engine of ``pitch-study explore``
+(``pitch_sim_pkg.engine``): by default an embedded LocalCluster of ``--jobs`` worker processes
+(default 1), or the cluster at ``--scheduler ADDRESS`` / ``$DASK_SCHEDULER_ADDRESS``
+(``--scheduler none``: in this process). Each task is one case: on its worker it claims a ROS
+domain of that host (a lock file in /tmp over ids 101..200, ``$ROS_DOMAIN_ID`` tried first), so
+graphs running at once on one host never share a domain, runs the graph, writes the bag into
+DIR (a path every worker sees) and returns the case's row, computed from the bag with
+``pitch-tables``' code. Rows are printed in case order; ``pitch-tables DIR`` regenerates them
+(and Tables 4–6 once every case is there) at any time.
 
 Defaults: braking: the 15 configuration/tuning pairs at 100 km/h on a flat road (the scenario's
 own values); ride: all 225 cases (3 configurations × 5 tunings × 3 roads × 5 speeds), each on the
@@ -25,30 +30,34 @@ warm-up); for braking it is the longest stop.
 from __future__ import annotations
 
 import argparse
-import fcntl
+import functools
+import json
 import os
 import subprocess
 import sys
-import threading
-from concurrent.futures import ThreadPoolExecutor, as_completed
+import tempfile
 from pathlib import Path
 from typing import Any
 
 from tqdm import tqdm
 
 from pitch_sim_pkg import bags
+from pitch_sim_pkg import engine as eng
 from pitch_sim_pkg.cli import tables
 from pitch_sim_pkg.core import study
 from pitch_sim_pkg.core.params import CONFIG_NAMES, TUNING_NAMES, ParameterError
 from pitch_sim_pkg.core.road import PAPER_ROADS, road_spec
 from pitch_sim_pkg.core.study import SPEEDS_KMH, check_speed_kmh
 from pitch_sim_pkg.output import FORMATS, UsageError, emit
+from pitch_sim_pkg.domain_lock import claim_domain
 from pitch_sim_pkg.procutil import die_with_parent
 
 SCENARIOS = ("ride", "braking")
 #: Domains for graph runs started here; the tests' fixture uses 1..100, so no overlap.
 DOMAIN_RANGE = range(101, 201)
 MAX_JOBS = 16
+#: A graph case is one task (it runs for seconds to minutes: scheduling costs nothing next to it).
+CASES_PER_TASK = 1
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -74,7 +83,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="ride: settling seconds before the record (default 5, as pitch-study ride)")
     p.add_argument("--seed", type=int, help="ride: road seed base (default 2008, as pitch-study ride)")
     p.add_argument("--bag-dir", help="directory of the bags (default bags/study_<scenario>_<UTC>)")
-    p.add_argument("--jobs", type=int, default=1, help="graphs run in parallel (default 1)")
+    p.add_argument("--jobs", type=int, default=1,
+                   help="graphs run at once: the embedded cluster's worker processes (default 1)")
+    p.add_argument("--scheduler", help="Dask scheduler address for a cluster (tcp://host:8786; default "
+                   "$DASK_SCHEDULER_ADDRESS, else an embedded cluster of --jobs workers); none: "
+                   "in this process")
     p.add_argument("--format", choices=FORMATS, default="table", help="output format of the rows")
     p.set_defaults(func=run)
     return p
@@ -139,59 +152,40 @@ def graph_command(scenario: str, case: dict[str, Any], bag_dir: Path,
             "--set", f"road_profile_node.road={case['road']}", *options]
 
 
-class DomainPool:
-    """ROS domain ids held by lock files (/tmp/pitch_sim_domain_<id>.lock) for parallel jobs."""
-
-    def __init__(self, n: int) -> None:
-        self._free: list[int] = []
-        self._locks = []
-        for domain in DOMAIN_RANGE:
-            if len(self._free) == n:
-                break
-            fh = open(f"/tmp/pitch_sim_domain_{domain}.lock", "w")
-            try:
-                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                fh.close()
-                continue
-            self._free.append(domain)
-            self._locks.append(fh)
-        if len(self._free) < n:
-            self.close()
-            raise UsageError(f"--jobs {n}: only {len(self._free)} free ROS domain ids in "
-                             f"{DOMAIN_RANGE.start}..{DOMAIN_RANGE.stop - 1}")
-        self._cond = threading.Condition()
-
-    def take(self) -> int:
-        with self._cond:
-            while not self._free:
-                self._cond.wait()
-            return self._free.pop()
-
-    def give(self, domain: int) -> None:
-        with self._cond:
-            self._free.append(domain)
-            self._cond.notify()
-
-    def close(self) -> None:
-        for fh in self._locks:
-            fh.close()
-
-
-def _run_case(scenario: str, case: dict, bag_dir: Path, options: list[str],
-              pool: DomainPool) -> tuple[dict, int, str]:
-    domain = pool.take()
-    try:
-        env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-                   PYTHONUNBUFFERED="1")
-        # die_with_parent: a killed pitch-study takes its pitch-graph runs (and their nodes) along
-        done = subprocess.run(graph_command(scenario, case, bag_dir, options), env=env,
-                              capture_output=True, text=True, stdin=subprocess.DEVNULL,
-                              preexec_fn=die_with_parent)
+def run_graph_cases(scenario: str, bag_dir: str, options: list[str],
+                    batch: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """A task of the engine (on a worker): each case of ``batch`` through its own graph on a ROS
+    domain claimed on this host; one result per case: the case, the exit status, the last line
+    of the graph's output, the bag and the row computed from it (None when the run failed)."""
+    out = []
+    for case in batch:
+        first = os.environ.get("ROS_DOMAIN_ID", "")
+        domain, lock = claim_domain(ids=DOMAIN_RANGE, first=int(first) if first.isdigit() else None)
+        try:
+            with tempfile.TemporaryDirectory(prefix="pitch_study_run_") as tmp:
+                summary = Path(tmp) / "summary.json"
+                env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
+                           ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+                # die_with_parent: a killed worker (or pitch-study) takes its graph along
+                done = subprocess.run(
+                    graph_command(scenario, case, Path(bag_dir), options)
+                    + ["--summary-json", str(summary), "--run-dir", tmp],
+                    env=env, capture_output=True, text=True, stdin=subprocess.DEVNULL,
+                    preexec_fn=die_with_parent)
+                bag = json.loads(summary.read_text())["bag"] if summary.is_file() else None
+        finally:
+            lock.close()
         tail = (done.stderr.strip() or done.stdout.strip()).splitlines()
-        return case, done.returncode, tail[-1] if tail else ""
-    finally:
-        pool.give(domain)
+        result = {"case": case, "rc": done.returncode, "last": tail[-1] if tail else "",
+                  "bag": bag, "row": None}
+        if done.returncode == 0 and bag:
+            try:
+                rows = tables.rows_from_bags([bag])
+                result["row"] = (rows.braking if scenario == "braking" else rows.ride)[0]
+            except (bags.BagError, IndexError) as exc:
+                result.update(rc=1, last=f"{bag}: {exc}")
+        out.append(result)
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -205,40 +199,34 @@ def run(args: argparse.Namespace) -> int:
     if bag_dir.exists() and not bag_dir.is_dir():
         raise UsageError(f"--bag-dir {bag_dir} exists and is not a directory")
     bag_dir.mkdir(parents=True, exist_ok=True)
-    before = {p for p in bag_dir.iterdir()}
-    pool = DomainPool(min(args.jobs, len(selected)))
     bar = None
     if sys.stderr.isatty():
         bar = tqdm(total=len(selected), desc=f"{scenario} through the graph", unit="case",
                    file=sys.stderr)
-    failed: list[str] = []
+
+    def progress(done: int, _total: int) -> None:
+        if bar is not None:
+            bar.update(done - bar.n)
+
+    task = functools.partial(run_graph_cases, scenario, str(bag_dir.resolve()), options)
     try:
-        with ThreadPoolExecutor(max_workers=min(args.jobs, len(selected))) as ex:
-            futures = [ex.submit(_run_case, scenario, c, bag_dir, options, pool)
-                       for c in selected]
-            for fut in as_completed(futures):
-                case, rc, last = fut.result()
-                if rc != 0:
-                    failed.append(f"{case['config']}/{case['tuning']} {case['road']} "
-                                  f"{case['speed_kmh']:g} km/h: exit {rc}: {last}")
-                if bar is not None:
-                    bar.update(1)
+        with eng.engine(args.scheduler, n_workers=min(args.jobs, len(selected))) as engine:
+            results = engine.map_batches(task, selected, CASES_PER_TASK, progress)
+    except eng.EngineError as exc:
+        raise UsageError(str(exc)) from None
     finally:
         if bar is not None:
             bar.close()
-        pool.close()
-    for line in failed:
-        print(f"pitch-study run: case {line}", file=sys.stderr)
-    new = sorted(p for p in bag_dir.iterdir() if p not in before and p.is_dir())
-    if new:
-        try:
-            results = tables.rows_from_bags(new)
-        except bags.BagError as exc:  # pitch-study's main reports UsageError in one line
-            raise UsageError(str(exc)) from None
-        rows = results.braking if scenario == "braking" else results.ride
-        emit(rows, args.format, title=f"{scenario} through the graph ({len(new)} bags)"
+    failed = [r for r in results if r["row"] is None]
+    for r in failed:
+        c = r["case"]
+        print(f"pitch-study run: case {c['config']}/{c['tuning']} {c['road']} {c['speed_kmh']:g} "
+              f"km/h: exit {r['rc']}: {r['last']}", file=sys.stderr)
+    rows = [r["row"] for r in results if r["row"] is not None]
+    if rows:
+        emit(rows, args.format, title=f"{scenario} through the graph ({len(rows)} bags)"
              if args.format in ("table", "markdown") else None)
-    print(f"pitch-study run: {len(new)} bag(s) in {bag_dir}; `pitch-tables {bag_dir}` "
+    print(f"pitch-study run: {len(rows)} bag(s) in {bag_dir}; `pitch-tables {bag_dir}` "
           f"regenerates the tables", file=sys.stderr)
     return 1 if failed else 0
 
