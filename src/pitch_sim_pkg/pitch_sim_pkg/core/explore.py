@@ -42,7 +42,6 @@ from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
-import yaml
 from scipy.stats import qmc
 
 from pitch_sim_pkg.core import study
@@ -50,7 +49,8 @@ from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core.braking_batch import simulate_stops
 from pitch_sim_pkg.core.braking_model import BrakingOptions
 from pitch_sim_pkg.core.measures import cpsr, pitch_margin, pm_bounds, psr, spring_rates_for_pm
-from pitch_sim_pkg.core.params import FIELD_NAMES, ParameterError, VehicleParams, load_yaml
+from pitch_sim_pkg.core.params import (FIELD_NAMES, ParameterError, VehicleParams, load_yaml,
+                                       read_yaml_mapping)
 from pitch_sim_pkg.core.road import PAPER_ROADS, road_spec
 
 RIDE_OBJECTIVES: tuple[str, ...] = ("nca_vertical", "nca_pitch", "ncd", "ncst")
@@ -426,17 +426,7 @@ def uncertainty(spec: Mapping[str, Any] | None) -> Uncertainty:
 def read_space_yaml(path: str) -> dict[str, Any]:
     """The mapping of a design-space YAML (keys space, loads, ride, braking, objectives,
     constraints, uncertainty, samples, seed)."""
-    try:
-        with open(path, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
-    except OSError as exc:
-        raise ParameterError(f"cannot read design-space file {path!r}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"design-space file {path!r} is not valid YAML: "
-                             f"{str(exc).splitlines()[0]}") from None
-    data = data or {}
-    if not isinstance(data, dict):
-        raise ParameterError(f"design-space file {path!r} must hold a mapping")
+    data = read_yaml_mapping(path, "design-space file")
     allowed = ("space", "loads", "ride", "braking", "objectives", "constraints", "uncertainty",
                "samples", "seed")
     for k in data:

@@ -18,6 +18,8 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
+import yaml
+
 G_STANDARD = 9.81  # m/s^2
 
 
@@ -397,21 +399,25 @@ def all_paper_vehicles() -> list[VehicleParams]:
     return [vehicle(c, t) for c in CONFIG_NAMES for t in TUNING_NAMES]
 
 
-def load_yaml(path: str) -> VehicleParams:
-    """Read a vehicle from YAML (keys: config, tuning and/or any field). Errors: ParameterError."""
-    import yaml  # local: only the loader needs it
-
+def read_yaml_mapping(path: str, what: str) -> dict[str, Any]:
+    """The mapping at the top of the YAML file ``path`` ({} when empty); ParameterError naming
+    ``what`` ("vehicle file", "design-space file") when it cannot be read or is not a mapping."""
     try:
         with open(path, encoding="utf-8") as fh:
             data = yaml.safe_load(fh)
     except OSError as exc:
-        raise ParameterError(f"cannot read vehicle file {path!r}: {exc.strerror}") from None
+        raise ParameterError(f"cannot read {what} {path!r}: {exc.strerror}") from None
     except yaml.YAMLError as exc:
-        raise ParameterError(f"vehicle file {path!r} is not valid YAML: {str(exc).splitlines()[0]}") from None
-    if data is None:
-        data = {}
+        raise ParameterError(f"{what} {path!r} is not valid YAML: {str(exc).splitlines()[0]}") from None
+    data = {} if data is None else data
     if not isinstance(data, dict):
-        raise ParameterError(f"vehicle file {path!r} must hold a mapping of field: value")
+        raise ParameterError(f"{what} {path!r} must hold a mapping of key: value")
+    return data
+
+
+def load_yaml(path: str) -> VehicleParams:
+    """Read a vehicle from YAML (keys: config, tuning and/or any field). Errors: ParameterError."""
+    data = read_yaml_mapping(path, "vehicle file")
     if "vehicle" in data and isinstance(data["vehicle"], dict):
         data = data["vehicle"]
     return VehicleParams.from_dict(data)
@@ -419,7 +425,5 @@ def load_yaml(path: str) -> VehicleParams:
 
 def save_yaml(p: VehicleParams, path: str) -> None:
     """Write every field of ``p`` to YAML (loadable by :func:`load_yaml`, same values)."""
-    import yaml
-
     with open(path, "w", encoding="utf-8") as fh:
         yaml.safe_dump({"vehicle": p.to_dict()}, fh, sort_keys=False)
