@@ -1,6 +1,5 @@
-"""foxglove_node without DDS: the ros2msg schema is built as foxglove_bridge builds it (the .msg
-texts as installed, dependencies after 80 '=' and 'MSG: pkg/Name') and describes the same fields
-as the type; the parameters reject bad values; the shipped Foxglove layout plots real fields."""
+"""foxglove_node without DDS (its ros2msg schema, bags.ros2msg_schema, is tested in
+test_bags_schema.py): the parameters reject bad values; the shipped Foxglove layout plots real fields."""
 
 from __future__ import annotations
 
@@ -9,7 +8,6 @@ import re
 from pathlib import Path
 
 import pytest
-from rosbags.typesys import get_types_from_msg
 
 from pitch_sim_pkg import bags
 from pitch_sim_pkg.core.params import ParameterError
@@ -20,37 +18,6 @@ from pitch_sim_pkg.contract.topics import GRAPH_TOPICS
 
 ROOT = Path(__file__).resolve().parents[3]
 LAYOUT = ROOT / "docs" / "foxglove" / "pitch_sim_layout.json"
-MSG_DIR = ROOT / "src" / "pitch_msgs_pkg" / "msg"
-SEP = "\n" + "=" * 80 + "\n"
-
-
-def test_schema_is_the_msg_files_then_each_dependency_once():
-    text = fx.ros2msg_schema("pitch_msgs_pkg/msg/SprungPitch")
-    main, *deps = text.split(SEP)
-    assert main == (MSG_DIR / "SprungPitch.msg").read_text()  # comments and units kept
-    assert [d.splitlines()[0] for d in deps] == ["MSG: std_msgs/Header", "MSG: builtin_interfaces/Time"]
-    assert deps[0].partition("\n")[2] == fx.msg_file_text("std_msgs", "Header")
-    # RideMetrics: a same-package dependency named without its package, used twice, listed once
-    text = fx.ros2msg_schema("pitch_msgs_pkg/msg/RideMetrics")
-    heads = re.findall(r"^MSG: (\S+)$", text, flags=re.M)
-    assert heads == ["pitch_msgs_pkg/RideStatistics", "std_msgs/Header", "builtin_interfaces/Time"]
-
-
-@pytest.mark.parametrize("msgtype", sorted(set(GRAPH_TOPICS.values())))
-def test_schema_parses_to_the_fields_of_the_type(msgtype):
-    """Parsed as a Foxglove/rosbag2 reader parses it, the schema gives every type's fields."""
-    parsed = get_types_from_msg(fx.ros2msg_schema(msgtype), msgtype)
-    store = bags.typestore()
-    for name, (_, fields) in parsed.items():
-        assert [f[0] for f in fields] == [f[0] for f in store.fielddefs[name][1]], name
-    assert msgtype in parsed
-
-
-def test_unknown_package_or_message():
-    with pytest.raises(ParameterError, match="no message package 'nope_msgs'"):
-        fx.msg_file_text("nope_msgs", "X")
-    with pytest.raises(ParameterError, match="std_msgs has no message Nope"):
-        fx.msg_file_text("std_msgs", "Nope")
 
 
 def test_parameters_reject_bad_values():

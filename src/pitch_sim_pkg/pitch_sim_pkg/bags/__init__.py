@@ -33,7 +33,8 @@ from pitch_sim_pkg.bags.readers import (
     vehicle_states)
 from pitch_sim_pkg.bags.inspection import BagInfo, RepairReport, inspect, repair, validate
 from pitch_sim_pkg.bags.schema import (
-    PITCH_PACKAGE, PITCH_TOPICS, BagError, deserialize, msgdef, offered_qos, reliable_qos, serialize, typestore)
+    PITCH_PACKAGE, PITCH_TOPICS, BagError, deserialize, msg_file_text, msgdef, offered_qos, qos_dict,
+    reliable_qos, ros2msg_schema, serialize, typestore)
 from pitch_sim_pkg.contract.topics import STATE_TYPES, normalize_type
 from pitch_sim_pkg.bags.writer import (
     BAG_VERSION, COMPRESSIONS, DEFAULT_CHUNK_SIZE, DEFAULT_FLUSH_INTERVAL_S, MCAP_MAGIC,
@@ -55,14 +56,17 @@ __all__ = [
     "mcap_file_of",
     "MCAP_MAGIC",
     "META_RECORD",
+    "msg_file_text",
     "msgdef",
     "normalize_type",
     "offered_qos",
+    "qos_dict",
     "PITCH_PACKAGE",
     "PITCH_TOPICS",
     "read_metadata_yaml",
     "read_topics",
     "reliable_qos",
+    "ros2msg_schema",
     "repair",
     "RepairReport",
     "ROSBAG2_RECORD",

@@ -219,10 +219,12 @@ def repair(bag: str | os.PathLike) -> RepairReport:
                                         schema_ids.get(ch.schema_id, 0), dict(ch.metadata))
             schema = schemas.get(ch.schema_id)
             msgtype = schema.name if schema else ""
-            try:
-                rihs = typestore().hash_rihs01(msgtype)
-            except Exception:
-                rihs = ""
+            rihs = ch.metadata.get("topic_type_hash", "")
+            if not rihs:  # a bag of before topic_type_hash: the hash of its type
+                try:
+                    rihs = typestore().hash_rihs01(msgtype)
+                except Exception:
+                    rihs = ""
             qos = ch.metadata.get("offered_qos_profiles")
             topics[cid] = TopicEntry(ch.topic, msgtype, new_id, rihs,
                                  yaml.safe_load(qos) if qos else [])

@@ -89,8 +89,11 @@ class BagWriter:
         self._last_flush = time.monotonic()
         self.closed = False
 
-    def add_topic(self, topic: str, msgtype: str, qos: Sequence[Mapping] | None = None) -> int:
-        """Register a topic (idempotent); returns its MCAP channel id."""
+    def add_topic(self, topic: str, msgtype: str, qos: Sequence[Mapping] | None = None,
+                  type_hash: str | None = None) -> int:
+        """Register a topic (idempotent); returns its MCAP channel id. ``qos``: the offered
+        profiles of its publishers (metadata.yaml form, bags.qos_dict); ``type_hash``: its RIHS01
+        hash as the publishers announce it (default: computed from the type)."""
         msgtype = normalize_type(msgtype)
         if topic in self.topics:
             known = self.topics[topic]
@@ -98,13 +101,15 @@ class BagWriter:
                 raise BagError(f"topic {topic} already recorded as {known.msgtype}, not {msgtype}")
             return known.channel_id
         text, rihs01 = msgdef(msgtype)
+        rihs01 = type_hash or rihs01
         if msgtype not in self._schemas:
             self._schemas[msgtype] = self._writer.register_schema(
                 name=msgtype, encoding="ros2msg", data=text.encode())
         qos_list = [dict(q) for q in (qos if qos is not None else [reliable_qos()])]
         channel = self._writer.register_channel(
             topic=topic, message_encoding="cdr", schema_id=self._schemas[msgtype],
-            metadata={"offered_qos_profiles": yaml.safe_dump(qos_list, sort_keys=False).strip()})
+            metadata={"offered_qos_profiles": yaml.safe_dump(qos_list, sort_keys=False).strip(),
+                      "topic_type_hash": rihs01})
         self.topics[topic] = TopicEntry(topic, msgtype, channel, rihs01, qos_list)
         return channel
 

@@ -20,18 +20,15 @@ line on stderr, exit 2.
 
 from __future__ import annotations
 
-import os
-import re
 import time
 from typing import Any, Callable
 
 import foxglove
-from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-from ament_index_python.resources import get_resource
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from pitch_sim_pkg.bags.schema import BagError, ros2msg_schema
 from pitch_sim_pkg.core.params import ParameterError
 from pitch_sim_pkg.nodes.messages import message_class
 from pitch_sim_pkg.nodes.ros_params import NodeParameters
@@ -47,53 +44,6 @@ STEP_TOPICS = (PITCH_TOPIC, STATE_TOPIC, STATE_BATCH_TOPIC, CLOCK_TOPIC)
 READER_DEPTH = 2000
 #: Wall-clock period of looking for publishers of the topics not subscribed yet (s).
 DISCOVERY_PERIOD_S = 0.2
-
-# foxglove_bridge's (and rosbag2's) reading of a .msg file's field types (message_definition_
-# cache.cpp): a type at the start of a line, an optional array suffix, then white space.
-_FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
-_PRIMITIVES = frozenset({"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16",
-                         "uint16", "int32", "uint32", "int64", "uint64", "string"})
-_SEPARATOR = "=" * 80 + "\n"
-
-
-def msg_file_text(package: str, name: str) -> str:
-    """The text of ``package``'s ``name``.msg as installed (ament index: rosidl_interfaces)."""
-    try:
-        share = get_package_share_directory(package)
-        index, _ = get_resource("rosidl_interfaces", package)
-    except (PackageNotFoundError, LookupError):
-        raise ParameterError(f"no message package {package!r} installed") from None
-    for line in index.splitlines():
-        if os.path.basename(line) == f"{name}.msg":
-            with open(os.path.join(share, line), encoding="utf-8") as fh:
-                return fh.read()
-    raise ParameterError(f"{package} has no message {name}")
-
-
-def ros2msg_schema(msgtype: str, read: Callable[[str, str], str] = msg_file_text) -> str:
-    """The ``ros2msg`` schema of ``msgtype`` ('pkg/msg/Name') as foxglove_bridge builds it: the
-    .msg text, then every dependency once, depth first, in sorted order, each after a line of
-    80 '=' and ``MSG: pkg/Name``. ``read(package, name)`` returns a .msg file's text."""
-    seen: set[str] = set()
-
-    def text_of(package: str, name: str) -> str:
-        text = read(package, name)
-        deps = set()
-        for t in _FIELD_TYPE.findall(text):
-            if t not in _PRIMITIVES:
-                deps.add(t if "/" in t else f"{package}/{t}")
-        for dep in sorted(deps):
-            if dep not in seen:
-                seen.add(dep)
-                pkg, _, dep_name = dep.partition("/")
-                text += "\n" + _SEPARATOR + f"MSG: {dep}\n" + text_of(pkg, dep_name.split("/")[-1])
-        return text
-
-    package, _, name = msgtype.partition("/msg/")
-    return text_of(package, name)
-
-
-
 
 class FoxgloveNode(Node):
     """Forwards the graph's topics, raw, to Foxglove WebSocket clients; see the module docstring."""
@@ -112,8 +62,11 @@ class FoxgloveNode(Node):
         self.channels: dict[str, foxglove.Channel] = {}
         for topic in v["topics"]:
             msgtype = GRAPH_TOPICS[topic]
-            schema = foxglove.Schema(name=msgtype, encoding="ros2msg",
-                                     data=ros2msg_schema(msgtype).encode("utf-8"))
+            try:
+                text = ros2msg_schema(msgtype)
+            except BagError as exc:  # a message package not installed: one line, exit 2
+                raise ParameterError(str(exc)) from None
+            schema = foxglove.Schema(name=msgtype, encoding="ros2msg", data=text.encode("utf-8"))
             self.channels[topic] = foxglove.Channel(topic, schema=schema, message_encoding="cdr",
                                                     context=self.context_fg)
         try:
