@@ -28,7 +28,7 @@ def listen(argv: list[str] | None = None) -> int:
     from pitch_msgs_pkg.msg import SprungPitch
     from pitch_sim_pkg.contract.topics import PITCH_TOPIC
     from pitch_sim_pkg.nodes.flow_client import FlowClient
-    from pitch_sim_pkg.nodes.qos import latched_qos
+    from pitch_sim_pkg.nodes.qos import stream_qos
 
     p = argparse.ArgumentParser()
     p.add_argument("--qos", choices=("default", "sensor", "consumer"), default="default")
@@ -57,7 +57,7 @@ def listen(argv: list[str] | None = None) -> int:
         elif a.qos == "sensor":
             qos = qos_profile_sensor_data
         else:
-            qos = latched_qos(50000)
+            qos = stream_qos(50000)  # /sprung/pitch is volatile; the vehicle waits for us
         # a declared lockstep consumer reports as every pitch_sim consumer does (one client)
         flow = FlowClient(node, a.consumer) if a.consumer else None
         now = time.time_ns

@@ -29,6 +29,8 @@ def test_a_consumer_reports_every_n_steps_of_news():
 
 def test_resend_has_nothing_to_say_before_the_first_step():
     assert flow.resend_step(-1) is None
+    assert flow.resend_step(-1, ready=True) == 0  # matched before its first sample: "ready"
+    assert flow.resend_step(7, ready=True) == 7
     assert flow.resend_step(0) == 0 and flow.resend_step(12345) == 12345
 
 

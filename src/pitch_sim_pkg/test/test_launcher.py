@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from pitch_sim_pkg import launcher
-from pitch_sim_pkg.contract.topics import LOCKSTEP_RECORD_TOPICS
+from pitch_sim_pkg.launcher import recorder_command
 from pitch_sim_pkg.output import UsageError
 from pitch_sim_pkg.contract import parameters as cp
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
@@ -61,12 +61,17 @@ def test_cli_bad_value_exits_2_with_one_line():
     assert p.stderr.strip().count("\n") == 0 and "unknown configuration" in p.stderr
 
 
-def test_bag_name_and_lockstep_topics():
+def test_bag_name_and_recorded_topics(tmp_path):
     _, params, _ = launcher.build_run(_args("braking", "--no-record"))
     name = launcher.bag_name("braking", params, "realtime")
     assert name.startswith("braking_I_S1_flat_100kmh_realtime_") and name.endswith("Z")
-    topics = LOCKSTEP_RECORD_TOPICS
-    assert "/sprung/pitch" not in topics and "/vehicle/state_batch" in topics
+    for mode in ("realtime", "lockstep"):  # every topic by default (no --topics), a consumer
+        args = _args("braking", "--bag-dir", str(tmp_path), "--record-pitch")
+        _, cmd = recorder_command(args, "braking", params, mode, tmp_path)
+        assert "--topics" not in cmd and cmd[cmd.index("--consumer") + 1] == "recorder"
+    args = _args("braking", "--bag-dir", str(tmp_path), "--record-topics", "/clock")
+    _, cmd = recorder_command(args, "braking", params, "lockstep", tmp_path)
+    assert cmd[cmd.index("--topics") + 1:] == ["/clock"]
 
 
 def test_study_road_is_the_study_case_and_the_road_node_publishes_its_samples(tmp_path):
@@ -153,7 +158,7 @@ def test_write_params_is_the_merged_file_the_nodes_get(tmp_path, capsys):
     assert "pitch_graph" not in data
     assert all(set(body) == {"ros__parameters"} for body in data.values())
     p = {node: body["ros__parameters"] for node, body in data.items()}
-    args = launcher.make_parser().parse_args(["ride", "--study-road"])
+    args = launcher.make_parser().parse_args(["ride", "--study-road", "--write-params", str(out)])
     _, expected, _ = launcher.graph_params(args)
     assert p == expected
     assert p["road_profile_node"]["period_m"] > 0  # the study's periodic road, not the YAML's

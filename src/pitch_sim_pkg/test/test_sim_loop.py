@@ -17,7 +17,7 @@ from pitch_sim_pkg.core.params import ParameterError, vehicle
 from pitch_sim_pkg.core.ride_sim import RideStepper
 from pitch_sim_pkg.core.road import FlatRoad, SampledRoad, road_for_run
 from pitch_sim_pkg.core.sim_loop import (ROAD_COVERAGE_MARGIN_M, STALE_BRAKE, STALE_ROAD, HeldRoad,
-                                         LoopConfig, SimLoop, road_covers)
+                                         LoopConfig, SimLoop, StartTimeout, road_covers)
 from pitch_sim_pkg.core.stepper import Stepper
 
 P = vehicle("I", "S1")
@@ -360,3 +360,31 @@ def test_bad_config_is_one_clear_error():
         LoopConfig(realtime=True, end="soon")
     with pytest.raises(ParameterError, match="max_lead_steps = 0"):
         LoopConfig(realtime=False, max_lead_steps=0)
+
+
+def test_start_waits_for_every_consumer_and_ready_then_times_out_naming_them():
+    """start_timeout_s: no sample before every declared consumer reported (step 0 is its
+    "ready") and ready() says nothing is missing; else a one-line StartTimeout naming them."""
+    missing = {"text": "subscribers of /sprung/pitch"}
+    cfg = LoopConfig(realtime=False, consumers=("a", "b"), end="duration", duration_steps=20,
+                     start_timeout_s=30.0)
+    loop, sink = make_loop(cfg)
+    loop.ready = lambda: missing["text"]
+    th, out = run_in_thread(loop)
+    assert loop.push_progress("a", 0) is None
+    th.join(0.05)
+    assert th.is_alive() and loop.steps == 0 and sink.finished is None  # b not yet
+    assert loop.push_progress("b", 0) is None
+    th.join(0.05)
+    assert th.is_alive() and loop.steps == 0  # the adapter's own condition still missing
+    missing["text"] = ""
+    loop._wake.set()
+    th.join(WAIT_S)
+    assert out["steps"] == 20
+    ticks = iter(range(10**6))  # a clock that moves 1 s per reading
+    late, sink = make_loop(cfg)
+    late.clock = lambda: float(next(ticks))
+    late.push_progress("a", 0)
+    with pytest.raises(StartTimeout, match=r"^not started: consumers b not matched after 30 s"):
+        late.run()
+    assert late.steps == 0 and sink.finished is None

@@ -33,8 +33,7 @@ def test_normalize_type():
     assert topics.normalize_type("pitch_msgs_pkg/msg/SprungPitch") == "pitch_msgs_pkg/msg/SprungPitch"
 
 
-def test_a_lockstep_recording_takes_the_batch_not_the_per_step_pitch():
-    rec = set(topics.LOCKSTEP_RECORD_TOPICS)
-    assert topics.STATE_BATCH_TOPIC in rec and topics.CLOCK_TOPIC in rec
-    assert topics.PITCH_TOPIC not in rec and topics.PROGRESS_TOPIC not in rec
-    assert rec == set(topics.GRAPH_TOPICS) - {topics.PITCH_TOPIC, topics.PROGRESS_TOPIC}
+def test_a_bag_holds_every_topic_but_the_flow_control_chatter():
+    rec = set(topics.RECORD_TOPICS)
+    assert topics.PITCH_TOPIC in rec and topics.STATE_BATCH_TOPIC in rec and topics.CLOCK_TOPIC in rec
+    assert rec == set(topics.GRAPH_TOPICS) - {topics.PROGRESS_TOPIC}

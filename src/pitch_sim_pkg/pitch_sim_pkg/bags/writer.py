@@ -8,7 +8,7 @@ import json
 import os
 import time
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import yaml
 from mcap.writer import CompressionType, Writer
@@ -83,6 +83,7 @@ class BagWriter:
                                                 "created_utc": utc_stamp()})
         self._file.flush()
         self._schemas: dict[str, int] = {}
+        self._writers: dict[str, Callable[..., None]] = {}
         self.topics: dict[str, TopicEntry] = {}
         self.first_ns: int | None = None
         self.last_ns: int | None = None
@@ -116,21 +117,37 @@ class BagWriter:
     def write(self, topic: str, data: bytes, log_time_ns: int,
               publish_time_ns: int | None = None) -> None:
         """Append one serialized (CDR) message; `log_time_ns` is the receive time (ns)."""
+        write = self._writers.get(topic)
+        if write is None:
+            write = self._writers[topic] = self.writer_for(topic)
+        write(data, log_time_ns, publish_time_ns)
+
+    def writer_for(self, topic: str) -> Callable[..., None]:
+        """``write(data, log_time_ns, publish_time_ns=None)`` for one added topic: write() without the look-ups (the
+        recorder's per-message path)."""
         entry = self.topics.get(topic)
         if entry is None:
             raise BagError(f"topic {topic} was not added to the bag")
-        self._writer.add_message(channel_id=entry.channel_id, log_time=log_time_ns, data=data,
-                                 publish_time=log_time_ns if publish_time_ns is None
-                                 else publish_time_ns, sequence=entry.count)
-        entry.count += 1
-        if self.first_ns is None or log_time_ns < self.first_ns:
-            self.first_ns = log_time_ns
-        if self.last_ns is None or log_time_ns > self.last_ns:
-            self.last_ns = log_time_ns
-        # The first message of a topic is flushed at once: with it go the schema and channel
-        # records (held in the open chunk until then), so a crashed bag lists every topic.
-        if entry.count == 1 or time.monotonic() - self._last_flush >= self.flush_interval_s:
-            self.flush()
+        add = self._writer.add_message
+        cid = entry.channel_id
+        monotonic = time.monotonic
+
+        def write(data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+            add(cid, log_time_ns, data, log_time_ns if publish_time_ns is None else publish_time_ns,
+                entry.count)
+            entry.count += 1
+            if self.first_ns is None:
+                self.first_ns = self.last_ns = log_time_ns
+            elif log_time_ns < self.first_ns:
+                self.first_ns = log_time_ns
+            elif log_time_ns > self.last_ns:
+                self.last_ns = log_time_ns
+            # The first message of a topic is flushed at once: with it go the schema and channel
+            # records (held in the open chunk until then), so a crashed bag lists every topic.
+            if entry.count == 1 or monotonic() - self._last_flush >= self.flush_interval_s:
+                self.flush()
+
+        return write
 
     def flush(self) -> None:
         """Close the open chunk and hand everything to the OS (survives a SIGKILL; no fsync)."""

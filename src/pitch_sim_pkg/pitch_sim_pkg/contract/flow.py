@@ -31,11 +31,19 @@ def report_due(step: int, reported_step: int, every_steps: int = PROGRESS_EVERY_
     return step - reported_step >= every_steps
 
 
-def resend_step(step: int) -> int | None:
-    """The step a consumer re-sends on its wall-time timer: what it has processed (``step``),
-    None while it has processed nothing (-1: nothing worth saying; the vehicle's lead covers the
-    start)."""
-    return step if step >= 0 else None
+#: The most wall time (s) a vehicle with declared consumers waits before its first step for
+#: every one of them to be ready (then it exits with an error naming the missing ones).
+START_TIMEOUT_S = 60.0
+
+
+def resend_step(step: int, ready: bool = False) -> int | None:
+    """The step a consumer re-sends on its wall-time timer: what it has processed (``step``);
+    before its first sample (-1) step 0 once it is ``ready`` (its subscriptions to the vehicle's
+    topics are matched: the vehicle waits for that before sample 0, so the start is recorded as
+    it happened), else None (nothing worth saying)."""
+    if step >= 0:
+        return step
+    return 0 if ready else None
 
 
 def check_lockstep_periods(max_lead_steps: int, periods_steps: Mapping[str, int]) -> None:

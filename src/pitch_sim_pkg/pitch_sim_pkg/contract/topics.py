@@ -46,12 +46,13 @@ VEHICLE_TYPES: tuple[str, ...] = (
     "pitch_msgs_pkg/msg/SprungPitch", "pitch_msgs_pkg/msg/VehicleStateBatch",
     "pitch_msgs_pkg/msg/VehicleState", "rosgraph_msgs/msg/Clock")
 
-#: What a lockstep run records by default: every graph topic but /sprung/pitch (its samples are in
-#: /vehicle/state_batch, step for step) and the flow-control chatter. One message per step is what
-#: limits a Python recorder (~100 us of CPU each): without it lockstep reaches >= 10x real time
-#: with zero loss (docs/NODES.md).
-LOCKSTEP_RECORD_TOPICS: tuple[str, ...] = tuple(
-    t for t in GRAPH_TOPICS if t not in (PITCH_TOPIC, PROGRESS_TOPIC))
+#: The vehicle's topics (names of the VEHICLE_TYPES topics): a declared consumer is ready for
+#: the start once its subscriptions on them are matched (flow.py).
+VEHICLE_TOPIC_NAMES: tuple[str, ...] = tuple(t for t, ty in GRAPH_TOPICS.items() if ty in VEHICLE_TYPES)
+
+#: What a bag holds by default, in every mode: every graph topic as it was on the wire,
+#: /sprung/pitch included, but the flow-control chatter (the recorder's default topic set).
+RECORD_TOPICS: tuple[str, ...] = tuple(t for t in GRAPH_TOPICS if t != PROGRESS_TOPIC)
 
 #: The vehicle-state types, in order of preference for an offline reader (the batch is what the
 #: graph records losslessly in lockstep).

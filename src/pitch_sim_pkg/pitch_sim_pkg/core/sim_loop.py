@@ -91,6 +91,9 @@ class LoopConfig:
     steps of ``end = duration``. check_inputs_at_step: realtime, the step at which a missing
     input is reported once (:meth:`Sink.inputs_missing`). brake_source, road_source: where
     those inputs come from, as the waiting message names them ('/brake/command').
+    start_timeout_s: > 0, both modes: before sample 0 wait (at most this long, wall time) until
+    every declared consumer has reported (its "ready", step 0: contract/flow.py) and the loop's
+    ``ready()`` holds, so the start is seen (and recorded) as it happened; 0: start at once.
     """
 
     realtime: bool
@@ -104,12 +107,18 @@ class LoopConfig:
     check_inputs_at_step: int = 1000
     brake_source: str = ""  # where the brake program comes from, for the log (e.g. a topic)
     road_source: str = ""
+    start_timeout_s: float = 0.0
 
     def __post_init__(self) -> None:
         if self.end not in ENDS:
             raise ParameterError(f"end = {self.end!r} is not allowed: one of {', '.join(ENDS)}")
         if self.max_lead_steps < 1:
             raise ParameterError(f"max_lead_steps = {self.max_lead_steps} is out of range: must be >= 1")
+
+
+class StartTimeout(RuntimeError):
+    """The declared consumers (or the loop's ready()) were not there within start_timeout_s;
+    the message is one line naming them."""
 
 
 class Sink(Protocol):
@@ -183,13 +192,15 @@ class SimLoop:
     exactly as the library builds it; a lockstep run builds it again on the road it has at its
     start. ``params`` give the brake torques (``torques_nm``) and the wheelbase. ``alive()`` is
     polled every 64 steps (False: end quietly, e.g. the context went away); ``clock()`` is the
-    monotonic clock of the rate-limited warnings and the waits (s).
+    monotonic clock of the rate-limited warnings and the waits (s); ``ready()`` is the
+    adapter's own start condition (start_timeout_s): what is still missing, "" when nothing.
     """
 
     def __init__(self, make_stepper: Callable[[Any], Stepper], params: VehicleParams,
                  config: LoopConfig, sink: Sink, pacing: Pacing | None = None,
                  alive: Callable[[], bool] = lambda: True,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic,
+                 ready: Callable[[], str] = lambda: "") -> None:
         self.make_stepper = make_stepper
         self.params = params
         self.config = config
@@ -197,6 +208,7 @@ class SimLoop:
         self.pacing: Pacing = NoPacing() if pacing is None else pacing
         self.alive = alive
         self.clock = clock
+        self.ready = ready
         self.stepper: Stepper = make_stepper(None)
         self.wheelbase = params.wheelbase
         self.end, self.duration_steps = config.end, config.duration_steps
@@ -309,6 +321,27 @@ class SimLoop:
                 self.sink.warning(f"lockstep: waiting at step {k} for " + self.missing(k))
         return True
 
+    def _wait_start(self) -> bool:
+        """start_timeout_s > 0 with consumers: block until every consumer reported and
+        ``ready()`` says nothing is missing; False when told to stop; StartTimeout after
+        start_timeout_s (wall time, ``clock``)."""
+        c = self.config
+        if c.start_timeout_s <= 0 or not c.consumers:
+            return True
+        deadline = self.clock() + c.start_timeout_s
+        while True:
+            missing = [n for n in c.consumers if n not in self._acks]
+            waiting = ("consumers " + ", ".join(missing)) if missing else self.ready()
+            if not waiting:
+                return True
+            if self._stop or not self.alive():
+                return False
+            if self.clock() >= deadline:
+                raise StartTimeout(f"not started: {waiting} not matched after "
+                                   f"{c.start_timeout_s:g} s (start_timeout_s)")
+            self._wake.wait(0.01)
+            self._wake.clear()
+
     def _warn(self, kind: str, text: Callable[[], str]) -> None:
         # `text` is a callable: a stale input repeats every step, the line is built once a second
         now = self.clock()
@@ -320,6 +353,8 @@ class SimLoop:
     def _start(self) -> bool:
         """Build the stepper, hand sample 0 to the sink; False if stopped before."""
         c, sink = self.config, self.sink
+        if not self._wait_start():
+            return False
         if not c.realtime:
             # start exactly as the library does, on the road as it is at t = 0
             if not self._wait_inputs(0):

@@ -44,7 +44,6 @@ from pathlib import Path
 from typing import Any
 
 from pitch_sim_pkg.contract.parameters import FOXGLOVE_DEFAULT_PORT
-from pitch_sim_pkg.contract.topics import LOCKSTEP_RECORD_TOPICS
 from pitch_sim_pkg.core.params import ParameterError
 from pitch_sim_pkg.launcher.config import (LAUNCHER_SECTION, MODES, NODE_ORDER, RECORDER_CONSUMER,
                                            ROAD_END_MARGIN_M, SCENARIOS, apply_study_road,
@@ -76,13 +75,12 @@ def recorder_command(args: argparse.Namespace, scenario: str, params: dict[str, 
     params_json = run_dir / "run_params.json"
     params_json.write_text(json.dumps({"scenario": scenario, "mode": mode, "params": params},
                                       indent=1, default=str))
-    cmd = executable("pitch-record") + ["--output", str(bag_path), "--params-json", str(params_json)]
-    if mode == "lockstep":
-        cmd += ["--lockstep", "--consumer", RECORDER_CONSUMER]
-    if args.record_topics:
+    # The recorder is a declared consumer in every mode: the vehicle starts stepping once it is
+    # matched (the start is recorded as it happened) and, in lockstep, never outruns it.
+    cmd = executable("pitch-record") + ["--output", str(bag_path), "--params-json", str(params_json),
+                                        "--lockstep", "--consumer", RECORDER_CONSUMER]
+    if args.record_topics:  # else every topic of the graph, /sprung/pitch included (RECORD_TOPICS)
         cmd += ["--topics", *args.record_topics]
-    elif mode == "lockstep" and not args.record_pitch:
-        cmd += ["--topics", *LOCKSTEP_RECORD_TOPICS]
     return bag_path, cmd
 
 
@@ -112,6 +110,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"pitch-graph: wrote the parameters of scenario {scenario} to {args.write_params}")
         return 0
     mode = settings["mode"]
+    if args.record_pitch:
+        print("pitch-graph: --record-pitch is deprecated and does nothing: every bag holds "
+              "/sprung/pitch", file=sys.stderr, flush=True)
     run_dir = Path(args.run_dir) if args.run_dir else Path(tempfile.mkdtemp(prefix=f"pitch_graph_{scenario}_"))
     run_dir.mkdir(parents=True, exist_ok=True)
     params["metrics_node"]["summary_json"] = str(run_dir / METRICS_JSON)
@@ -195,7 +196,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--bag-dir", help="directory of the bag (default bags/ of the project)")
     p.add_argument("--record-topics", nargs="+", metavar="TOPIC", help="record only these topics")
     p.add_argument("--record-pitch", action="store_true",
-                   help="lockstep: record /sprung/pitch too (slower; its samples are in the state batches)")
+                   help="deprecated, a no-op: every bag holds /sprung/pitch")
     p.add_argument("--duration-s", type=float, help="simulated duration (ride) / longest stop (braking)")
     p.add_argument("--study-road", action="store_true",
                    help="ride: the road (seed, period, spacing) and warm-up of the time-domain "

@@ -138,8 +138,10 @@ def build_run(args: argparse.Namespace) -> tuple[str, dict[str, dict[str, Any]],
     mode = v.get("mode", mode)
     record = settings.get("record", True) and not args.no_record
     # Flow control and the end-of-run drain: the vehicle knows its consumers.
-    # (the recorder reports progress only in lockstep mode)
-    consumers = [METRICS_CONSUMER] + ([RECORDER_CONSUMER] if record and mode == "lockstep" else [])
+    # (the recorder is one in every mode: the vehicle starts once it is matched)
+    # (not in a --write-params file: ros2 launch starts no recorder, its vehicle must not wait)
+    consumers = [METRICS_CONSUMER] + (
+        [RECORDER_CONSUMER] if record and not getattr(args, "write_params", None) else [])
     params["metrics_node"].setdefault("consumer_name", METRICS_CONSUMER)
     if mode == "lockstep":
         v.setdefault("batch_size", 50)  # fewer, larger messages: what lets consumers keep up

@@ -9,6 +9,8 @@ time.
 
 from __future__ import annotations
 
+from typing import Callable
+
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
@@ -17,8 +19,15 @@ from pitch_msgs_pkg.msg import ConsumerProgress
 from pitch_sim_pkg.contract.clock import stamp_from_step
 from pitch_sim_pkg.contract.flow import (PROGRESS_EVERY_STEPS, PROGRESS_RESEND_S, report_due,
                                          resend_step)
-from pitch_sim_pkg.contract.topics import PROGRESS_TOPIC
+from pitch_sim_pkg.contract.topics import PROGRESS_TOPIC, VEHICLE_TOPIC_NAMES
 from pitch_sim_pkg.nodes.qos import control_qos
+
+
+def inputs_matched(node: Node) -> bool:
+    """Whether ``node`` subscribes to at least one vehicle topic (VEHICLE_TOPIC_NAMES) and every
+    such subscription has a publisher matched."""
+    subs = [s for s in node.subscriptions if s.topic_name in VEHICLE_TOPIC_NAMES]
+    return bool(subs) and all(s.get_publisher_count() > 0 for s in subs)
 
 
 class FlowClient:
@@ -29,8 +38,12 @@ class FlowClient:
     """
 
     def __init__(self, node: Node, consumer: str, every_steps: int = PROGRESS_EVERY_STEPS,
-                 resend_s: float = PROGRESS_RESEND_S) -> None:
+                 resend_s: float = PROGRESS_RESEND_S,
+                 ready: Callable[[], bool] | None = None) -> None:
         self.every_steps = int(every_steps)
+        # Before its first sample: "ready" (step 0, flow.py) once ready() says its inputs are
+        # matched; by default, once every subscription of the node on a vehicle topic is.
+        self.ready = ready if ready is not None else lambda: inputs_matched(node)
         self.step = -1  # last step processed (-1: none yet)
         self.reported = -1  # last step reported (-1: none yet)
         self._msg = ConsumerProgress()
@@ -50,7 +63,7 @@ class FlowClient:
 
     def resend(self) -> None:
         """The wall-time timer: the latest step again, news or not."""
-        step = resend_step(self.step)
+        step = resend_step(self.step, self.step < 0 and self.ready())
         if step is not None:
             self._publish(step)
 

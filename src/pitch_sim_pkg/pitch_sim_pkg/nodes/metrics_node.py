@@ -37,7 +37,7 @@ from pitch_sim_pkg.contract.parameters import metrics_node_specs
 from pitch_sim_pkg.core.online_stats import OnlineBrakingStats, OnlineRideStats
 from pitch_sim_pkg.nodes.flow_client import FlowClient
 from pitch_sim_pkg.nodes.messages import fill_ride_statistics
-from pitch_sim_pkg.nodes.qos import latched_qos
+from pitch_sim_pkg.nodes.qos import latched_qos, stream_qos
 from pitch_sim_pkg.nodes.runner import spin_node
 from pitch_sim_pkg.nodes.ros_params import NodeParameters
 from pitch_sim_pkg.output import json_safe, render
@@ -78,7 +78,8 @@ class MetricsNode(Node):
         self.create_subscription(VehicleStateBatch, STATE_BATCH_TOPIC, self._on_batch,
                                  latched_qos(2000))
         if self.pitch_from_topic:
-            self.create_subscription(SprungPitch, PITCH_TOPIC, self._on_pitch, latched_qos(20000))
+            # volatile: /sprung/pitch is (it matches a transient-local writer too)
+            self.create_subscription(SprungPitch, PITCH_TOPIC, self._on_pitch, stream_qos(20000))
         self.flow = FlowClient(self, self.consumer, v["ack_every_steps"]) if self.consumer else None
 
     # --- samples ------------------------------------------------------------------------------

@@ -36,7 +36,7 @@ from rclpy.utilities import remove_ros_args
 from pitch_sim_pkg import bags
 from pitch_sim_pkg.contract import qos as qos_intents
 from pitch_sim_pkg.contract.clock import step_of_stamped_cdr
-from pitch_sim_pkg.contract.topics import PROGRESS_TOPIC, PROGRESS_TYPE, VEHICLE_TYPES
+from pitch_sim_pkg.contract.topics import PROGRESS_TOPIC, PROGRESS_TYPE, VEHICLE_TOPIC_NAMES, VEHICLE_TYPES
 from pitch_sim_pkg.nodes.flow_client import FlowClient
 from pitch_sim_pkg.nodes.messages import message_class
 from pitch_sim_pkg.nodes.qos import is_durable, profile
@@ -115,6 +115,28 @@ class TopicStats:
         return sum(first - 1 for first, _ in self.seq.values())
 
 
+def offered_profiles(infos: list[Any]) -> list[dict[str, Any]]:
+    """Each matched publisher's QoS (rclpy TopicEndpointInfo.qos_profile) in metadata.yaml's
+    form, as rosbag2 records offered_qos_profiles."""
+    out = []
+    for info in infos:
+        q = info.qos_profile
+        out.append(bags.qos_dict(
+            q.history.name.lower(), q.depth, q.reliability.name.lower(), q.durability.name.lower(),
+            q.deadline.nanoseconds, q.lifespan.nanoseconds, q.liveliness.name.lower(),
+            q.liveliness_lease_duration.nanoseconds, q.avoid_ros_namespace_conventions))
+    return out
+
+
+def type_hash_of(infos: list[Any]) -> str | None:
+    """The RIHS01 type hash the publishers announce ('RIHS01_<hex>'), None if they give none."""
+    for info in infos:
+        text = str(getattr(info, "topic_type_hash", "") or "")
+        if text.startswith("RIHS01_"):
+            return text
+    return None
+
+
 def step_reader(msgtype: str) -> Callable[[bytes], int] | None:
     """For a vehicle topic's type, a function: serialized message -> the step it ends at (from
     the stamp's 8 bytes, nothing deserialized); None for any other type (not in the progress)."""
@@ -137,7 +159,9 @@ class Recorder(Node):
         self.stats: dict[str, TopicStats] = {}
         self.subs: dict[str, Any] = {}
         self.last_step: dict[str, int] = {}
-        self.flow = FlowClient(self, consumer) if lockstep else None
+        # ready for the start once it records every vehicle topic it wants, matched
+        vehicle = [t for t in VEHICLE_TOPIC_NAMES if self.wanted is None or t in self.wanted]
+        self.flow = FlowClient(self, consumer, ready=lambda: self._matched(vehicle)) if lockstep else None
         self.create_timer(discovery_period_s, self.discover)
         self.create_timer(0.1, self.writer.flush_if_due)
         self.discover()
@@ -149,6 +173,11 @@ class Recorder(Node):
         if name in DEFAULT_EXCLUDED or msgtype == PROGRESS_TYPE:
             return False
         return msgtype.startswith(bags.PITCH_PACKAGE + "/") or name in bags.PITCH_TOPICS
+
+    def _matched(self, topics: list[str]) -> bool:
+        """Whether every topic of ``topics`` has a subscription matched with a publisher."""
+        subs = self.subs
+        return all(subs.get(t) is not None and subs[t].get_publisher_count() > 0 for t in topics)
 
     def discover(self) -> None:
         for name, types in self.get_topic_names_and_types():
@@ -166,10 +195,11 @@ class Recorder(Node):
             # deep queue: a lockstep vehicle may burst max_lead_steps ahead of our progress.
             durable = all(is_durable(i.qos_profile) for i in infos)
             reader = qos_intents.offered(durable, qos_intents.RECORDER_DEPTH)
-            offered = qos_intents.offered(durable, qos_intents.REPLAY_DEPTH)
             try:
                 cls = message_class(msgtype)
-                self.writer.add_topic(name, msgtype, qos=[bags.offered_qos(offered)])
+                # As rosbag2: the QoS and type hash the matched publishers offer.
+                self.writer.add_topic(name, msgtype, qos=offered_profiles(infos),
+                                      type_hash=type_hash_of(infos))
             except (ImportError, AttributeError, bags.BagError) as exc:
                 self.get_logger().warning(f"not recording {name} [{msgtype}]: {exc}")
                 self.subs[name] = None
@@ -180,21 +210,40 @@ class Recorder(Node):
             print(f"pitch-record: recording {name} [{msgtype}]", flush=True)
 
     def _callback(self, topic: str, msgtype: str) -> WithMessageInfo:
-        write = self.writer.write
+        # The per-message path: a few bound methods, nothing looked up by name (at 10 k msg/s in
+        # lockstep every Python operation here costs throughput).
+        write = self.writer.writer_for(topic)
         stats = self.stats[topic]
+        note = stats.note
+        time_ns = time.time_ns
         step_of = step_reader(msgtype) if self.flow is not None else None
+        if step_of is None:
+            def on_message(data: bytes, info: Any) -> None:
+                write(data, time_ns())
+                note(info)
+        else:
+            flow, last = self.flow, self.last_step
+            last[topic] = -1
+            values = last.values
 
-        def on_message(data: bytes, info: Any) -> None:
-            write(topic, data, time.time_ns())
-            if not stats.received:
-                print(f"pitch-record: first message on {topic}", flush=True)
-            stats.note(info)
-            if step_of is not None:
-                self.last_step[topic] = max(step_of(data), self.last_step.get(topic, -1))
-                # Everything up to the slowest vehicle topic's last step is in the bag.
-                self.flow.update(min(self.last_step.values()))
+            def on_message(data: bytes, info: Any) -> None:
+                write(data, time_ns())
+                note(info)
+                step = step_of(data)
+                if step > last[topic]:
+                    last[topic] = step
+                    # Everything up to the slowest vehicle topic's last step is in the bag.
+                    low = min(values())
+                    if low > flow.step:
+                        flow.update(low)
 
-        return WithMessageInfo(on_message)
+        def first(data: bytes, info: Any) -> None:
+            print(f"pitch-record: first message on {topic}", flush=True)
+            cb.fn = on_message
+            on_message(data, info)
+
+        cb = WithMessageInfo(first)
+        return cb
 
     def summary(self) -> dict[str, dict[str, int | None]]:
         out = {}

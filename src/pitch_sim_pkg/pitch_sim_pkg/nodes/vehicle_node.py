@@ -55,11 +55,11 @@ from pitch_sim_pkg.core.braking_sim import BrakingStepper
 from pitch_sim_pkg.core.params import ParameterError
 from pitch_sim_pkg.core.ride_sim import RideStepper
 from pitch_sim_pkg.core.road import FlatRoad
-from pitch_sim_pkg.core.sim_loop import LoopConfig, NoPacing, SimLoop
+from pitch_sim_pkg.core.sim_loop import LoopConfig, NoPacing, SimLoop, StartTimeout
 from pitch_sim_pkg.core.stepper import Stepper
 from pitch_sim_pkg.nodes.runner import init_quietly, make_node
 from pitch_sim_pkg.contract.clock import STEP_NS, STEP_S, every_steps
-from pitch_sim_pkg.contract.flow import check_lockstep_periods, span_depth
+from pitch_sim_pkg.contract.flow import START_TIMEOUT_S, check_lockstep_periods, span_depth
 from pitch_sim_pkg.contract.qos import BATCH_HISTORY_S, STREAM_DEPTH
 from pitch_sim_pkg.contract.topics import (
     BRAKE_TOPIC, CLOCK_TOPIC, PITCH_TOPIC, PROGRESS_TOPIC, ROAD_TOPIC, STATE_BATCH_TOPIC, STATE_TOPIC)
@@ -107,13 +107,15 @@ class VehicleNode(Node):
         # dropped are resent from there (NODES.md). Lockstep: the span exceeds the lead, and the
         # step topics are transient local, so a consumer matched late still gets every sample
         # the flow control let through. Realtime cannot wait for a slow reader: /sprung/pitch
-        # keeps 1 s, the others BATCH_HISTORY_S. /clock stays volatile, as a clock should. ---
+        # keeps 1 s, the others BATCH_HISTORY_S. /clock and /sprung/pitch are volatile, as ROS
+        # users expect of a clock and a 1 kHz stream (a late `ros2 topic echo` gets no history
+        # and prints no "message was lost"): the start waits for the declared consumers. ---
         if self.mode == "lockstep":
             pitch_depth = span_steps = self.max_lead + 2 * self.batch_size + 10
         else:
             pitch_depth = STREAM_DEPTH
             span_steps = int(round(BATCH_HISTORY_S / STEP_S))
-        pubs = (self.create_publisher(SprungPitch, PITCH_TOPIC, latched_qos(pitch_depth)),
+        pubs = (self.create_publisher(SprungPitch, PITCH_TOPIC, stream_qos(pitch_depth)),
                 self.create_publisher(VehicleStateBatch, STATE_BATCH_TOPIC, latched_qos(
                     span_depth(span_steps, self.batch_size))),
                 self.create_publisher(VehicleState, STATE_TOPIC, latched_qos(
@@ -128,7 +130,9 @@ class VehicleNode(Node):
             realtime=realtime, dt_s=STEP_S, brake_input=self.brake_from_topic and self.has_brakes,
             road_input=self.road_from_topic, consumers=self.consumers, max_lead_steps=self.max_lead,
             end=self.end, duration_steps=self.duration_steps, brake_source=BRAKE_TOPIC,
-            road_source=ROAD_TOPIC), self.out, pacing, alive=self.context.ok)
+            road_source=ROAD_TOPIC, start_timeout_s=START_TIMEOUT_S), self.out, pacing,
+            alive=self.context.ok, ready=self._outputs_matched)
+        self._pubs = pubs
         self._segments: dict[int, Any] = {}
         self._reject_logged: dict[str, float] = {}
         if self.brake_from_topic:
@@ -145,6 +149,13 @@ class VehicleNode(Node):
             f"vehicle {p.config} {p.tuning} (ksf {p.ksf:.6g}, ksr {p.ksr:.6g} N/m), model {self.model}, "
             f"mode {self.mode}, {v['initial_speed_kmh']:g} km/h, end {self.end}"
             + (f", consumers {list(self.consumers)}" if self.consumers else ""))
+
+    def _outputs_matched(self) -> str:
+        """Before the start: the topics whose publisher has not matched every subscription the
+        graph knows of yet (a reliable volatile writer sends nothing to a reader not matched)."""
+        late = [p.topic_name for p in self._pubs
+                if p.get_subscription_count() < self.count_subscribers(p.topic_name)]
+        return ("subscribers of " + ", ".join(late)) if late else ""
 
     # --- parameters -------------------------------------------------------------------------
     def _group_check(self, values: dict[str, Any]) -> vp.VehicleParams:
@@ -245,7 +256,11 @@ class VehicleNode(Node):
             gc.freeze()
             gc.disable()
             sys.setswitchinterval(0.0002)
-        summary = self.timing_summary = self.loop.run()
+        try:
+            summary = self.timing_summary = self.loop.run()
+        except StartTimeout as exc:
+            log.error(str(exc))
+            return 1
         log.info("timing: " + ", ".join(
             f"{k_}={v_:.6g}" if isinstance(v_, float) else f"{k_}={v_}" for k_, v_ in summary.items()))
         k, ended = self.loop.steps, self.loop.ended

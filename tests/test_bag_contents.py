@@ -1,0 +1,123 @@
+"""What a default bag of the graph holds (issue 12, parts 1-3), with real processes over DDS:
+/sprung/pitch with every step in lockstep and in realtime, /clock from step 0, a realtime start
+recorded as it happened (log time = stamp + a constant offset), the publishers' own QoS and
+type hash in the metadata, and the .msg files' text (comments included) as the schema."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from mcap.reader import make_reader
+
+from pitch_sim_pkg import bags
+from pitch_sim_pkg.contract.clock import STEP_NS, step_of_stamped_cdr
+from pitch_sim_pkg.contract.flow import span_depth
+
+pytestmark = pytest.mark.ros
+
+MSG_DIR = Path(__file__).resolve().parents[1] / "src" / "pitch_msgs_pkg" / "msg"
+LOCKSTEP_BATCH = 50  # pitch-graph's lockstep batch_size
+LEAD = 2000  # vehicle_node's default max_lead_steps
+
+
+def _graph_bag(ros_env: dict, tmp_path: Path, mode: str) -> tuple[Path, dict]:
+    summary_json = tmp_path / f"{mode}.json"
+    done = subprocess.run(["pitch-graph", "braking", "--mode", mode, "--bag-dir", str(tmp_path),
+                           "--summary-json", str(summary_json), "--run-dir", str(tmp_path / mode),
+                           "--quiet"], env=ros_env, capture_output=True, text=True, timeout=240)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    run = json.loads(summary_json.read_text())
+    return Path(run["bag"]), run
+
+
+def _steps_and_log_times(bag: Path, topic: str) -> tuple[np.ndarray, np.ndarray]:
+    rows = [(step_of_stamped_cdr(data), log) for _, _, log, data in bags.iter_raw(bag, [topic])]
+    arr = np.array(rows, dtype=np.int64).reshape(-1, 2)
+    return arr[:, 0], arr[:, 1]
+
+
+def _channels(bag: Path) -> dict[str, tuple]:
+    with open(bags.mcap_file_of(bag), "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    return {ch.topic: (ch, summary.schemas[ch.schema_id]) for ch in summary.channels.values()}
+
+
+@pytest.fixture(scope="module")
+def lockstep_bag(tmp_path_factory, ros_domain):
+    env = _env(ros_domain)
+    return _graph_bag(env, tmp_path_factory.mktemp("lockstep"), "lockstep")
+
+
+@pytest.fixture(scope="module")
+def realtime_bag(tmp_path_factory, ros_domain):
+    env = _env(ros_domain)
+    return _graph_bag(env, tmp_path_factory.mktemp("realtime"), "realtime")
+
+
+def _env(domain: int) -> dict:
+    """A child's environment (the module-scoped fixtures cannot use ros_env)."""
+    return dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED="1",
+                RCUTILS_COLORIZED_OUTPUT="0")
+
+
+@pytest.mark.parametrize("which", ["lockstep_bag", "realtime_bag"])
+def test_default_bag_holds_every_pitch_step_and_the_clock_from_step_0(which, request):
+    bag, run = request.getfixturevalue(which)
+    last = run["vehicle_timing"]["steps"]
+    steps, _ = _steps_and_log_times(bag, "/sprung/pitch")
+    assert np.array_equal(steps, np.arange(last + 1)), (steps[:5], steps[-5:], last)
+    clock, _ = _steps_and_log_times(bag, "/clock")
+    every = 10 if which == "lockstep_bag" else int(clock[1] - clock[0])
+    assert clock[0] == 0 and np.array_equal(clock, np.arange(0, last + 1, every)), clock[:5]
+    summary = json.loads(bags.read_metadata_yaml(bag)["custom_data"]["pitch_sim.record_summary"])
+    for topic, s in summary.items():
+        assert s["lost"] == 0 and s["published_before_first"] == 0, (topic, s)
+
+
+def test_realtime_start_is_recorded_as_it_happened(realtime_bag):
+    """>= 99.5 % of /sprung/pitch samples have a log time within 20 ms of stamp + the run's
+    median offset (no history burst at the start)."""
+    bag, _ = realtime_bag
+    steps, log = _steps_and_log_times(bag, "/sprung/pitch")
+    offset = log - steps * STEP_NS
+    within = np.abs(offset - np.median(offset)) <= 20_000_000
+    assert within.mean() >= 0.995, (within.mean(), np.flatnonzero(~within)[:20])
+    assert within[:100].all(), "the first 0.1 s arrived as a burst"
+
+
+def test_offered_qos_are_the_publishers_and_the_type_hash_is_the_type_supports(lockstep_bag):
+    bag, _ = lockstep_bag
+    topics = {t["topic_metadata"]["name"]: t["topic_metadata"]
+              for t in bags.read_metadata_yaml(bag)["topics_with_message_count"]}
+    span = LEAD + 2 * LOCKSTEP_BATCH + 10  # vehicle_node: the lockstep span of every writer
+    expected = {"/sprung/pitch": (span, "volatile"),
+                "/vehicle/state_batch": (span_depth(span, LOCKSTEP_BATCH), "transient_local"),
+                "/clock": (span_depth(span, 10), "volatile")}
+    channels = _channels(bag)
+    for topic, (depth, durability) in expected.items():
+        (q,) = topics[topic]["offered_qos_profiles"]
+        assert (q["history"], q["depth"], q["reliability"], q["durability"]) == (
+            "keep_last", depth, "reliable", durability), (topic, q)
+        ch, _ = channels[topic]
+        assert yaml.safe_load(ch.metadata["offered_qos_profiles"]) == [q]
+        # the hash the publisher announced equals rosbags' RIHS01 of the type: two computations
+        msgtype = topics[topic]["type"]
+        assert ch.metadata["topic_type_hash"] == topics[topic]["type_description_hash"] \
+            == bags.typestore().hash_rihs01(msgtype), topic
+
+
+def test_schema_of_sprung_pitch_is_the_msg_file_with_its_comments(lockstep_bag):
+    bag, _ = lockstep_bag
+    _, schema = _channels(bag)["/sprung/pitch"]
+    text = schema.data.decode()
+    msg = (MSG_DIR / "SprungPitch.msg").read_text()
+    assert schema.encoding == "ros2msg" and text.startswith(msg)
+    comments = [line for line in msg.splitlines() if line.lstrip().startswith("#")]
+    assert comments and all(c in text for c in comments)
+    assert "\nMSG: std_msgs/Header\n" in text
