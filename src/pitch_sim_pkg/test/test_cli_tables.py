@@ -218,7 +218,10 @@ FIXTURES = Path(__file__).resolve().parents[3] / "bags" / "fixtures"
 
 @pytest.mark.skipif(not FIXTURES.is_dir(), reason="bags/fixtures not in this tree")
 def test_fixture_bags():
-    info = bags.validate(FIXTURES / "braking_short")
-    assert info.params["note"] == "fixture" and info.counts["/vehicle/state_batch"] == 2
+    info = bags.validate(FIXTURES / "braking_short")  # 0.1 s of a lockstep graph run
+    assert info.params["note"] == "fixture" and info.params["mode"] == "lockstep"
+    # 101 samples (steps 0 .. 100): every one on /sprung/pitch, in batches of 50 (50, 50, 1)
+    assert info.counts["/sprung/pitch"] == 101 and info.counts["/vehicle/state_batch"] == 3
+    assert bags.vehicle_states(FIXTURES / "braking_short").rows == 101
     _assert_one_line_exit_2(_run_cli(str(FIXTURES / "foreign")), "not a pitch_sim bag")
     _assert_one_line_exit_2(_run_cli(str(FIXTURES / "truncated")), "truncated")
