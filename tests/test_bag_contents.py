@@ -17,13 +17,10 @@ from mcap.reader import make_reader
 
 from pitch_sim_pkg import bags
 from pitch_sim_pkg.contract.clock import STEP_NS, step_of_stamped_cdr
-from pitch_sim_pkg.contract.flow import span_depth
 
 pytestmark = pytest.mark.ros
 
 MSG_DIR = Path(__file__).resolve().parents[1] / "src" / "pitch_msgs_pkg" / "msg"
-LOCKSTEP_BATCH = 50  # pitch-graph's lockstep batch_size
-LEAD = 2000  # vehicle_node's default max_lead_steps
 
 
 def _graph_bag(ros_env: dict, tmp_path: Path, mode: str) -> tuple[Path, dict]:
@@ -74,7 +71,9 @@ def test_default_bag_holds_every_pitch_step_and_the_clock_from_step_0(which, req
     assert np.array_equal(steps, np.arange(last + 1)), (steps[:5], steps[-5:], last)
     clock, _ = _steps_and_log_times(bag, "/clock")
     every = 10 if which == "lockstep_bag" else int(clock[1] - clock[0])
-    assert clock[0] == 0 and np.array_equal(clock, np.arange(0, last + 1, every)), clock[:5]
+    # every clock_every_steps from step 0, and the last step (the vehicle's finish)
+    expected = np.union1d(np.arange(0, last + 1, every), [last])
+    assert clock[0] == 0 and np.array_equal(clock, expected), (clock[:5], clock[-3:], last)
     summary = json.loads(bags.read_metadata_yaml(bag)["custom_data"]["pitch_sim.record_summary"])
     for topic, s in summary.items():
         assert s["lost"] == 0 and s["published_before_first"] == 0, (topic, s)
@@ -92,18 +91,24 @@ def test_realtime_start_is_recorded_as_it_happened(realtime_bag):
 
 
 def test_offered_qos_are_the_publishers_and_the_type_hash_is_the_type_supports(lockstep_bag):
+    """As rosbag2 records them: what DDS discovery says of each matched publisher (reliability,
+    durability, deadline, lifespan, liveliness; history and depth are not announced, so
+    'unknown' and 0), and the RIHS01 hash the publisher announced."""
     bag, _ = lockstep_bag
     topics = {t["topic_metadata"]["name"]: t["topic_metadata"]
               for t in bags.read_metadata_yaml(bag)["topics_with_message_count"]}
-    span = LEAD + 2 * LOCKSTEP_BATCH + 10  # vehicle_node: the lockstep span of every writer
-    expected = {"/sprung/pitch": (span, "volatile"),
-                "/vehicle/state_batch": (span_depth(span, LOCKSTEP_BATCH), "transient_local"),
-                "/clock": (span_depth(span, 10), "volatile")}
+    # vehicle_node's profiles (docs/NODES.md): /sprung/pitch and /clock volatile, the rest latched
+    expected = {"/sprung/pitch": "volatile", "/clock": "volatile",
+                "/vehicle/state_batch": "transient_local", "/vehicle/state": "transient_local",
+                "/road/profile": "transient_local", "/brake/command": "transient_local"}
+    infinite = {"sec": 2147483647, "nsec": 4294967295}
     channels = _channels(bag)
-    for topic, (depth, durability) in expected.items():
-        (q,) = topics[topic]["offered_qos_profiles"]
+    for topic, durability in expected.items():
+        (q,) = topics[topic]["offered_qos_profiles"]  # one publisher each
         assert (q["history"], q["depth"], q["reliability"], q["durability"]) == (
-            "keep_last", depth, "reliable", durability), (topic, q)
+            "unknown", 0, "reliable", durability), (topic, q)
+        assert q["deadline"] == q["lifespan"] == q["liveliness_lease_duration"] == infinite
+        assert q["liveliness"] == "automatic", (topic, q)
         ch, _ = channels[topic]
         assert yaml.safe_load(ch.metadata["offered_qos_profiles"]) == [q]
         # the hash the publisher announced equals rosbags' RIHS01 of the type: two computations
