@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 from pitch_msgs_pkg.msg import RideMetrics, SprungPitch, VehicleState, VehicleStateBatch
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
@@ -98,3 +100,22 @@ def test_step_reader_gives_the_step_of_every_vehicle_topic(step):
     assert rn.step_reader("pitch_msgs_pkg/msg/RideMetrics") is None  # not the vehicle's
     assert rn.step_reader("pitch_msgs_pkg/msg/BrakeCommand") is None
     assert serialize_message(RideMetrics())  # (the type exists: the None above is a choice)
+
+
+class _Endpoint:
+    """The two fields of rclpy's TopicEndpointInfo the recorder reads."""
+
+    def __init__(self, qos: QoSProfile, type_hash: str) -> None:
+        self.qos_profile, self.topic_type_hash = qos, type_hash
+
+
+def test_offered_profiles_and_type_hash_are_the_publishers():
+    q = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=7, reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.TRANSIENT_LOCAL, deadline=Duration(seconds=2.5))
+    (got,) = rn.offered_profiles([_Endpoint(q, "RIHS01_" + "ab" * 32)])
+    assert (got["history"], got["depth"], got["reliability"], got["durability"]) == (
+        "keep_last", 7, "reliable", "transient_local")
+    assert got["deadline"] == {"sec": 2, "nsec": 500_000_000}
+    assert got["lifespan"] == {"sec": 2147483647, "nsec": 4294967295}  # unset: infinite
+    assert rn.type_hash_of([_Endpoint(q, "")]) is None
+    assert rn.type_hash_of([_Endpoint(q, ""), _Endpoint(q, "RIHS01_" + "ab" * 32)]) == "RIHS01_" + "ab" * 32
