@@ -7,9 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
-from bag_samples import VS, VSB, write_bag
+from bag_samples import SP, VS, VSB, pitch_msg, write_bag
 from pitch_sim_pkg import bags
 
 
@@ -67,6 +68,26 @@ def test_repair_of_a_valid_bag_keeps_everything(tmp_path):
     report = bags.repair(bag)
     assert report.was_valid and report.messages == 550
     assert bags.read_metadata_yaml(bag)["message_count"] == 550
+
+
+def test_repair_keeps_the_publishers_qos_schema_and_type_hash(tmp_path):
+    """A crashed recording repaired: metadata.yaml gets back each channel's offered QoS and
+    announced type hash, and the schema stays the .msg text."""
+    qos = [bags.qos_dict("unknown", 0, "reliable", "volatile")]
+    fake_hash = "RIHS01_" + "12" * 32  # not the type's own: must come from the channel
+    with bags.BagWriter(tmp_path / "src", chunk_size=4096) as w:
+        w.add_topic("/sprung/pitch", SP, qos=qos, type_hash=fake_hash)
+        for k in range(2000):
+            w.write("/sprung/pitch", bags.serialize(pitch_msg(k), SP), k)
+    bag = _truncated_copy(tmp_path / "src", tmp_path / "cut",
+                          bags.mcap_file_of(tmp_path / "src").stat().st_size * 2 // 3)
+    assert not bags.repair(bag).was_valid
+    (topic,) = bags.read_metadata_yaml(bag)["topics_with_message_count"]
+    tm = topic["topic_metadata"]
+    assert tm["offered_qos_profiles"] == qos and tm["type_description_hash"] == fake_hash
+    with open(bags.mcap_file_of(bag), "rb") as fh:
+        (schema,) = make_reader(fh).get_summary().schemas.values()
+    assert schema.data.decode() == bags.ros2msg_schema(SP)
 
 
 def test_missing_path(tmp_path):
