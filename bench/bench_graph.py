@@ -24,6 +24,7 @@ import time
 
 import numpy as np
 
+from pitch_sim_pkg.contract.topics import PITCH_TOPIC, RECORD_TOPICS
 from pitch_sim_pkg.domain_lock import claim_domain
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -233,8 +234,9 @@ def main() -> int:
     lines.append("")
     # --- lockstep ---
     variants = [
-        ("recording (default: every topic but /sprung/pitch, whose samples are in the batches)", []),
-        ("recording every topic, /sprung/pitch too (--record-pitch)", ["--record-pitch"]),
+        ("recording (default: every topic, /sprung/pitch included)", []),
+        ("old default: every topic but /sprung/pitch (--record-topics)",
+         ["--record-topics", *(t for t in RECORD_TOPICS if t != PITCH_TOPIC)]),
         ("no recorder", ["--no-record"]),
     ]
     lines += ["### Lockstep, braking scenario (Eq. 20, 100 km/h to V < 1 m/s), flow control", "",
@@ -254,6 +256,8 @@ def main() -> int:
                 lossy.append((name, f"metrics missed {missed[-1]}"))
             if c and c.get("/vehicle/state_batch") != n_batches:
                 lossy.append((name, f"bag has {c.get('/vehicle/state_batch')} of {n_batches} batches"))
+            if c and PITCH_TOPIC in c and c[PITCH_TOPIC] != n_steps:
+                lossy.append((name, f"bag has {c[PITCH_TOPIC]} of {n_steps} /sprung/pitch samples"))
             cnt = (f"/sprung/pitch {c.get('/sprung/pitch', 'not recorded')}; state batches "
                    f"{c.get('/vehicle/state_batch')} of {n_batches} ({n_steps} samples)" if c else "no bag")
             cp = ls["res"]["cpu_percent"]
