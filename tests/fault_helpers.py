@@ -501,8 +501,8 @@ class FlowGate(InProcessNode):
         self.pub = self.node.create_publisher(ConsumerProgress, PROGRESS_TOPIC, control_qos(10))
         # transient local: a gate that matches after the vehicle stopped for it still gets the
         # batches already sent (a volatile reader would wait for new ones forever)
-        self.node.create_subscription(VehicleStateBatch, STATE_BATCH_TOPIC, self._on_batch,
-                                      latched_qos(1000))
+        self.sub = self.node.create_subscription(VehicleStateBatch, STATE_BATCH_TOPIC,
+                                                 self._on_batch, latched_qos(1000))
         self.node.create_timer(0.05, self._ack)
         return self
 
@@ -513,6 +513,8 @@ class FlowGate(InProcessNode):
 
     def _ack(self) -> None:
         step = self.last_step if self.hold is None else min(self.last_step, self.hold)
+        if step < 0 and self.sub.get_publisher_count() > 0:
+            step = 0  # "ready" (contract/flow.py): the vehicle starts once every consumer is
         if step >= 0:
             self.progress.last_step = step
             self.pub.publish(self.progress)

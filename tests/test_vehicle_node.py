@@ -9,7 +9,7 @@ import pytest
 from graph_helpers import InProcessNode, listener_cmd, load
 from procs import RosProcess, temp_dir
 from pitch_sim_pkg.contract.topics import PITCH_TOPIC, PROGRESS_TOPIC
-from pitch_sim_pkg.nodes.qos import control_qos, latched_qos
+from pitch_sim_pkg.nodes.qos import control_qos, stream_qos
 
 pytestmark = pytest.mark.ros
 
@@ -80,16 +80,24 @@ def test_lockstep_garbage_progress_is_rejected_and_cannot_open_the_gate(ros_env)
     steps: list[int] = []
     with InProcessNode("progress_probe") as t, RosProcess(args, env=ros_env) as vehicle:
         t.node.create_subscription(SprungPitch, PITCH_TOPIC, lambda m: steps.append(m.step),
-                                   latched_qos(lead + 100))
+                                   stream_qos(lead + 100))
         pub = t.node.create_publisher(ConsumerProgress, PROGRESS_TOPIC, control_qos(10))
         ack = ConsumerProgress(consumer="probe", last_step=2**64 - 1)
-        t.wait_until(lambda: steps and max(steps) == lead - 1, 30, f"step {lead - 1} (the first lead)")
+        # no sample before the declared consumer is ready (step 0), then the first lead
+        ready = ConsumerProgress(consumer="probe", last_step=0)
+        deadline = time.monotonic() + 30
+        while not steps:
+            assert time.monotonic() < deadline, vehicle.output[-2000:]
+            pub.publish(ready)
+            time.sleep(0.05)  # the re-send period of a consumer
+        assert min(steps) == 0
+        t.wait_until(lambda: steps and max(steps) == lead, 30, f"step {lead} (the first lead)")
         deadline = time.monotonic() + 30
         while "ignoring progress from 'probe' at step 18446744073709551615" not in vehicle.output:
             assert time.monotonic() < deadline, vehicle.output[-2000:]
             pub.publish(ack)
             time.sleep(0.05)  # the re-send period of a consumer, as the real ones do
-        assert max(steps) == lead - 1 and vehicle.proc.poll() is None  # the gate held
+        assert max(steps) == lead and vehicle.proc.poll() is None  # the gate held
         while vehicle.proc.poll() is None:  # honest acks from now on
             assert time.monotonic() < deadline + 30, vehicle.output[-2000:]
             pub.publish(ConsumerProgress(consumer="probe", last_step=max(steps)))

@@ -11,7 +11,6 @@ import pytest
 
 from pitch_sim_pkg import bags
 from pitch_sim_pkg.core.params import ParameterError
-from pitch_sim_pkg.nodes import foxglove_node as fx
 from pitch_sim_pkg.contract.parameters import foxglove_node_specs
 from pitch_sim_pkg.contract.schema import check_param
 from pitch_sim_pkg.contract.topics import GRAPH_TOPICS
