@@ -32,7 +32,7 @@ def _record(ros_env, *args: str) -> Path:
 
 
 @pytest.mark.parametrize("args", [
-    ("braking", "--mode", "lockstep", "--record-pitch"),
+    ("braking", "--mode", "lockstep"),  # the default: every topic, /sprung/pitch included
     ("ride", "--mode", "realtime", "--duration-s", "2"),
 ], ids=["lockstep-braking-every-topic", "realtime-ride"])
 def test_recorded_bag_reads_the_same_as_rosbags(ros_env, args, monkeypatch):
@@ -45,9 +45,7 @@ def test_recorded_bag_reads_the_same_as_rosbags(ros_env, args, monkeypatch):
             continue  # arrays/sequences (road profile, metrics): rosbags reads them
         assert_same_columns(got, bags.read_topics(bag, [topic])[topic])
         decoded.append(topic)
-    assert {"/vehicle/state_batch", "/vehicle/state", "/clock"} <= set(decoded), decoded
-    if "--record-pitch" in args:
-        assert "/sprung/pitch" in decoded
+    assert {"/sprung/pitch", "/vehicle/state_batch", "/vehicle/state", "/clock"} <= set(decoded), decoded
     fast = bags.vehicle_states(bag)
     monkeypatch.setattr(cdr_arrays, "read_columns", lambda *a: None)
     assert_same_columns(dict(fast), dict(bags.vehicle_states(bag)))

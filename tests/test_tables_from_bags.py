@@ -67,7 +67,8 @@ def test_braking_bag_gives_pitch_study_braking(ros_env, tmp_path):
     # nothing lost on the way: counts received = published on every topic
     summary = json.loads(bags.read_metadata_yaml(bag)["custom_data"]["pitch_sim.record_summary"])
     assert summary[STATE_BATCH_TOPIC]["lost"] == 0, summary
-    for topic, s in summary.items():  # /sprung/pitch only with pitch-graph --record-pitch
+    assert "/sprung/pitch" in summary  # every bag holds it (issue 12)
+    for topic, s in summary.items():
         assert s["lost"] == 0, (topic, s)
 
 
