@@ -12,9 +12,13 @@ sequence numbers (rmw MessageInfo), what was published while it listened; both g
 metadata on a clean stop (SIGINT/SIGTERM or ``--duration-s``). A SIGKILL loses at most the last
 flush interval (0.5 s): ``pitch-record --repair BAG`` then rewrites a valid bag.
 
-In lockstep mode the recorder is a declared consumer of the vehicle: it publishes
-``ConsumerProgress`` with the last step it has written on every topic of the vehicle's, so the
-vehicle never outruns it and no writer drops a sample the recorder has not got.
+With ``--lockstep`` the recorder is a declared consumer of the vehicle (pitch-graph passes it in
+every mode): it reports step 0 ("ready") once it has a matched subscription on every vehicle
+topic it records, so the vehicle starts only then and the bag holds the run from step 0; then it
+publishes ``ConsumerProgress`` with the last step it has written on every topic of the vehicle's,
+so a lockstep vehicle never outruns it and no writer drops a sample the recorder has not got.
+Each topic's ``offered_qos_profiles`` and ``topic_type_hash`` are those its matched publishers
+announce (rclpy's get_publishers_info_by_topic), as rosbag2 records them.
 """
 
 from __future__ import annotations
@@ -335,7 +339,8 @@ def make_parser() -> argparse.ArgumentParser:
                    "(default %(default)s s)")
     p.add_argument("--duration-s", type=float, help="stop by itself after this wall time")
     p.add_argument("--lockstep", action="store_true",
-                   help=f"publish ConsumerProgress on {PROGRESS_TOPIC} (lockstep flow control)")
+                   help=f"be a declared consumer: publish ConsumerProgress on {PROGRESS_TOPIC} "
+                   "(ready at the start, then lockstep flow control and the end-of-run drain)")
     p.add_argument("--consumer", default="recorder", help="consumer name in ConsumerProgress")
     p.add_argument("--repair", metavar="BAG", help="recover a bag left by a killed recorder "
                    "and exit")
