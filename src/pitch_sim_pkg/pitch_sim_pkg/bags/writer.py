@@ -8,7 +8,7 @@ import json
 import os
 import time
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import yaml
 from mcap.writer import CompressionType, Writer
@@ -83,14 +83,18 @@ class BagWriter:
                                                 "created_utc": utc_stamp()})
         self._file.flush()
         self._schemas: dict[str, int] = {}
+        self._writers: dict[str, Callable[..., None]] = {}
         self.topics: dict[str, TopicEntry] = {}
         self.first_ns: int | None = None
         self.last_ns: int | None = None
         self._last_flush = time.monotonic()
         self.closed = False
 
-    def add_topic(self, topic: str, msgtype: str, qos: Sequence[Mapping] | None = None) -> int:
-        """Register a topic (idempotent); returns its MCAP channel id."""
+    def add_topic(self, topic: str, msgtype: str, qos: Sequence[Mapping] | None = None,
+                  type_hash: str | None = None) -> int:
+        """Register a topic (idempotent); returns its MCAP channel id. ``qos``: the offered
+        profiles of its publishers (metadata.yaml form, bags.qos_dict); ``type_hash``: its RIHS01
+        hash as the publishers announce it (default: computed from the type)."""
         msgtype = normalize_type(msgtype)
         if topic in self.topics:
             known = self.topics[topic]
@@ -98,34 +102,52 @@ class BagWriter:
                 raise BagError(f"topic {topic} already recorded as {known.msgtype}, not {msgtype}")
             return known.channel_id
         text, rihs01 = msgdef(msgtype)
+        rihs01 = type_hash or rihs01
         if msgtype not in self._schemas:
             self._schemas[msgtype] = self._writer.register_schema(
                 name=msgtype, encoding="ros2msg", data=text.encode())
         qos_list = [dict(q) for q in (qos if qos is not None else [reliable_qos()])]
         channel = self._writer.register_channel(
             topic=topic, message_encoding="cdr", schema_id=self._schemas[msgtype],
-            metadata={"offered_qos_profiles": yaml.safe_dump(qos_list, sort_keys=False).strip()})
+            metadata={"offered_qos_profiles": yaml.safe_dump(qos_list, sort_keys=False).strip(),
+                      "topic_type_hash": rihs01})
         self.topics[topic] = TopicEntry(topic, msgtype, channel, rihs01, qos_list)
         return channel
 
     def write(self, topic: str, data: bytes, log_time_ns: int,
               publish_time_ns: int | None = None) -> None:
         """Append one serialized (CDR) message; `log_time_ns` is the receive time (ns)."""
+        write = self._writers.get(topic)
+        if write is None:
+            write = self._writers[topic] = self.writer_for(topic)
+        write(data, log_time_ns, publish_time_ns)
+
+    def writer_for(self, topic: str) -> Callable[..., None]:
+        """``write(data, log_time_ns, publish_time_ns=None)`` for one added topic: write() without the look-ups (the
+        recorder's per-message path)."""
         entry = self.topics.get(topic)
         if entry is None:
             raise BagError(f"topic {topic} was not added to the bag")
-        self._writer.add_message(channel_id=entry.channel_id, log_time=log_time_ns, data=data,
-                                 publish_time=log_time_ns if publish_time_ns is None
-                                 else publish_time_ns, sequence=entry.count)
-        entry.count += 1
-        if self.first_ns is None or log_time_ns < self.first_ns:
-            self.first_ns = log_time_ns
-        if self.last_ns is None or log_time_ns > self.last_ns:
-            self.last_ns = log_time_ns
-        # The first message of a topic is flushed at once: with it go the schema and channel
-        # records (held in the open chunk until then), so a crashed bag lists every topic.
-        if entry.count == 1 or time.monotonic() - self._last_flush >= self.flush_interval_s:
-            self.flush()
+        add = self._writer.add_message
+        cid = entry.channel_id
+        monotonic = time.monotonic
+
+        def write(data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+            add(cid, log_time_ns, data, log_time_ns if publish_time_ns is None else publish_time_ns,
+                entry.count)
+            entry.count += 1
+            if self.first_ns is None:
+                self.first_ns = self.last_ns = log_time_ns
+            elif log_time_ns < self.first_ns:
+                self.first_ns = log_time_ns
+            elif log_time_ns > self.last_ns:
+                self.last_ns = log_time_ns
+            # The first message of a topic is flushed at once: with it go the schema and channel
+            # records (held in the open chunk until then), so a crashed bag lists every topic.
+            if entry.count == 1 or monotonic() - self._last_flush >= self.flush_interval_s:
+                self.flush()
+
+        return write
 
     def flush(self) -> None:
         """Close the open chunk and hand everything to the OS (survives a SIGKILL; no fsync)."""
