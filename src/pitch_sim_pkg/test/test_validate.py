@@ -12,7 +12,8 @@ from pitch_sim_pkg.core.params import ParameterError
 
 
 def _cmd(**kw):
-    base = dict(pressure=300.0, torque_front=10.0, torque_rear=math.nan, valid_until=math.inf)
+    base = dict(pressure=300.0, torque_front=10.0, torque_rear=math.nan, valid_until=math.inf,
+                target_pressure=172.0, torque_gain=98.2, reaction_lag=0.75, rise_time=0.25)
     base.update(kw)
     return types.SimpleNamespace(**base)
 
@@ -39,6 +40,16 @@ def test_brake_command_accepts_a_possible_command():
     ({"torque_front": -2.0}, "torque_front = -2 N m is out of range"),
     ({"torque_rear": math.inf}, "torque_rear = inf N m"),
     ({"valid_until": math.nan}, "valid_until = nan s is not a number"),
+    ({"pressure": 1e300}, r"pressure = 1e\+300 kPa is out of range: must be <= 20000 kPa"),
+    ({"torque_front": 1e300}, r"torque_front = 1e\+300 N m is out of range: must be <= 1e\+06 N m"),
+    ({"target_pressure": 1e300}, r"target_pressure_kpa = 1e\+300 kPa is out of range"),
+    # each factor alone is possible; their product is not (the vehicle once died of it)
+    ({"target_pressure": 15000.0, "torque_gain": 1e300},
+     r"held brake torque = torque_gain x target_pressure = 1e\+300 N m/kPa x 15000 kPa = "
+     r"1\.5e\+304 N m is out of range: must be <= 1e\+06 N m"),
+    ({"target_pressure": 10000.0, "torque_gain": 101.0}, r"= 1\.01e\+06 N m is out of range"),
+    ({"reaction_lag": 1e9}, r"reaction_lag_s = 1e\+09 s is out of range: must be <= 60 s"),
+    ({"rise_time": 61.0}, r"rise_time_s = 61 s is out of range"),
 ])
 def test_brake_command_rejects_impossible_values(kw, words):
     with pytest.raises(ParameterError, match=words) as err:
@@ -58,6 +69,58 @@ def test_road_segment_checks():
             validate.check_road_segment(seg)
     with pytest.raises(ValueError, match="spacing 0.2 m differs from the road's 0.1 m"):
         validate.check_road_segment(_seg(0, 0.0, spacing=0.2), spacing=0.1)
+
+
+def test_brake_plausibility_leaves_bad_program_fields_to_the_core():
+    # non-finite or negative program fields: the core's BrakeActuation check names them
+    validate.check_brake_command(_cmd(target_pressure=math.nan, torque_gain=-1.0, rise_time=math.inf))
+    validate.check_brake_command(_cmd(target_pressure=10000.0, torque_gain=100.0))  # 1e6: the bound
+
+
+@pytest.mark.parametrize("elevation, words", [
+    ([0.0, 1e300], r"road segment 0: elevation\[1\] = 1e\+300 m is out of range: \|z\| must be <= 10 m"),
+    ([-1e300, 0.0], r"elevation\[0\] = -1e\+300 m is out of range"),
+    ([0.0, 0.0, 9.9, 9.9], r"slope between elevation\[1\] and \[2\] = 99 is out of range: "
+                           r"\|dz/dx\| must be <= 5"),
+])
+def test_road_segment_rejects_implausible_roads(elevation, words):
+    with pytest.raises(ValueError, match=words) as err:
+        validate.check_road_segment(_seg(0, 0.0, elevation=elevation))
+    assert "\n" not in str(err.value)
+
+
+def test_road_segment_accepts_the_roughest_iso_road():
+    from pitch_sim_pkg.core import road
+
+    r = road.synthesize(road.road_spec("H"), 2000.0, 0.05, seed=3)
+    validate.check_road_segment(_seg(0, 0.0, spacing=0.05, elevation=r.elevation.tolist()))
+
+
+def test_road_window_rejects_stray_segments():
+    segs = {5: _seg(5, 2.0), 6: _seg(6, 2.4), 7: _seg(7, 2.8, n=3)}  # 0.4 m each, the last 0.2 m
+    validate.check_road_join(_seg(8, 3.2), {5: segs[5], 6: segs[6], 7: _seg(7, 2.8)})
+    validate.check_road_join(_seg(10, 4.0), segs)  # ahead, at the place its index gives
+    validate.check_road_join(_seg(6, 2.4), segs)  # a re-sent segment, same place
+    with pytest.raises(ValueError, match="road segment 0 goes backwards: the road kept starts at segment 5"):
+        validate.check_road_join(_seg(0, 100_000.0), segs)
+    with pytest.raises(ValueError, match=r"road segment 12: start_distance = 100000 m, but segment 5 "
+                                         r"at 2 m and 0.4 m per segment put it at 4.8 m"):
+        validate.check_road_join(_seg(12, 100_000.0), segs)
+    far = 5 + 400_000  # consistent with its index, but 160 km ahead
+    with pytest.raises(ValueError, match=r"road segment 400005 starts 159999 m beyond the road kept: at most 100000 m ahead"):
+        validate.check_road_join(_seg(far, 2.0 + 400_000 * 0.4), segs)
+    validate.check_road_join(_seg(0, 0.0), {})  # the first segment of a road: anything goes
+
+
+def test_rejections_count_per_reason_and_rate_limit():
+    now = [0.0]
+    r = validate.Rejections(period_s=1.0, clock=lambda: now[0])
+    assert [r.add("a"), r.add("a"), r.add("b")] == [True, False, True]
+    now[0] = 0.99
+    assert not r.add("a")
+    now[0] = 1.0
+    assert r.add("a")
+    assert r.counts == {"a": 4, "b": 1} and r.total == 5
 
 
 def test_road_join_needs_shared_end_samples():

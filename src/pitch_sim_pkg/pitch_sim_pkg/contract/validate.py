@@ -8,11 +8,24 @@ value and the allowed range.
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping, Sequence
+import time
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
 from pitch_sim_pkg.core.params import ParameterError
+
+
+#: Plausible physical ranges of the graph's inputs: a message beyond one is corrupt, not a
+#: vehicle, and is dropped (the node keeps its last good input). Far beyond the paper's truck
+#: (172 kPa, 98.2 N m/kPa, ISO 8608 class H roads peak at |z| 1.7 m and slope 2.3 at 0.05 m).
+MAX_BRAKE_PRESSURE_KPA = 20_000.0  # 200 bar, hydraulic brakes included
+MAX_BRAKE_TORQUE_NM = 1e6  # total over both axles
+MAX_BRAKE_TIME_S = 60.0  # reaction lag, pressure rise time
+MAX_ROAD_ELEVATION_M = 10.0  # |z| of a road profile (relative to its datum)
+MAX_ROAD_SLOPE = 5.0  # |dz/dx| between neighbouring samples
+#: A road segment may start at most this far beyond the road kept (the look_ahead_m bound).
+MAX_ROAD_AHEAD_M = 1e5
 
 
 def first_nonfinite(msg: Any, fields: Sequence[str]) -> tuple[str, float] | None:
@@ -39,6 +52,36 @@ def check_brake_command(msg: Any) -> None:
                                  "(NaN: not reported)")
     if math.isnan(msg.valid_until):
         raise ParameterError("valid_until = nan s is not a number (+inf: valid for ever)")
+    check_brake_plausible(msg)
+
+
+def _at_most(name: str, value: float, hi: float, unit: str) -> None:
+    if value > hi:
+        raise ParameterError(f"{name} = {value:g} {unit} is out of range: must be <= {hi:g} {unit}")
+
+
+def check_brake_plausible(msg: Any) -> None:
+    """Reject a BrakeCommand beyond the plausible ranges (ParameterError, one line): pressures
+    <= MAX_BRAKE_PRESSURE_KPA, torques and the held torque target_pressure x torque_gain <=
+    MAX_BRAKE_TORQUE_NM, lag and rise time <= MAX_BRAKE_TIME_S. Each factor may pass alone while
+    their product overflows, so the product is checked too. Non-finite or negative program
+    fields are left to the core's one-line check (BrakeActuation)."""
+    _at_most("pressure", msg.pressure, MAX_BRAKE_PRESSURE_KPA, "kPa")
+    for name in ("torque_front", "torque_rear"):
+        v = getattr(msg, name)
+        if not math.isnan(v):
+            _at_most(name, v, MAX_BRAKE_TORQUE_NM, "N m")
+    p, g = msg.target_pressure, msg.torque_gain
+    if math.isfinite(p):
+        _at_most("target_pressure_kpa", p, MAX_BRAKE_PRESSURE_KPA, "kPa")
+    if math.isfinite(p) and math.isfinite(g) and p >= 0.0 and g >= 0.0 and p * g > MAX_BRAKE_TORQUE_NM:
+        raise ParameterError(f"held brake torque = torque_gain x target_pressure = {g:g} N m/kPa x "
+                             f"{p:g} kPa = {p * g:g} N m is out of range: must be <= "
+                             f"{MAX_BRAKE_TORQUE_NM:g} N m")
+    for name, field in (("reaction_lag_s", "reaction_lag"), ("rise_time_s", "rise_time")):
+        v = getattr(msg, field)
+        if math.isfinite(v):
+            _at_most(name, v, MAX_BRAKE_TIME_S, "s")
 
 
 def check_road_segment(msg: Any, spacing: float | None = None) -> None:
@@ -60,6 +103,26 @@ def check_road_segment(msg: Any, spacing: float | None = None) -> None:
         i = int(bad[0])
         raise ValueError(f"road segment {msg.segment_index}: elevation[{i}] = {elev[i]:g} m is "
                          f"not finite ({bad.size} such sample{'s' if bad.size > 1 else ''})")
+    why = road_implausible(elev, msg.spacing)
+    if why is not None:
+        raise ValueError(f"road segment {msg.segment_index}: {why}")
+
+
+def road_implausible(elevation: np.ndarray, spacing_m: float) -> str | None:
+    """Why finite road samples ``elevation`` (m, ``spacing_m`` apart) are no road, else None:
+    |z| <= MAX_ROAD_ELEVATION_M and |dz/dx| <= MAX_ROAD_SLOPE (one phrase naming the value)."""
+    big = np.flatnonzero(np.abs(elevation) > MAX_ROAD_ELEVATION_M)
+    if big.size:
+        i = int(big[0])
+        return (f"elevation[{i}] = {elevation[i]:g} m is out of range: |z| must be <= "
+                f"{MAX_ROAD_ELEVATION_M:g} m")
+    if elevation.size > 1:
+        slope = np.abs(np.diff(elevation)) / spacing_m
+        i = int(np.argmax(slope))
+        if slope[i] > MAX_ROAD_SLOPE:
+            return (f"slope between elevation[{i}] and [{i + 1}] = {slope[i]:g} is out of range: "
+                    f"|dz/dx| must be <= {MAX_ROAD_SLOPE:g}")
+    return None
 
 
 def segment_end(msg: Any) -> float:
@@ -70,7 +133,9 @@ def segment_end(msg: Any) -> float:
 def check_road_join(msg: Any, segments: Mapping[int, Any]) -> None:
     """Raise ValueError (one line) if segment ``msg`` does not join its neighbours by index in
     ``segments`` (index -> RoadProfile): it must start where segment i-1 ends and end where
-    segment i+1 starts (consecutive segments share one sample)."""
+    segment i+1 starts (consecutive segments share one sample). A segment behind the first one
+    kept (the stream went backwards), at a distance its index does not give, or more than
+    MAX_ROAD_AHEAD_M beyond the road kept is stray and rejected too."""
     i, dx = msg.segment_index, msg.spacing
     prev = segments.get(i - 1)
     if prev is not None:
@@ -84,3 +149,51 @@ def check_road_join(msg: Any, segments: Mapping[int, Any]) -> None:
         if abs(nxt.start_distance - end) > 1e-6 * dx:
             raise ValueError(f"road segment {i}: its end at {end:.6g} m does not join segment "
                              f"{i + 1}, which starts at {nxt.start_distance:.6g} m")
+    if segments and i not in segments:
+        check_road_window(msg, segments)
+
+
+def check_road_window(msg: Any, segments: Mapping[int, Any]) -> None:
+    """Raise ValueError (one line) if a new segment index ``msg`` cannot belong to the road of
+    ``segments`` (non-empty): an index before the first kept (the road behind is forgotten), a
+    start distance other than its index gives (segments have one length, the last may be
+    shorter), or a start more than MAX_ROAD_AHEAD_M beyond the road kept."""
+    i, lo, hi = msg.segment_index, min(segments), max(segments)
+    if i < lo:
+        raise ValueError(f"road segment {i} goes backwards: the road kept starts at segment {lo}")
+    first = segments[lo]
+    length = max(segment_end(s) - s.start_distance for s in segments.values())
+    expected = first.start_distance + (i - lo) * length
+    if abs(msg.start_distance - expected) > 1e-6 * msg.spacing + 1e-9 * abs(expected):
+        raise ValueError(f"road segment {i}: start_distance = {msg.start_distance:.6g} m, but "
+                         f"segment {lo} at {first.start_distance:.6g} m and {length:.6g} m per "
+                         f"segment put it at {expected:.6g} m")
+    ahead = msg.start_distance - segment_end(segments[hi])
+    if ahead > MAX_ROAD_AHEAD_M:
+        raise ValueError(f"road segment {i} starts {ahead:.6g} m beyond the road kept: at most "
+                         f"{MAX_ROAD_AHEAD_M:g} m ahead")
+
+
+class Rejections:
+    """Rejected inputs of a node: a count per reason, and at most one log line per reason every
+    ``period_s`` (a flood of bad messages must not flood the log)."""
+
+    def __init__(self, period_s: float = 1.0, clock: Callable[[], float] = time.monotonic) -> None:
+        self.period_s = period_s
+        self.clock = clock
+        self.counts: dict[str, int] = {}
+        self._logged: dict[str, float] = {}
+
+    @property
+    def total(self) -> int:
+        """Rejections so far, all reasons."""
+        return sum(self.counts.values())
+
+    def add(self, reason: str) -> bool:
+        """Count one rejection for ``reason``; True when it should be logged now."""
+        self.counts[reason] = self.counts.get(reason, 0) + 1
+        now = self.clock()
+        if now - self._logged.get(reason, -math.inf) >= self.period_s:
+            self._logged[reason] = now
+            return True
+        return False

@@ -24,6 +24,8 @@ from pitch_msgs_pkg.msg import RoadProfile, VehicleState
 
 from pitch_sim_pkg.contract.parameters import check_road_values, road_from_values, road_node_specs
 from pitch_sim_pkg.contract.topics import ROAD_TOPIC, STATE_TOPIC
+from pitch_sim_pkg.contract.validate import road_implausible
+from pitch_sim_pkg.core.params import ParameterError
 from pitch_sim_pkg.nodes.messages import fill_road_segment
 from pitch_sim_pkg.nodes.qos import latched_qos, stream_qos
 from pitch_sim_pkg.nodes.ros_params import NodeParameters
@@ -41,6 +43,9 @@ class RoadProfileNode(Node):
         self.prm.check_all()
         v = self.prm.values
         self.road, self.label, self.gd_n0, self.waviness = road_from_values(v)
+        why = road_implausible(self.road.elevation, self.road.spacing)
+        if why is not None:  # the vehicle would reject every segment: refuse at start, exit 2
+            raise ParameterError(f"road {v['road']} ({self.label}): {why}")
         self.seg_n = max(1, int(round(v["segment_length_m"] / self.road.spacing)))
         self.n_samples = self.road.elevation.size
         self.n_segments = int(math.ceil((self.n_samples - 1) / self.seg_n))
