@@ -475,6 +475,36 @@ def metrics_finite(ctx: Ctx, missed_before: int | None = None) -> str:
     return "metrics finite and advancing"
 
 
+def metrics_not_reset(ctx: Ctx) -> str:
+    """After one stray sample: the statistics go on (cumulative sample count never drops, the
+    peak pitch never shrinks), no run of samples lost, the real samples still taken."""
+    mon = ctx.mon
+    before, missed_before = ctx.notes.pop(), ctx.notes.pop()
+    n0 = mon.metrics.count
+    mon.wait_until(lambda: mon.metrics.count >= n0 + 10, 10, "RideMetrics after the fault")
+    m = mon.last_metrics
+    assert m.cumulative.sample_count >= before.cumulative.sample_count, (
+        f"the statistics were reset: {m.cumulative.sample_count} samples after vs "
+        f"{before.cumulative.sample_count} before the stray sample")
+    assert m.cumulative.peak_pitch >= before.cumulative.peak_pitch, (
+        f"peak pitch fell from {before.cumulative.peak_pitch:.6g} to {m.cumulative.peak_pitch:.6g} rad")
+    jump = m.samples_missed - missed_before
+    assert jump < 50, f"samples_missed jumped by {jump} after one stray sample (real samples dropped)"
+    return metrics_finite(ctx) + f"; not reset ({m.cumulative.sample_count} samples)"
+
+
+def _stray_batch(step_ahead: int, **changes):
+    """_batch_variant, noting the metrics before it (for metrics_not_reset)."""
+    inject = _batch_variant(step_ahead, **changes)
+
+    def act(ctx: Ctx):
+        before = fh.copy_msg(ctx.mon.last_metrics)
+        out = inject(ctx)
+        ctx.notes.append(before)
+        return out
+    return act
+
+
 FAULTS = [
     # /road/profile -> vehicle_node
     Fault("road_nan_elevation", "RoadProfile (latest segment index) with elevation[3] = NaN",
@@ -500,6 +530,18 @@ FAULTS = [
     Fault("road_empty", "RoadProfile with no elevation samples",
           r"ignoring .*road segment \d+: .*0 (elevation )?samples.*(at least|need >=) 2", "vehicle_node", _road_variant(elevation=[]),
           road_stays_fresh),
+    Fault("road_huge_elevation", "RoadProfile with elevation[2] = 1e300 m (finite, passes a finiteness check)",
+          r"ignoring .*road segment \d+: elevation\[2\] = 1e\+300 m is out of range: \|z\| must be <= 10 m",
+          "vehicle_node", _road_variant(elevation_at=(2, 1e300)), road_stays_fresh),
+    Fault("road_huge_negative_elevation", "RoadProfile with elevation[1] = -1e300 m",
+          r"ignoring .*road segment \d+: elevation\[1\] = -1e\+300 m is out of range", "vehicle_node",
+          _road_variant(elevation_at=(1, -1e300)), road_stays_fresh),
+    Fault("road_steep_step", "RoadProfile with one sample 5 m above its neighbours (a 100:1 slope)",
+          r"ignoring .*road segment \d+: slope between elevation\[\d+\] and \[\d+\] = .* is out of range",
+          "vehicle_node", _road_variant(elevation_at=(4, 5.0)), road_stays_fresh),
+    Fault("road_stray_segment", "one stray RoadProfile: segment index 0 at 100 km (far outside the window)",
+          r"ignoring .*road segment 0 goes backwards: the road kept starts at segment \d+", "vehicle_node",
+          _road_variant(segment_index=0, start_distance=100_000.0), road_stays_fresh),
     Fault("road_old_stamp", "a copy of the latest segment stamped 10 s in the past (out-of-order stamp, same content)",
           "", "vehicle_node", _road_variant(stamp_back=10), road_stays_fresh),
     # /brake/command -> vehicle_node
@@ -530,6 +572,18 @@ FAULTS = [
     Fault("brake_nan_valid_until", "BrakeCommand with valid_until = NaN",
           r"ignoring an invalid brake command: valid_until = nan s is not a number", "vehicle_node",
           _brake_variant(valid_until=math.nan), brake_recovers),
+    Fault("brake_huge_product", "BrakeCommand with target_pressure and torque_gain 1e300 each "
+          "(each passes its own check; the held torque overflows)",
+          r"ignoring an invalid brake command: (target_pressure_kpa = 1e\+300 kPa|held brake torque = ).* "
+          r"is out of range", "vehicle_node", _brake_variant(target_pressure=1e300, torque_gain=1e300),
+          brake_recovers),
+    Fault("brake_huge_gain", "BrakeCommand with torque_gain 1e300 N m/kPa at the real target pressure",
+          r"ignoring an invalid brake command: held brake torque = torque_gain x target_pressure = 1e\+300 "
+          r"N m/kPa x .* is out of range: must be <= 1e\+06 N m", "vehicle_node",
+          _brake_variant(torque_gain=1e300), brake_recovers),
+    Fault("brake_huge_pressure", "BrakeCommand with pressure = 1e300 kPa",
+          r"ignoring an invalid brake command: pressure = 1e\+300 kPa is out of range: must be <= 20000 kPa",
+          "vehicle_node", _brake_variant(pressure=1e300), brake_recovers),
     Fault("brake_old_stamp", "BrakeCommand stamped 5 s in the past with an expired lease (out-of-order stamp)",
           r"brake command stale since t = ", "vehicle_node", _brake_variant(stamp_back=5.0), brake_recovers),
     # /flow/progress -> vehicle_node (realtime: no declared consumers, so harmless here; the lockstep
@@ -553,6 +607,19 @@ FAULTS = [
     Fault("batch_far_step", "VehicleStateBatch with one sample 10^9 steps ahead (out-of-order step)",
           r"ignoring (a vehicle )?sample (at step )?\d+: \d+ steps after the last one", "metrics_node", _batch_variant(10**9),
           lambda ctx: metrics_finite(ctx, ctx.notes.pop())),
+    Fault("batch_step_zero", "VehicleStateBatch with one sample at step 0 in the middle of the run "
+          "(once reset the statistics: peak pitch 0.0097 instead of 0.0154)",
+          r"ignoring 1 sample\(s\) from step 0: the stream went on at step \d+", "metrics_node",
+          _stray_batch(0, step=0), metrics_not_reset),
+    Fault("batch_near_future", "VehicleStateBatch with one sample 500 steps ahead (would skip 500 real samples)",
+          r"ignoring 1 sample\(s\) from step \d+: the stream went on at step \d+", "metrics_node",
+          _stray_batch(500), metrics_not_reset),
+    Fault("batch_duplicate", "VehicleStateBatch with a copy of a sample 200 steps old (a duplicate)",
+          r"ignoring sample \d+: a duplicate or out of order \(expected step \d+\)", "metrics_node",
+          _stray_batch(-200), metrics_not_reset),
+    Fault("batch_huge_pitch", "VehicleStateBatch with one sample whose pitch is 1e300 rad (finite)",
+          r"ignoring sample \d+: pitch = 1e\+300 rad is out of range", "metrics_node",
+          _stray_batch(100, pitch=1e300), metrics_not_reset),
 ]
 
 

@@ -131,3 +131,39 @@ def test_road_join_needs_shared_end_samples():
         validate.check_road_join(_seg(1, 0.5), segs)
     with pytest.raises(ValueError, match="does not join segment 2, which starts at 0.8 m"):
         validate.check_road_join(_seg(1, 0.4, n=6), segs)
+
+
+def _feed(stream, steps):
+    """(restarts seen, steps taken, rejection kinds) after pushing ``steps`` in order."""
+    restarts, taken, kinds = 0, [], []
+    for k in steps:
+        restart, items, rejected = stream.push(k, k)
+        restarts += restart
+        taken += items
+        kinds += [kind for kind, _ in rejected]
+    return restarts, taken, kinds
+
+
+def test_step_stream_takes_a_clean_stream_and_drops_duplicates():
+    st = validate.StepStream(confirm_steps=5)
+    assert _feed(st, [7, 8, 9, 8, 9, 10]) == (0, [7, 8, 9, 10], ["duplicate", "duplicate"])
+
+
+def test_step_stream_a_stray_step_zero_never_resets_the_run():
+    st = validate.StepStream(confirm_steps=5)
+    _feed(st, range(1000))
+    assert _feed(st, [0, 1000, 1001]) == (0, [1000, 1001], ["not continued"])
+    # a far-future and a near-future stray: rejected, the stream goes on where it was
+    assert _feed(st, [10**9, 1002]) == (0, [1002], ["far ahead"])
+    assert _feed(st, [1500, 1003, 1004]) == (0, [1003, 1004], ["not continued"])
+
+
+def test_step_stream_a_real_restart_and_a_real_gap_are_taken_once_confirmed():
+    st = validate.StepStream(confirm_steps=5)
+    _feed(st, range(1000))
+    restarts, taken, kinds = _feed(st, range(0, 4))
+    assert (restarts, taken, kinds) == (0, [], [])  # held: not confirmed yet
+    restarts, taken, kinds = _feed(st, range(4, 7))
+    assert (restarts, taken, kinds) == (1, [0, 1, 2, 3, 4, 5, 6], [])
+    # a gap (a lost batch): its samples count once 5 follow each other, nothing lost after it
+    assert _feed(st, [7, 8, 20, 21, 22, 23, 24, 25]) == (0, [7, 8, 20, 21, 22, 23, 24, 25], [])

@@ -24,6 +24,8 @@ MAX_BRAKE_TORQUE_NM = 1e6  # total over both axles
 MAX_BRAKE_TIME_S = 60.0  # reaction lag, pressure rise time
 MAX_ROAD_ELEVATION_M = 10.0  # |z| of a road profile (relative to its datum)
 MAX_ROAD_SLOPE = 5.0  # |dz/dx| between neighbouring samples
+MAX_PITCH_RAD = 1.0  # |pitch| of a vehicle sample (the paper's truck: 0.02 rad)
+MAX_SPEED_MPS = 100.0  # |speed| of a vehicle sample (the parameters allow 300 km/h)
 #: A road segment may start at most this far beyond the road kept (the look_ahead_m bound).
 MAX_ROAD_AHEAD_M = 1e5
 
@@ -197,3 +199,60 @@ class Rejections:
             self._logged[reason] = now
             return True
         return False
+
+
+class StepStream:
+    """The order check of a step-indexed stream (VehicleState samples): what to take, what to
+    reject, when a new run starts.
+
+    The next step is taken at once; an older one is a duplicate (dropped, counted). A stray
+    sample must not move the stream, so a discontinuity (a step 0 after the run, a jump ahead)
+    is only a candidate: its samples are held until ``confirm_steps`` of them follow each other
+    (then taken, after a restart if it began at step 0), and dropped when the old stream goes
+    on first. A jump of more than ``max_gap_steps`` is rejected outright.
+    ``push(step, item)`` returns (restart, items to take in order, rejections as (kind, text)).
+    """
+
+    def __init__(self, confirm_steps: int = 100, max_gap_steps: int = 60_000) -> None:
+        self.confirm_steps = confirm_steps
+        self.max_gap_steps = max_gap_steps
+        self.next_step = -1  # -1: nothing taken yet (the first sample is taken as it comes)
+        self.held: list[tuple[int, Any]] = []
+        self.held_restart = False
+
+    def push(self, step: int, item: Any) -> tuple[bool, list[Any], list[tuple[str, str]]]:
+        """Offer one sample; see the class docstring."""
+        held, out = self.held, []
+        if held:
+            last = held[-1][0]
+            if last < step <= last + self.confirm_steps:
+                held.append((step, item))
+                if len(held) < self.confirm_steps:
+                    return False, [], []
+                restart, items = self.held_restart, [it for _, it in held]
+                self.next_step = step + 1
+                held.clear()
+                return restart, items, []
+            if self.next_step <= step < held[0][0] or (self.held_restart and step >= self.next_step):
+                out.append(("not continued", f"ignoring {len(held)} sample(s) from step "
+                            f"{held[0][0]}: the stream went on at step {step}"))
+                held.clear()
+            elif held[0][0] <= step <= last:
+                return False, [], [("duplicate", f"ignoring sample {step}: a duplicate")]
+        n = self.next_step
+        if n < 0 or step == n:
+            self.next_step = step + 1
+            return False, [item], out
+        if step < n:
+            if step == 0 and not held:
+                self.held, self.held_restart = [(0, item)], True
+                return False, [], out
+            return False, [], out + [("duplicate", f"ignoring sample {step}: a duplicate or out "
+                                      f"of order (expected step {n})")]
+        if step - n > self.max_gap_steps:
+            return False, [], out + [("far ahead", f"ignoring sample {step}: {step - n + 1} steps "
+                                      f"after the last one (step {n - 1}); at most "
+                                      f"{self.max_gap_steps}")]
+        if not held:
+            self.held, self.held_restart = [(step, item)], False
+        return False, [], out

@@ -32,7 +32,8 @@ from pitch_msgs_pkg.msg import RideMetrics, SprungPitch, VehicleStateBatch
 from pitch_sim_pkg.contract.clock import STEP_S
 from pitch_sim_pkg.contract.qos import EVENT_DEPTH
 from pitch_sim_pkg.contract.topics import METRICS_TOPIC, PITCH_TOPIC, STATE_BATCH_TOPIC
-from pitch_sim_pkg.contract.validate import first_nonfinite
+from pitch_sim_pkg.contract.validate import (MAX_PITCH_RAD, MAX_SPEED_MPS, Rejections, StepStream,
+                                             first_nonfinite)
 from pitch_sim_pkg.contract.parameters import metrics_node_specs
 from pitch_sim_pkg.core.online_stats import OnlineBrakingStats, OnlineRideStats
 from pitch_sim_pkg.nodes.flow_client import FlowClient
@@ -68,7 +69,8 @@ class MetricsNode(Node):
         self.pitch_q: deque[tuple[int, float, float]] = deque()
         self.pending: deque[Any] = deque()
         self.pitch_missed = 0
-        self.rejected = 0
+        self.rejections = Rejections()
+        self.stream = StepStream(RESTART_CONFIRM_STEPS, MAX_STEP_GAP)
         self.last_pitch_step = -1
         self.next_publish_step = 0
         self.next_log_step = 0
@@ -85,10 +87,8 @@ class MetricsNode(Node):
     def _on_pitch(self, msg: SprungPitch) -> None:
         if not (math.isfinite(msg.pitch) and math.isfinite(msg.pitch_accel)):
             # dropped before it can be paired with a batch sample (its batch's copy is used)
-            self.rejected += 1
-            self.get_logger().error(f"ignoring /sprung/pitch sample {msg.step}: pitch = {msg.pitch:g}, "
-                                    f"pitch_accel = {msg.pitch_accel:g} (must be finite) ({self.rejected} "
-                                    "rejected so far)", throttle_duration_sec=1.0)
+            self._reject("pitch", f"ignoring /sprung/pitch sample {msg.step}: pitch = {msg.pitch:g}, "
+                         f"pitch_accel = {msg.pitch_accel:g} (must be finite)")
             return
         q = self.pitch_q
         if q and msg.step <= q[-1][0]:
@@ -132,59 +132,68 @@ class MetricsNode(Node):
         brake = self.brake
         dt = STEP_S
         every = max(1, int(round(1.0 / (self.prm.values["publish_rate_hz"] * dt))))
-        for s, got in zip(samples, pitches):
-            step = s.step
-            if step < self.next_step:
-                if step != 0 or self.last_step <= 0:
-                    continue  # a duplicate (transient-local history after a re-match)
+        for sample, pitch_got in zip(samples, pitches):
+            # A bad sample is rejected before it reaches the order check, so it cannot move
+            # the stream; a stray step (0, a duplicate, far ahead) is rejected there.
+            why = _sample_problem(sample)
+            if why is not None:
+                self._reject("implausible", f"ignoring sample {sample.step}: {why}")
+                continue
+            restart, taken, rejected = self.stream.push(sample.step, (sample, pitch_got))
+            for kind, text in rejected:
+                self._reject(kind, text)
+            if restart:
                 self.get_logger().info(f"the vehicle restarted (step 0 after step "
                                        f"{self.last_step}): new statistics")
                 self._new_run()
                 ride, brake = self.ride, self.brake
-            # A bad sample is rejected before it moves the step counter, so the good samples
-            # around it still count.
-            why = _sample_problem(s)
-            if why is None and self.last_step >= 0 and step - self.next_step > MAX_STEP_GAP:
-                why = (f"{step - self.last_step} steps after the last one (step {self.last_step}); "
-                       f"at most {MAX_STEP_GAP}")
-            if why is not None:
-                self.rejected += 1
-                self.get_logger().error(f"ignoring sample {step}: {why} ({self.rejected} rejected "
-                                        "so far)", throttle_duration_sec=1.0)
-                continue
-            if step > self.next_step:
-                self.samples_missed += step - self.next_step
-            self.next_step = step + 1
-            if ride is None:
-                window = max(1, int(round(self.window_s / dt)))
-                ride = self.ride = OnlineRideStats(s.cg_to_front, s.cg_to_rear, s.tire_load_static_front,
-                                                   s.tire_load_static_rear, window, dt)
-            pitch, pitch_accel = s.pitch, s.pitch_accel
-            if got is not None:
-                pitch, pitch_accel = got
-            elif self.pitch_from_topic:
-                self.pitch_missed += 1
-                self.get_logger().warning(f"no /sprung/pitch sample for step {step}: using the "
-                                          f"batch's copy ({self.pitch_missed} so far)",
-                                          throttle_duration_sec=1.0)
-            if step >= self.warmup_steps:
-                ride.update(s.bounce_accel, pitch_accel, s.tire_load_front, s.tire_load_rear,
-                            s.deflection_front, s.deflection_rear, pitch)
-            d = s.brake_demand_time
-            if d == d and d != brake.demand_time:
-                brake.set_demand(d)
-            brake.update(step * dt, s.speed, s.distance, s.accel_x, pitch, s.deflection_front,
-                         s.deflection_rear)
-            self.stale_road, self.stale_brake = s.stale_road_steps, s.stale_brake_steps
-            self.stale_flags_seen |= s.stale_inputs
-            self.last_step = step
-            if step >= self.next_publish_step:
-                self.next_publish_step = step + every
-                self.publish(s.header.stamp)
-            if step >= self.next_log_step:
-                self._log_progress(s)
+            for s, got in taken:
+                ride, brake = self._fold(s, got, ride, brake, every)
         if self.flow is not None:
             self.flow.update(self._processed(), self.prm.values["ack_every_steps"])
+
+    def _reject(self, kind: str, text: str) -> None:
+        """Count a rejected input by kind; a WARN line per kind at most once a second."""
+        if self.rejections.add(kind):
+            self.get_logger().warning(f"{text} ({self.rejections.counts[kind]} {kind} rejected "
+                                      "so far; last good input kept)")
+
+    def _fold(self, s: Any, got: Any, ride: Any, brake: Any, every: int) -> tuple[Any, Any]:
+        """Fold one accepted sample into the statistics; returns (ride, brake) stats."""
+        dt = STEP_S
+        step = s.step
+        if step > self.next_step:
+            self.samples_missed += step - self.next_step
+        self.next_step = step + 1
+        if ride is None:
+            window = max(1, int(round(self.window_s / dt)))
+            ride = self.ride = OnlineRideStats(s.cg_to_front, s.cg_to_rear, s.tire_load_static_front,
+                                               s.tire_load_static_rear, window, dt)
+        pitch, pitch_accel = s.pitch, s.pitch_accel
+        if got is not None:
+            pitch, pitch_accel = got
+        elif self.pitch_from_topic:
+            self.pitch_missed += 1
+            self.get_logger().warning(f"no /sprung/pitch sample for step {step}: using the "
+                                      f"batch's copy ({self.pitch_missed} so far)",
+                                      throttle_duration_sec=1.0)
+        if step >= self.warmup_steps:
+            ride.update(s.bounce_accel, pitch_accel, s.tire_load_front, s.tire_load_rear,
+                        s.deflection_front, s.deflection_rear, pitch)
+        d = s.brake_demand_time
+        if d == d and d != brake.demand_time:
+            brake.set_demand(d)
+        brake.update(step * dt, s.speed, s.distance, s.accel_x, pitch, s.deflection_front,
+                     s.deflection_rear)
+        self.stale_road, self.stale_brake = s.stale_road_steps, s.stale_brake_steps
+        self.stale_flags_seen |= s.stale_inputs
+        self.last_step = step
+        if step >= self.next_publish_step:
+            self.next_publish_step = step + every
+            self.publish(s.header.stamp)
+        if step >= self.next_log_step:
+            self._log_progress(s)
+        return ride, brake
 
     def _processed(self) -> int:
         """Last step fully received: with pitch_source = topic, also on /sprung/pitch (the
@@ -245,6 +254,7 @@ class MetricsNode(Node):
         if self.pitch_from_topic:
             # samples without their /sprung/pitch message (the batch's copy used)
             out["pitch_samples_missed"] = self.pitch_missed
+        out["rejected"] = dict(self.rejections.counts)  # per kind; none folded in
         out["ride"] = ride
         out["braking"] = self.brake.summary()
         return out
@@ -289,6 +299,10 @@ _SAMPLE_FIELDS = ("bounce_accel", "pitch_accel", "tire_load_front", "tire_load_r
 #: A sample more steps than this after the last one is taken as corrupt, not as a gap (60 s).
 MAX_STEP_GAP = 60_000
 
+#: A step 0 after the run, or a jump ahead, is a restart (or a gap) only once this many samples
+#: follow it in order (0.1 s); a single stray sample is rejected, never resets the statistics.
+RESTART_CONFIRM_STEPS = 100
+
 #: pitch_source = topic: a batch sample waits for its /sprung/pitch sample while fewer than this
 #: many samples wait (10 s of simulation; a lockstep lead is max_lead_steps, 2000 by default).
 PITCH_WAIT_STEPS = 10_000
@@ -304,6 +318,10 @@ def _sample_problem(s: Any) -> str | None:
         v = getattr(s, f)
         if not (math.isfinite(v) and v > 0):
             return f"{f} = {v:g} (must be finite and > 0)"
+    if abs(s.pitch) > MAX_PITCH_RAD:
+        return f"pitch = {s.pitch:g} rad is out of range: |pitch| must be <= {MAX_PITCH_RAD:g} rad"
+    if abs(s.speed) > MAX_SPEED_MPS:
+        return f"speed = {s.speed:g} m/s is out of range: |speed| must be <= {MAX_SPEED_MPS:g} m/s"
     return None
 
 
