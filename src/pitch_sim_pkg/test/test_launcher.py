@@ -15,6 +15,7 @@ from pitch_sim_pkg.contract import parameters as cp
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core import study
 from pitch_sim_pkg.core.params import ParameterError, vehicle
+from pitch_sim_pkg.launcher.config import load_params_file
 from pitch_sim_pkg.launcher.supervise import watch
 from pitch_sim_pkg.contract.topics import ROAD_COVERAGE_MARGIN_M
 
@@ -206,3 +207,17 @@ def test_watch_ends_with_the_scenario_a_signal_or_a_dead_node_named(capsys):
     assert "node brake_node died (exit status -9)" in err and "last words" in err
     assert watch([_Stub("vehicle_node", 3)], lambda: False) == 1
     assert "node vehicle_node died (exit status 3)" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("text, words", [
+    ("vehicle_node:\n  initial_speed_kmh: 50.0\n",
+     r"p.yaml: section 'vehicle_node' has key 'initial_speed_kmh' outside ros__parameters"),
+    ("vehicle_node:\n  ros__parameters: {tuning: S3}\n  ros_parameters: {ms: 1.0}\n",
+     r"section 'vehicle_node' has key 'ros_parameters' outside ros__parameters"),
+])
+def test_a_params_section_without_ros__parameters_is_an_error(tmp_path, text, words):
+    (tmp_path / "p.yaml").write_text(text)
+    with pytest.raises(UsageError, match=words):
+        load_params_file(tmp_path / "p.yaml")
+    (tmp_path / "ok.yaml").write_text("vehicle_node:\n  ros__parameters: {tuning: S3}\n")
+    assert load_params_file(tmp_path / "ok.yaml") == {"vehicle_node": {"tuning": "S3"}}

@@ -4,10 +4,13 @@ declaration, one on-set callback that keeps the old value on a bad one."""
 import math
 from types import SimpleNamespace
 
-from pitch_sim_pkg.contract.parameters import (vehicle_from_values, vehicle_label_specs,
+import pytest
+from rclpy.parameter import Parameter
+
+from pitch_sim_pkg.contract.parameters import (metrics_node_specs, vehicle_from_values, vehicle_label_specs,
                                                vehicle_specs_after_labels)
 from pitch_sim_pkg.contract.schema import Param
-from pitch_sim_pkg.core.params import vehicle
+from pitch_sim_pkg.core.params import ParameterError, vehicle
 from pitch_sim_pkg.nodes.ros_params import NodeParameters, descriptor
 
 
@@ -27,6 +30,9 @@ class FakeNode:
 
     def add_on_set_parameters_callback(self, cb):
         self.callbacks.append(cb)
+
+    def add_pre_set_parameters_callback(self, cb):
+        self.pre = cb
 
     def get_logger(self):
         return SimpleNamespace(warning=self.warnings.append)
@@ -69,3 +75,42 @@ def test_descriptor_ranges_only_where_both_bounds_are_finite_and_no_sentinel():
     # rclpy would reject the NaN sentinel by range before the schema could accept it
     assert not descriptor(Param("p", math.nan, "a period", lo=0.0, hi=1.0, absent="none")).floating_point_range
     assert descriptor(Param("n", 1, "count", kind="int", lo=1, hi=5)).integer_range[0].to_value == 5
+
+
+class OverridesNode(FakeNode):
+    """FakeNode whose start-up values are rclpy Parameters, where rclpy keeps them."""
+
+    def __init__(self, **given):
+        super().__init__()
+        self._parameter_overrides = {n: Parameter(n, value=v) for n, v in given.items()}
+
+    def declare_parameter(self, name, default, desc):
+        prm = self._parameter_overrides.get(name)
+        if prm is not None and prm.type_.value != desc.type:  # what rclpy does
+            raise AssertionError(f"rclpy would raise InvalidParameterTypeException for {name}")
+        return SimpleNamespace(value=default if prm is None else prm.value)
+
+
+def test_an_integer_for_a_double_parameter_is_that_double():
+    node = OverridesNode(window_s=1, ack_every_steps=5)
+    prm = NodeParameters(node, metrics_node_specs())
+    prm.check_all()
+    assert prm.values["window_s"] == 1.0 and isinstance(prm.values["window_s"], float)
+    assert prm.values["ack_every_steps"] == 5
+    # at run time too (ros2 param set metrics_node publish_rate_hz 20)
+    (changed,) = node.pre([Parameter("publish_rate_hz", value=20)])
+    assert changed.type_ == Parameter.Type.DOUBLE and changed.value == 20.0
+    (kept,) = node.pre([Parameter("ack_every_steps", value=7)])
+    assert kept.type_ == Parameter.Type.INTEGER
+
+
+@pytest.mark.parametrize("given, words", [
+    ({"window_s": "abc"}, "window_s = 'abc': expected a double, got a string"),
+    ({"window_s": True}, "window_s = True: expected a double, got a boolean"),
+    ({"ack_every_steps": 2.5}, "ack_every_steps = 2.5: expected an integer, got a double"),
+    ({"summary_json": 5}, "summary_json = 5: expected a string, got an integer"),
+])
+def test_another_type_mismatch_at_start_is_one_line(given, words):
+    with pytest.raises(ParameterError) as err:
+        NodeParameters(OverridesNode(**given), metrics_node_specs())
+    assert str(err.value) == words

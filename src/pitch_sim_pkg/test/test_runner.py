@@ -1,10 +1,12 @@
-"""runner: SIGINT/SIGTERM become a stop request (a flag and callbacks), nothing shut down."""
+"""runner: SIGINT/SIGTERM become a stop request (a flag and callbacks), nothing shut down; --help."""
 
 import os
 import signal
 
 import pytest
 
+from pitch_sim_pkg.contract.parameters import metrics_node_specs
+from pitch_sim_pkg.nodes import runner
 from pitch_sim_pkg.nodes.runner import StopRequest
 
 
@@ -32,3 +34,20 @@ def test_a_callback_registered_after_the_request_runs_at_once(restore_handlers):
     calls = []
     stop.on_stop(lambda: calls.append(1))
     assert calls == [1]
+
+
+@pytest.mark.parametrize("argv", [["metrics_node", "--help"], ["/x/lib/pitch_sim_pkg/metrics_node", "-h",
+                                                                "--ros-args", "-p", "window_s:=2.0"]])
+def test_help_prints_the_parameters_and_exits_0(argv, capsys):
+    with pytest.raises(SystemExit) as ex:
+        runner.exit_on_help(argv)
+    assert ex.value.code == 0
+    out = capsys.readouterr().out
+    for spec in metrics_node_specs():
+        assert spec.name in out
+    assert out.startswith("usage: metrics_node ")
+
+
+def test_help_after_ros_args_is_not_ours():
+    runner.exit_on_help(["vehicle_node", "--ros-args", "-p", "x:=1", "--help"])  # returns
+    runner.exit_on_help(["vehicle_node"])

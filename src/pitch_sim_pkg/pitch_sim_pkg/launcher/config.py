@@ -77,6 +77,11 @@ def load_params_file(path: Path) -> dict[str, dict[str, Any]]:
     for node, body in data.items():
         if not isinstance(body, dict) or not isinstance(body.get("ros__parameters", {}), dict):
             raise UsageError(f"{path}: section {node!r} must hold ros__parameters: {{...}}")
+        # rclpy reads only ros__parameters: any other key's values would be dropped silently
+        stray = [str(k) for k in body if k != "ros__parameters"]
+        if stray:
+            raise UsageError(f"{path}: section {node!r} has key {stray[0]!r} outside ros__parameters "
+                             f"(write {node}: {{ros__parameters: {{{stray[0]}: ...}}}})")
         out[str(node)] = dict(body.get("ros__parameters") or {})
     return out
 

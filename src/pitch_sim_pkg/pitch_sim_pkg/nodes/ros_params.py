@@ -7,6 +7,11 @@ and installs ONE on-set-parameters callback shared by all nodes: a value is chec
 (``check_param``) and then with the node's other values (the group check builds the core object,
 e.g. the whole ``VehicleParams``). The core decides validity: the reason returned to the caller
 is the core's one-line ``ParameterError`` sentence, and the old value is kept.
+
+An integer for a double parameter (``-p window_s:=1``, ``ros2 param set ... window_s 1``) is
+taken as that double, as ROS users expect (rclpy would reject it: at start-up with an
+InvalidParameterTypeException traceback). Any other type mismatch at start-up is one line,
+"window_s = 'abc': expected a double, got a string", and exit status 2.
 """
 
 from __future__ import annotations
@@ -20,6 +25,10 @@ from rclpy.parameter import Parameter
 
 from pitch_sim_pkg.contract.schema import Param, check_param
 from pitch_sim_pkg.core.params import ParameterError
+
+_TYPE_NAMES = {ParameterType.PARAMETER_DOUBLE: "a double", ParameterType.PARAMETER_INTEGER: "an integer",
+               ParameterType.PARAMETER_STRING: "a string", ParameterType.PARAMETER_BOOL: "a boolean",
+               ParameterType.PARAMETER_STRING_ARRAY: "a string array"}
 
 _TYPES = {"float": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
           "str": ParameterType.PARAMETER_STRING, "bool": ParameterType.PARAMETER_BOOL,
@@ -66,11 +75,36 @@ class NodeParameters:
         if more is not None:
             self._declare(more(dict(self.values)))
         # installed after every declaration: declaring never runs it on half the values
+        node.add_pre_set_parameters_callback(self._integers_as_doubles)
         node.add_on_set_parameters_callback(self._on_set)
+
+    def _given_value(self, p: Param) -> None:
+        """The start-up value of ``p`` (``-p``, ``--params-file``) in the type it is declared
+        with: an integer for a double becomes that double; another type is a ParameterError.
+        rclpy keeps these values in ``Node._parameter_overrides`` (no public accessor, rclpy 9)
+        and raises InvalidParameterTypeException from declare_parameter on a mismatch."""
+        given = getattr(self.node, "_parameter_overrides", None)
+        prm = given.get(p.name) if isinstance(given, dict) else None
+        if prm is None or prm.type_.value == _TYPES[p.kind]:
+            return
+        if p.kind == "float" and prm.type_ == Parameter.Type.INTEGER:
+            given[p.name] = Parameter(p.name, Parameter.Type.DOUBLE, float(prm.value))
+            return
+        if p.kind == "str_array" and prm.type_ == Parameter.Type.BYTE_ARRAY and not prm.value:
+            return  # an empty YAML list
+        raise ParameterError(f"{p.name} = {prm.value!r}: expected {_TYPE_NAMES[_TYPES[p.kind]]}, "
+                             f"got {_TYPE_NAMES.get(prm.type_.value, prm.type_.name.lower())}")
+
+    def _integers_as_doubles(self, parameters: list) -> list:
+        """rclpy's pre-set callback: an integer for one of our double parameters as a double."""
+        return [Parameter(prm.name, Parameter.Type.DOUBLE, float(prm.value))
+                if prm.type_ == Parameter.Type.INTEGER and prm.name in self.specs
+                and self.specs[prm.name].kind == "float" else prm for prm in parameters]
 
     def _declare(self, specs: Sequence[Param]) -> None:
         for p in specs:
             self.specs[p.name] = p
+            self._given_value(p)
             default = p.default
             if p.kind == "str_array" and not default:
                 default = Parameter.Type.STRING_ARRAY  # an empty list needs an explicit type

@@ -1,7 +1,8 @@
 """The entry-point boilerplate every pitch_sim node shares (demo_nodes_py style).
 
 Build the node, spin; Ctrl-C (SIGINT) and SIGTERM end quietly with exit status 0; a bad
-parameter at start-up is one line on stderr and exit status 2.
+parameter at start-up is one line on stderr and exit status 2; ``--help`` (or ``-h``) before
+``--ros-args`` prints the node's parameters and exits 0 without starting anything.
 
 A clean stop, in this order: the signal only sets a flag (:class:`StopRequest`; rclpy's own
 handler would shut the context down under a node still publishing and logging), the node's work
@@ -23,7 +24,10 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from pitch_sim_pkg.contract import parameters as cp
+from pitch_sim_pkg.contract.schema import spec_table
 from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.output import render
 
 N = TypeVar("N", bound=Node)
 
@@ -95,8 +99,42 @@ class StopRequest:
             cb()
 
 
-def init_quietly(args: list[str] | None = None) -> StopRequest:
-    """``rclpy.init`` without rclpy's signal handlers, ours installed instead."""
+#: node name -> its parameter specs (for --help)
+NODE_SPECS: dict[str, Callable[[], list]] = {
+    cp.VEHICLE_NODE: cp.vehicle_node_specs, cp.ROAD_NODE: cp.road_node_specs,
+    cp.BRAKE_NODE: cp.brake_node_specs, cp.METRICS_NODE: cp.metrics_node_specs,
+    cp.FOXGLOVE_NODE: cp.foxglove_node_specs,
+}
+
+
+def node_help(name: str) -> str:
+    """The ``--help`` text of node ``name``: usage and a table of its parameters."""
+    rows = [{k: r[k] for k in ("name", "type", "default", "unit", "allowed", "description")}
+            for r in spec_table(NODE_SPECS[name]())]
+    return (f"usage: {name} [--ros-args -p NAME:=VALUE ... | --params-file FILE]\n\n"
+            f"The pitch_sim ROS 2 node {name}. Parameters (docs/NODES.md):\n" + render(rows, "table"))
+
+
+def exit_on_help(args: list[str] | None, name: str | None = None) -> None:
+    """Print the node's help and exit 0 when ``--help``/``-h`` comes before ``--ros-args``
+    (``args``: the command line, sys.argv when None; ``name``: from argv[0] when None)."""
+    argv = sys.argv if args is None else args
+    own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    if "--help" not in own and "-h" not in own:
+        return
+    if name is None:
+        name = os.path.basename(argv[0]).removesuffix(".py").replace("-", "_")
+    if name not in NODE_SPECS:
+        print(f"usage: {name} [--ros-args ...] (a pitch_sim node; see docs/NODES.md)")
+    else:
+        print(node_help(name))
+    sys.exit(0)
+
+
+def init_quietly(args: list[str] | None = None, name: str | None = None) -> StopRequest:
+    """``rclpy.init`` without rclpy's signal handlers, ours installed instead (``--help``: see
+    :func:`exit_on_help`)."""
+    exit_on_help(args, name)
     stop = StopRequest().install()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     return stop
@@ -115,7 +153,7 @@ def spin_node(name: str, factory: Callable[[], N], args: list[str] | None = None
               on_exit: Callable[[N], None] | None = None) -> None:
     """Run a node until Ctrl-C, SIGTERM or shutdown; then ``on_exit(node)`` (e.g. a final
     summary, logged while the context is still up), the node destroyed, the context shut down."""
-    stop = init_quietly(args)
+    stop = init_quietly(args, name)
     try:
         node = make_node(name, factory)
         executor = make_executor()
