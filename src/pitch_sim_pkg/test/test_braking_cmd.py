@@ -71,6 +71,9 @@ def test_plot(tmp_path, capsys):
 @pytest.mark.parametrize("argv, exc, word", [
     (["--speed-kmh", "0"], UsageError, "--speed-kmh"),
     (["--speed-kmh", "-5"], UsageError, "--speed-kmh"),
+    # once a NaN stop time with exit 0
+    (["--speed-kmh", "1e9"], UsageError, r"--speed-kmh: speed = 1e\+09 km/h is out of range: must be in \(0, 300\]"),
+    (["--speed-kmh", "nan"], UsageError, r"speed = nan km/h is out of range"),
     (["--pressure-kpa", "-1"], ParameterError, "pressure"),
     (["--pressure-kpa", "nan"], ParameterError, "pressure"),
     (["--demand-time-s", "-1"], ParameterError, "demand_time_s"),

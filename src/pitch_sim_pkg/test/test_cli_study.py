@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import shutil
 import subprocess
 
@@ -156,3 +157,18 @@ def test_progress_bar_on_a_terminal():
     os.close(master)
     assert b"time-domain study" in data and b"step" in data
     assert json.loads(out)[0]["tuning"] == "S1"  # stdout stays clean JSON
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["ride", "--method", "time", "--record-s", "inf"], r"--record-s inf s is out of range: must be > 0 and finite"),
+    (["ride", "--method", "time", "--record-s", "nan"], r"--record-s nan s is out of range"),
+    (["tables", "--warmup-s=-inf"], r"--warmup-s -inf s is out of range: must be >= 0 and finite"),
+    # a time-domain record that needs more memory than the machine has: refused, limit named
+    (["ride", "--method", "time", "--record-s", "1e9"],
+     r"--record-s 1e\+09 \+ --warmup-s 5 s is 1e\+12 steps of 1 ms, about .* GiB; this machine has "
+     r".* GiB available \(at most \d+ s per case\)"),
+])
+def test_absurd_record_options_exit_2_with_one_line(capsys, argv, words):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and re.search(words, err), err

@@ -21,7 +21,6 @@ with the keys of :data:`braking_study.ROW_KEYS` (SI: rad, m, m/s², s). ``--plot
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 
@@ -32,6 +31,7 @@ from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core.braking_model import BrakingOptions
 from pitch_sim_pkg.core.params import CONFIG_NAMES, TUNING_NAMES, ParameterError, load_yaml
 from pitch_sim_pkg.core import braking_study
+from pitch_sim_pkg.core.study import check_speed_kmh
 from pitch_sim_pkg.output import FORMATS, UsageError, emit
 
 #: Option -> BrakeActuation field (the option names are the fields', pressure and gain shortened).
@@ -80,9 +80,10 @@ def brake_program(args: argparse.Namespace) -> BrakeActuation:
 
 def run(args: argparse.Namespace) -> int:
     """Run the study for the parsed ``args``; print rows; 0 on success (errors raise)."""
-    speed = float(args.speed_kmh)
-    if not (math.isfinite(speed) and speed > 0.0):
-        raise UsageError(f"--speed-kmh {args.speed_kmh:g} is out of range: must be > 0")
+    try:  # the study's speed range: a NaN stop time from 1e9 km/h is not a result
+        speed = check_speed_kmh(float(args.speed_kmh))
+    except ParameterError as exc:
+        raise UsageError(f"--speed-kmh: {exc}") from None
     actuation = brake_program(args)
     options = BrakingOptions(gravity_term=bool(args.gravity_term))
     if args.vehicle:

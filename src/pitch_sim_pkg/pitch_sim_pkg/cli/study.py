@@ -14,6 +14,7 @@ and bad files print one line on stderr and exit with status 2.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from typing import Sequence
 
@@ -185,6 +186,40 @@ def _report_plots(paths: Sequence[str]) -> None:
         print(f"{PROG}: wrote {p}", file=sys.stderr)
 
 
+#: Memory of a time-domain case per 1 ms step (bytes; measured ~0.6 KiB at 110 km/h, with margin).
+TIME_BYTES_PER_STEP = 1024
+
+
+def available_memory_bytes() -> int:
+    """MemAvailable of /proc/meminfo (bytes); the physical memory where that is missing."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+
+
+def record_problem(record_s: float | None, warmup_s: float | None, time_method: bool) -> str | None:
+    """Why --record-s/--warmup-s cannot run (one line naming the value and the limit), else None:
+    finite, record > 0, warm-up >= 0, and with the time method a case that fits in the memory
+    available now (TIME_BYTES_PER_STEP per 1 ms step)."""
+    if record_s is not None and not (np.isfinite(record_s) and record_s > 0):
+        return f"--record-s {record_s:g} s is out of range: must be > 0 and finite"
+    if warmup_s is not None and not (np.isfinite(warmup_s) and warmup_s >= 0):
+        return f"--warmup-s {warmup_s:g} s is out of range: must be >= 0 and finite"
+    if time_method and record_s is not None:
+        steps = (record_s + (warmup_s or 0.0)) / 1e-3
+        need, have = steps * TIME_BYTES_PER_STEP, available_memory_bytes()
+        if need > have:
+            return (f"--record-s {record_s:g} + --warmup-s {warmup_s or 0.0:g} s is {steps:.3g} steps "
+                    f"of 1 ms, about {need / 2**30:.3g} GiB; this machine has {have / 2**30:.3g} GiB "
+                    f"available (at most {have / TIME_BYTES_PER_STEP * 1e-3:.0f} s per case)")
+    return None
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineArgumentParser(prog=PROG, description="Suspension measures, random-road ride study and PM sweep of "
                                             "Cao, Rakheja & Su (2008), Part I.")
@@ -231,12 +266,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.config_given = args.config is not None
         if args.config is None:
             args.config = "I"
-    if getattr(args, "record_s", 1.0) is not None and getattr(args, "record_s", 1.0) <= 0:
-        print(f"{PROG}: error: --record-s {args.record_s:g} s is out of range: must be > 0", file=sys.stderr)
-        return 2
-    warmup = getattr(args, "warmup_s", None)
-    if warmup is not None and not (np.isfinite(warmup) and warmup >= 0):
-        print(f"{PROG}: error: --warmup-s {warmup:g} s is out of range: must be >= 0", file=sys.stderr)
+    why = record_problem(getattr(args, "record_s", None), getattr(args, "warmup_s", None),
+                         getattr(args, "method", None) == "time")
+    if why is not None:
+        print(f"{PROG}: error: {why}", file=sys.stderr)
         return 2
     try:
         return int(args.func(args) or 0)
