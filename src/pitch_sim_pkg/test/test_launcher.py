@@ -221,3 +221,18 @@ def test_a_params_section_without_ros__parameters_is_an_error(tmp_path, text, wo
         load_params_file(tmp_path / "p.yaml")
     (tmp_path / "ok.yaml").write_text("vehicle_node:\n  ros__parameters: {tuning: S3}\n")
     assert load_params_file(tmp_path / "ok.yaml") == {"vehicle_node": {"tuning": "S3"}}
+
+
+def test_paths_are_checked_before_anything_starts(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("x")
+    for argv, words in [(["--write-params", str(tmp_path)], "--write-params .*: is a directory"),
+                        (["--write-params", str(tmp_path / "no" / "p.yaml")], "no such directory"),
+                        (["--summary-json", "/proc/x.json"], "--summary-json /proc/x.json: cannot write there"),
+                        (["--run-dir", str(f)], "--run-dir .*file: exists and is not a directory"),
+                        (["--bag-dir", str(f)], "--bag-dir .*file: exists and is not a directory")]:
+        with pytest.raises(UsageError, match=words):
+            launcher.check_paths(_args(*argv))
+    launcher.check_paths(_args("--summary-json", str(tmp_path / "s.json"), "--run-dir", str(tmp_path / "r")))
+    assert not (tmp_path / "s.json").exists()  # tried, then removed
+    assert (tmp_path / "r").is_dir()

@@ -37,6 +37,7 @@ import json
 import math
 import os
 import re
+import shutil
 import signal
 import sys
 import tempfile
@@ -62,7 +63,7 @@ FOXGLOVE_START_S = 20.0  # bounded wait for its server to listen (imports + DDS 
 __all__ = ["LAUNCHER_SECTION", "MODES", "NODE_ORDER", "ROAD_END_MARGIN_M", "SCENARIOS",
            "STOP_ORDER", "Child", "apply_study_road", "bag_name", "build_run", "config_dir",
            "graph_params", "main", "make_parser",
-           "run", "scenario_path", "summary_rows", "vehicle_cpu", "write_params_file"]
+           "run", "scenario_path", "summary_rows", "vehicle_cpu", "write_params_file", "check_paths"]
 
 
 def recorder_command(args: argparse.Namespace, scenario: str, params: dict[str, dict[str, Any]],
@@ -103,16 +104,78 @@ def foxglove_child(args: argparse.Namespace, env: dict[str, str], cpus: set[int]
     return child
 
 
+def _first_line(exc: OSError) -> str:
+    return exc.strerror or str(exc).splitlines()[0]
+
+
+def check_writable_file(option: str, path: str) -> None:
+    """UsageError (one line) unless ``path`` can be written as a file: not a directory, its
+    directory there, opening it for writing works (tried, not guessed: root passes os.access).
+    A file that did not exist is removed again."""
+    p = Path(path)
+    if p.is_dir():
+        raise UsageError(f"{option} {path}: is a directory; give a file name")
+    if not p.parent.is_dir():
+        raise UsageError(f"{option} {path}: no such directory {str(p.parent)!r}")
+    existed = p.exists()
+    try:
+        with open(p, "a", encoding="utf-8"):
+            pass
+    except OSError as exc:
+        raise UsageError(f"{option} {path}: cannot write there ({_first_line(exc)})") from None
+    if not existed:
+        p.unlink()
+
+
+def check_usable_dir(option: str, path: str) -> None:
+    """UsageError (one line) unless ``path`` is (or can be made) a directory we can write in;
+    it is created (the run would create it anyway)."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise UsageError(f"{option} {path}: exists and is not a directory")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=p):
+            pass
+    except OSError as exc:
+        raise UsageError(f"{option} {path}: cannot write there ({_first_line(exc)})") from None
+
+
+def check_paths(args: argparse.Namespace) -> None:
+    """Every path of the command line checked before anything starts (a summary lost after a
+    whole run, or a traceback at the end, is worse than an error now)."""
+    if args.write_params:
+        check_writable_file("--write-params", args.write_params)
+        return  # a dry run writes nothing else
+    if args.summary_json:
+        check_writable_file("--summary-json", args.summary_json)
+    for option, path in (("--run-dir", args.run_dir), ("--bag-dir", args.bag_dir)):
+        if path:
+            check_usable_dir(option, path)
+
+
 def run(args: argparse.Namespace) -> int:
     """Merge and validate the scenario, start the graph, wait for its end, report; exit status."""
     scenario, params, settings = graph_params(args)
+    check_paths(args)
     if args.write_params:
         # A dry run: the merged, validated file, e.g. for `ros2 launch ... params_file:=`.
         write_params_file(params, Path(args.write_params))
         print(f"pitch-graph: wrote the parameters of scenario {scenario} to {args.write_params}")
         return 0
+    if args.run_dir:
+        return run_graph(args, scenario, params, settings, Path(args.run_dir))
+    run_dir = Path(tempfile.mkdtemp(prefix=f"pitch_graph_{scenario}_"))
+    try:
+        return run_graph(args, scenario, params, settings, run_dir)
+    finally:  # a temporary run directory goes with the run (--run-dir keeps one)
+        shutil.rmtree(run_dir, ignore_errors=True)
+
+
+def run_graph(args: argparse.Namespace, scenario: str, params: dict[str, dict[str, Any]],
+              settings: dict[str, Any], run_dir: Path) -> int:
+    """Start the graph of a validated scenario with ``run_dir`` for its files; wait, report."""
     mode = settings["mode"]
-    run_dir = Path(args.run_dir) if args.run_dir else Path(tempfile.mkdtemp(prefix=f"pitch_graph_{scenario}_"))
     run_dir.mkdir(parents=True, exist_ok=True)
     params["metrics_node"]["summary_json"] = str(run_dir / METRICS_JSON)
     params["vehicle_node"]["timing_json"] = str(run_dir / TIMING_JSON)
