@@ -115,6 +115,7 @@ YAML_FILES = {
     "broken.yaml": "vehicle_node: [\n",
     "nan_value.yaml": "brake_node:\n  ros__parameters: {target_pressure_kpa: .nan}\n",
     "vehicle_bad.yaml": "ms: -1.0\n",
+    "no_ros_parameters.yaml": "vehicle_node:\n  initial_speed_kmh: 50.0\n",
 }
 
 CLI_CASES = [
@@ -145,6 +146,21 @@ CLI_CASES = [
         ("pitch-graph", "{d}/not_mapping.yaml"), r"expected a mapping of node: \{ros__parameters", True),
     Cli("graph_yaml_broken", "pitch-graph FILE that is not YAML", ("pitch-graph", "{d}/broken.yaml"),
         r"cannot read .*broken.yaml", True),
+    Cli("graph_yaml_no_ros_parameters", "pitch-graph FILE whose section has no ros__parameters "
+        "(its values were silently dropped)", ("pitch-graph", "{d}/no_ros_parameters.yaml"),
+        r"no_ros_parameters.yaml: section 'vehicle_node' has key 'initial_speed_kmh' outside ros__parameters", True),
+    Cli("graph_write_params_dir", "pitch-graph --write-params DIRECTORY", ("pitch-graph", "--write-params", "{d}"),
+        r"--write-params .*: is a directory; give a file name", True),
+    Cli("graph_write_params_unwritable", "pitch-graph --write-params under /proc (unwritable)",
+        ("pitch-graph", "--write-params", "/proc/pitch_sim_params.yaml"), r"--write-params .*: cannot write there", True),
+    Cli("graph_run_dir_file", "pitch-graph --run-dir naming a file", ("pitch-graph", "--run-dir", "{d}/broken.yaml"),
+        r"--run-dir .*broken.yaml: exists and is not a directory", True),
+    Cli("graph_bag_dir_file", "pitch-graph --bag-dir naming a file", ("pitch-graph", "--bag-dir", "{d}/broken.yaml"),
+        r"--bag-dir .*broken.yaml: exists and is not a directory", True),
+    Cli("graph_summary_json_unwritable", "pitch-graph --summary-json under /proc (checked before the run)",
+        ("pitch-graph", "--summary-json", "/proc/pitch_sim_summary.json"), r"--summary-json .*: cannot write there", True),
+    Cli("graph_record_s_inf", "pitch-graph ride --study-road --record-s inf",
+        ("pitch-graph", "ride", "--study-road", "--record-s", "inf"), r"record_s = inf s is out of range", True),
     Cli("graph_set_out_of_range", "pitch-graph --set vehicle_node.ksf=-1",
         ("pitch-graph", "--set", "vehicle_node.ksf=-1"), r"ksf = -1 N/m is out of range: must be > 0", True),
     Cli("graph_set_unknown_tuning", "pitch-graph --set vehicle_node.tuning=S9",
@@ -157,6 +173,15 @@ CLI_CASES = [
         r"--duration-s -3 must be > 0", True),
     Cli("graph_bad_mode", "pitch-graph --mode fast", ("pitch-graph", "--mode", "fast"),
         r"--mode: invalid choice: 'fast'", True),
+    Cli("study_braking_huge_speed", "pitch-study braking --speed-kmh 1e9 (once a NaN stop time, exit 0)",
+        ("pitch-study", "braking", "--speed-kmh", "1e9"), r"speed = 1e\+09 km/h is out of range: must be in \(0, 300\]"),
+    Cli("study_record_inf", "pitch-study ride --method time --record-s inf (once a traceback)",
+        ("pitch-study", "ride", "--method", "time", "--record-s", "inf"), r"--record-s inf s is out of range"),
+    Cli("study_record_too_big", "pitch-study ride --method time --record-s 1e9 (TiB of memory)",
+        ("pitch-study", "ride", "--method", "time", "--record-s", "1e9"),
+        r"GiB; this machine has .* GiB available \(at most \d+ s per case\)"),
+    Cli("study_warmup_huge", "pitch-study tables --method time --warmup-s 1e9 (once a numpy MemoryError)",
+        ("pitch-study", "tables", "--method", "time", "--warmup-s", "1e9"), r"GiB available"),
     # pitch-record
     Cli("record_bad_chunk_size", "pitch-record --chunk-size -5", ("pitch-record", "--chunk-size", "-5"),
         r"--chunk-size -5 must be > 0 bytes"),
@@ -233,8 +258,11 @@ def cli_results(tmp_path_factory, cli_domain):
     for c in CLI_CASES:
         argv = [a.format(**subs) for a in c.argv]
         if argv[0] == "pitch-graph":
-            # a private bag and run directory: "nothing started" is checked on them
-            argv += ["--bag-dir", str(d / f"bags_{c.id}"), "--run-dir", str(d / f"run_{c.id}")]
+            # a private bag and run directory (unless the case names one): "nothing started"
+            # is checked on them
+            for opt, sub in (("--bag-dir", f"bags_{c.id}"), ("--run-dir", f"run_{c.id}")):
+                if opt not in argv:
+                    argv += [opt, str(d / sub)]
         argvs[c.id] = argv
     return d, fh.run_clis(argvs, env, started=r"^pitch-graph: scenario ")
 
@@ -258,6 +286,9 @@ def test_cli_fault(case: Cli, cli_results):
             observed += "; STARTED: " + ", ".join(started)
     _note(case.id, "cli", case.description, pretty(case.expected), observed)
     assert not started, "; ".join(started) + f" (exit {r.returncode}; stderr: {err[-1:] or 'none'})"
+    assert r.returncode == 2, observed
+    assert "Traceback" not in r.stderr, observed
+    assert len(err) == 1 and re.search(case.expected, err[0]), observed
     assert not fh.traceback_in(r.stderr + r.stdout), r.stderr[-2000:]
     assert r.returncode == 2, f"exit {r.returncode}\n{r.stdout[-1500:]}\n{r.stderr[-1500:]}"
     assert len(err) == 1, f"expected one line on stderr, got {len(err)}:\n" + "\n".join(err[:12])
