@@ -222,3 +222,66 @@ def test_fixture_bags():
     assert info.params["note"] == "fixture" and info.counts["/vehicle/state_batch"] == 2
     _assert_one_line_exit_2(_run_cli(str(FIXTURES / "foreign")), "not a pitch_sim bag")
     _assert_one_line_exit_2(_run_cli(str(FIXTURES / "truncated")), "truncated")
+
+
+@pytest.mark.skipif(not FIXTURES.is_dir(), reason="bags/fixtures not in this tree")
+def test_the_readmes_command_on_the_shipped_fixtures(capsys):
+    """`pitch-tables bags/` on a fresh clone: the braking fixture tabled (flagged partial: 0.1 s,
+    no stop), the foreign and truncated ones named on stderr with their reason, exit 0."""
+    assert tables.main([str(FIXTURES), "--format", "json"]) == 0
+    out = capsys.readouterr()
+    (row,) = json.loads(out.out)["braking"]
+    assert row["config"] == "I" and "before the stop" in row["partial"]
+    err = out.err.splitlines()
+    assert any(ln.startswith("pitch-tables: skipped ") and "foreign" in ln and "not a pitch_sim bag" in ln
+               for ln in err), err
+    assert any("skipped " in ln and "truncated" in ln and "pitch-record --repair" in ln for ln in err), err
+    assert any("braking_short: partial run" in ln for ln in err), err
+
+
+def _ride_bag(path: Path, n: int, duration_s: float, config="I", tuning="S1") -> Path:
+    rng = np.random.default_rng(5)
+    p = vehicle(config, tuning)
+    cols = {k: rng.normal(size=n) for k in ("bounce_accel", "pitch_accel", "deflection_front",
+                                             "deflection_rear")}
+    cols["tire_load_front"] = np.full(n, p.static_tire_front)
+    cols["tire_load_rear"] = np.full(n, p.static_tire_rear)
+    cols["speed"] = np.full(n, 70 / 3.6)
+    return write_history_bag(path, cols, {"scenario": "ride", "vehicle": p.to_dict(), "road": "medium",
+                                          "speed_kmh": 70.0, "warmup_s": 0.5, "duration_s": duration_s})
+
+
+def test_a_partial_run_is_flagged_and_never_tabled_as_complete(tmp_path, capsys):
+    # 1.5 s of samples of a run meant to measure 0.5 + 2.0 s: it stopped part-way
+    _ride_bag(tmp_path / "runs" / "partial", 1500, 2.0)
+    (tmp_path / "runs" / "junk").mkdir()
+    (tmp_path / "runs" / "junk" / "x.mcap").write_bytes(b"not mcap" * 10)
+    assert tables.main([str(tmp_path / "runs"), "--format", "json"]) == 0
+    out = capsys.readouterr()
+    (row,) = json.loads(out.out)["ride"]
+    assert row["partial"] == "the run ends at 1.499 s of its 2.5 s"
+    assert "partial run (the run ends at 1.499 s of its 2.5 s)" in out.err
+    assert "skipped " in out.err and "x.mcap" in out.err
+    # the same case complete: it wins over the partial one, and only it is unflagged
+    _ride_bag(tmp_path / "runs" / "complete", 2501, 2.0)
+    assert tables.main([str(tmp_path / "runs"), "--format", "json"]) == 0
+    (row,) = json.loads(capsys.readouterr().out)["ride"]
+    assert "partial" not in row
+
+
+def test_a_partial_row_is_no_case_of_tables_4_to_6():
+    full = [{"config": "I", "tuning": "S1", "road": r, "speed_kmh": float(v)}
+            for r in tables.PAPER_ROADS for v in tables.SPEEDS_KMH]
+    full[0]["partial"] = "the run ends at 1 s of its 120 s"
+    _, missing = tables.tables_from_rows(full)
+    assert any("missing 1 of 15 cases" in m for m in missing), missing
+
+
+def test_no_readable_bag_is_exit_2_naming_each(tmp_path):
+    for name in ("a", "b"):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "x.mcap").write_bytes(b"not mcap" * 10)
+    done = _run_cli(str(tmp_path))
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    line, = [ln for ln in done.stderr.splitlines() if ln.strip()]
+    assert "no bag could be tabled (2 skipped)" in line and "/a/x.mcap" in line and "/b/x.mcap" in line

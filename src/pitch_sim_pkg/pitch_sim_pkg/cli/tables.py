@@ -183,43 +183,87 @@ class BagResults:
     notes: list[str]  # duplicates and other remarks (stderr)
 
 
+def partial_run(spec: RunSpec, states: Mapping[str, np.ndarray]) -> str | None:
+    """Why a bag's run ended before its scenario's end (one phrase), else None: a ride run's
+    samples stop before warm-up + duration; a braking run never stopped and ends before its
+    duration (or its duration is not stored)."""
+    step = np.asarray(states["step"], dtype=np.int64)
+    last = int(step.max())
+    end = None if spec.duration_s is None else int(round((spec.warmup_s + spec.duration_s) / STEP_S))
+    if spec.scenario == "braking":
+        speed = float(np.asarray(states["speed"], float)[np.argmax(step)])
+        if speed >= spec.stop_speed_mps and (end is None or last < end):
+            return (f"the run ends at {last * STEP_S:g} s at {speed:.3g} m/s, before the stop "
+                    f"(below {spec.stop_speed_mps:g} m/s)")
+        return None
+    if end is not None and last < end - 1:
+        return f"the run ends at {last * STEP_S:g} s of its {end * STEP_S:g} s"
+    return None
+
+
+def _bag_row(bag: Path) -> tuple[str, tuple, dict, int]:
+    """(section, case key, row, start ns) of one bag; BagError/ParameterError if it cannot be
+    tabled. A partial run's row carries ``partial`` (why)."""
+    info = bags.validate(bag, require_any_of=bags.STATE_TYPES)
+    spec = run_spec(info)
+    states = bags.vehicle_states(bag)
+    if spec.scenario == "braking":
+        demand = _demand_from_bag(bag, info)
+        demand = spec.demand_time_s if demand is None else demand
+        if demand is None:
+            raise bags.BagError("no brake demand time (no BrakeCommand, none in the run parameters)")
+        row = braking_row(spec, states, demand)
+        section, key = "braking", (row["config"], row["tuning"])
+    else:
+        row = ride_row(spec, states)
+        section, key = "ride", (row["config"], row["tuning"], row["road"], row["speed_kmh"])
+    why = partial_run(spec, states)
+    if why is not None:
+        row["partial"] = why
+    return section, key, row, info.start_ns
+
+
 def rows_from_bags(paths: Sequence[str | os.PathLike]) -> BagResults:
-    """Ride and braking rows of every bag under `paths` (BagError on the first bad bag)."""
+    """Ride and braking rows of every readable bag under `paths`; a bag that cannot be tabled
+    is skipped, named in ``notes`` with the reason. BagError when none could be tabled (the
+    reason itself when there was one bag). Of two bags of one case a complete run wins over a
+    partial one, then the newest."""
     found = bags.find_bags(paths)
-    ride: dict[tuple, tuple[int, dict]] = {}
-    braking: dict[tuple, tuple[int, dict]] = {}
+    store: dict[str, dict[tuple, tuple[tuple[bool, int], dict]]] = {"ride": {}, "braking": {}}
     notes: list[str] = []
+    skipped: list[str] = []
     for bag in found:
-        info = bags.validate(bag, require_any_of=bags.STATE_TYPES)
-        spec = run_spec(info)
-        states = bags.vehicle_states(bag)
         try:
-            if spec.scenario == "braking":
-                demand = _demand_from_bag(bag, info)
-                demand = spec.demand_time_s if demand is None else demand
-                if demand is None:
-                    raise bags.BagError("no brake demand time (no BrakeCommand, none in the "
-                                        "run parameters)")
-                row = braking_row(spec, states, demand)
-                key, store = (row["config"], row["tuning"]), braking
-            else:
-                row = ride_row(spec, states)
-                key, store = (row["config"], row["tuning"], row["road"], row["speed_kmh"]), ride
+            section, key, row, start_ns = _bag_row(bag)
         except (ParameterError, bags.BagError) as exc:
-            raise bags.BagError(f"{bag}: {exc}") from None
-        if key in store:
+            text = str(exc)
+            skipped.append(text if text.startswith(str(bag)) else f"{bag}: {text}")
+            continue
+        if "partial" in row:
+            notes.append(f"pitch-tables: {bag}: partial run ({row['partial']}): flagged in its "
+                         "row, not in Tables 4-6")
+        rank = ("partial" not in row, start_ns)
+        cases = store[section]
+        if key in cases:
             notes.append(f"pitch-tables: {bag}: case {'/'.join(map(str, key))} also in another "
-                         f"bag; keeping the newest")
-            if store[key][0] > info.start_ns:
+                         f"bag; keeping the complete, then the newest")
+            if cases[key][0] > rank:
                 continue
-        store[key] = (info.start_ns, row)
-    return BagResults([r for _, r in ride.values()], [r for _, r in braking.values()], notes)
+        cases[key] = (rank, row)
+    if not any(store.values()):
+        if len(skipped) == 1:
+            raise bags.BagError(skipped[0])
+        raise bags.BagError(f"no bag could be tabled ({len(skipped)} skipped): " + "; ".join(skipped))
+    notes[:0] = [f"pitch-tables: skipped {text}" for text in skipped]
+    return BagResults([r for _, r in store["ride"].values()],
+                      [r for _, r in store["braking"].values()], notes)
 
 
 def tables_from_rows(ride_rows: Sequence[dict]) -> tuple[list[dict], list[str]]:
     """Tables 4–6 rows for each configuration whose cases are complete, and one line per
     (configuration, tuning) saying which cases are missing for a complete table."""
     needed = {(r, float(v)) for r in PAPER_ROADS for v in SPEEDS_KMH}
+    ride_rows = [r for r in ride_rows if "partial" not in r]  # a partial run is no case
     have: dict[tuple[str, str], set] = {}
     for r in ride_rows:
         have.setdefault((r["config"], r["tuning"]), set()).add((r["road"], float(r["speed_kmh"])))
