@@ -993,3 +993,41 @@ def test_lockstep_hostile_clock_and_pitch(tmp_path, lockstep_env, lockstep_clean
     assert not diff, diff
     assert got["samples"] == want["samples"] and got["samples_missed"] == 0
     assert dropped, "metrics_node did not say it dropped the non-finite /sprung/pitch samples"
+
+
+def _stray_batches(gate: fh.FlowGate, graph, held: int) -> None:
+    from pitch_msgs_pkg.msg import VehicleState, VehicleStateBatch
+
+    k = gate.last_step  # the last batch sample the gate saw: k + 1 is the next real one
+    batches = []
+    # a step 0 (once reset the run), a duplicate, one 500 steps ahead (would skip 500 real
+    # samples), one 10**9 ahead; each a possible sample with a pitch that would show if folded
+    for step in (0, max(1, k - 50), held + 500, 10**9):
+        s = VehicleState(step=step, pitch=0.5, speed=10.0, cg_to_front=2.0, cg_to_rear=3.5,
+                         tire_load_static_front=5e4, tire_load_static_rear=9e4,
+                         tire_load_front=5e4, tire_load_rear=9e4)
+        s.header.stamp.sec, s.header.stamp.nanosec = stamp_from_step(min(step, 2**40))
+        s.header.frame_id = fh.INJECTED_FRAME
+        batches.append(VehicleStateBatch(header=s.header, samples=[s]))
+    gate.inject(VehicleStateBatch, STATE_BATCH_TOPIC, latched_qos(10), batches, min_subscribers=1)
+
+
+def test_lockstep_stray_state_batches(tmp_path, lockstep_env, lockstep_clean):
+    """One stray VehicleStateBatch sample each at step 0, a duplicate step, 500 and 10**9 steps
+    ahead, into metrics while the vehicle is held: every measure equals the clean run's (the
+    step 0 once reset the statistics: peak pitch 0.0097 instead of 0.0154), each counted."""
+    cid = "lockstep_stray_state_batches"
+    _note(cid, "lockstep", "VehicleStateBatch samples at step 0, a duplicate step, 500 and 10**9 steps ahead "
+          "(pitch 0.5 rad each) into metrics while the vehicle is held",
+          "every ride and braking measure equal to the clean run's; each stray sample counted", "")
+    summary, graph = fh.run_lockstep(tmp_path, lockstep_env, _stray_batches, *LOCKSTEP_SETS)
+    got, want = summary["metrics"], lockstep_clean["metrics"]
+    diff = _same_measures({"ride": got["ride"], "braking": got["braking"]},
+                          {"ride": want["ride"], "braking": want["braking"]})
+    rejected = got.get("rejected", {})
+    _REPORT[cid]["observed"] = (f"measures {'equal to the clean run' if not diff else 'DIFFER: ' + '; '.join(diff[:3])}; "
+                                f"samples {got['samples']} (clean {want['samples']}); rejected {rejected}")
+    assert not diff, diff
+    assert got["samples"] == want["samples"] and got["samples_missed"] == 0
+    assert rejected.get("not continued", 0) >= 2 and rejected.get("duplicate", 0) >= 1 \
+        and rejected.get("far ahead", 0) >= 1, rejected

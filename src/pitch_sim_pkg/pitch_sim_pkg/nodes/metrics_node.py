@@ -99,11 +99,34 @@ class MetricsNode(Node):
             self._take_pending()
 
     def _on_batch(self, msg: VehicleStateBatch) -> None:
+        # Checked (values, then order) before a sample is paired with its /sprung/pitch sample:
+        # a stray step must neither reset the run nor drain the pitch queue up to its step.
+        accepted = []
+        for sample in msg.samples:
+            why = _sample_problem(sample)
+            if why is not None:
+                self._reject("implausible", f"ignoring sample {sample.step}: {why}")
+                continue
+            restart, taken, rejected = self.stream.push(sample.step, sample)
+            for kind, text in rejected:
+                self._reject(kind, text)
+            if restart:
+                self._flush(accepted)
+                accepted = []
+                self.pending.clear()  # the old run's samples still waiting for their pitch
+                self.get_logger().info(f"the vehicle restarted (step 0 after step "
+                                       f"{self.last_step}): new statistics")
+                self._new_run()
+            accepted += taken
+        self._flush(accepted)
+
+    def _flush(self, samples: list) -> None:
+        """Fold accepted samples in order (pitch_source = topic: once paired)."""
         if self.pitch_from_topic:
-            self.pending.extend(msg.samples)
+            self.pending.extend(samples)
             self._take_pending()
-        else:
-            self._take(msg.samples, repeat(None))
+        elif samples:
+            self._take(samples, repeat(None))
 
     def _take_pending(self) -> None:
         """pitch_source = topic: take the waiting batch samples, in order, while their
@@ -126,29 +149,14 @@ class MetricsNode(Node):
             self._take(samples, pitches)
 
     def _take(self, samples: Any, pitches: Any) -> None:
-        """Process VehicleState samples in order; ``pitches``: each one's (pitch, pitch_accel)
-        from /sprung/pitch, or None (pitch_source = topic only)."""
+        """Fold accepted VehicleState samples in order; ``pitches``: each one's (pitch,
+        pitch_accel) from /sprung/pitch, or None (pitch_source = topic only)."""
         ride = self.ride
         brake = self.brake
         dt = STEP_S
         every = max(1, int(round(1.0 / (self.prm.values["publish_rate_hz"] * dt))))
-        for sample, pitch_got in zip(samples, pitches):
-            # A bad sample is rejected before it reaches the order check, so it cannot move
-            # the stream; a stray step (0, a duplicate, far ahead) is rejected there.
-            why = _sample_problem(sample)
-            if why is not None:
-                self._reject("implausible", f"ignoring sample {sample.step}: {why}")
-                continue
-            restart, taken, rejected = self.stream.push(sample.step, (sample, pitch_got))
-            for kind, text in rejected:
-                self._reject(kind, text)
-            if restart:
-                self.get_logger().info(f"the vehicle restarted (step 0 after step "
-                                       f"{self.last_step}): new statistics")
-                self._new_run()
-                ride, brake = self.ride, self.brake
-            for s, got in taken:
-                ride, brake = self._fold(s, got, ride, brake, every)
+        for s, got in zip(samples, pitches):
+            ride, brake = self._fold(s, got, ride, brake, every)
         if self.flow is not None:
             self.flow.update(self._processed(), self.prm.values["ack_every_steps"])
 
