@@ -507,7 +507,8 @@ class FlowGate(InProcessNode):
         return self
 
     def _on_batch(self, msg: Any) -> None:
-        if msg.samples:
+        # the vehicle's own samples only: the test's injected strays must not move the gate
+        if msg.samples and msg.samples[-1].header.frame_id != INJECTED_FRAME:
             self.last_step = max(self.last_step, msg.samples[-1].step)
             self.batches += 1
 
