@@ -571,7 +571,7 @@ FAULTS = [
           r"ignoring .*road segment \d+: slope between elevation\[\d+\] and \[\d+\] = .* is out of range",
           "vehicle_node", _road_variant(elevation_at=(4, 5.0)), road_stays_fresh),
     Fault("road_stray_segment", "one stray RoadProfile: segment index 0 at 100 km (far outside the window)",
-          r"ignoring .*road segment 0 goes backwards: the road kept starts at segment \d+", "vehicle_node",
+          r"ignoring .*road segment 0: start_distance = 100000 m, but segment \d+ at .* m put it at 0 m", "vehicle_node",
           _road_variant(segment_index=0, start_distance=100_000.0), road_stays_fresh),
     Fault("road_old_stamp", "a copy of the latest segment stamped 10 s in the past (out-of-order stamp, same content)",
           "", "vehicle_node", _road_variant(stamp_back=10), road_stays_fresh),
@@ -1029,5 +1029,5 @@ def test_lockstep_stray_state_batches(tmp_path, lockstep_env, lockstep_clean):
                                 f"samples {got['samples']} (clean {want['samples']}); rejected {rejected}")
     assert not diff, diff
     assert got["samples"] == want["samples"] and got["samples_missed"] == 0
-    assert rejected.get("not continued", 0) >= 2 and rejected.get("duplicate", 0) >= 1 \
-        and rejected.get("far ahead", 0) >= 1, rejected
+    # (which kind each stray is counted as depends on how far metrics had got: at least 3)
+    assert sum(rejected.values()) >= 3 and rejected.get("far ahead", 0) >= 1, rejected

@@ -101,8 +101,10 @@ def test_road_window_rejects_stray_segments():
     validate.check_road_join(_seg(8, 3.2), {5: segs[5], 6: segs[6], 7: _seg(7, 2.8)})
     validate.check_road_join(_seg(10, 4.0), segs)  # ahead, at the place its index gives
     validate.check_road_join(_seg(6, 2.4), segs)  # a re-sent segment, same place
-    with pytest.raises(ValueError, match="road segment 0 goes backwards: the road kept starts at segment 5"):
-        validate.check_road_join(_seg(0, 100_000.0), segs)
+    with pytest.raises(ValueError, match=r"road segment 0: start_distance = 100000 m, but segment 5 "
+                                         r"at 2 m and 0.4 m per segment put it at 0 m"):
+        validate.check_road_join(_seg(0, 100_000.0), segs)  # the stray once lost the road
+    validate.check_road_join(_seg(0, 0.0), segs)  # behind, where its index puts it (a restart)
     with pytest.raises(ValueError, match=r"road segment 12: start_distance = 100000 m, but segment 5 "
                                          r"at 2 m and 0.4 m per segment put it at 4.8 m"):
         validate.check_road_join(_seg(12, 100_000.0), segs)

@@ -135,9 +135,9 @@ def segment_end(msg: Any) -> float:
 def check_road_join(msg: Any, segments: Mapping[int, Any]) -> None:
     """Raise ValueError (one line) if segment ``msg`` does not join its neighbours by index in
     ``segments`` (index -> RoadProfile): it must start where segment i-1 ends and end where
-    segment i+1 starts (consecutive segments share one sample). A segment behind the first one
-    kept (the stream went backwards), at a distance its index does not give, or more than
-    MAX_ROAD_AHEAD_M beyond the road kept is stray and rejected too."""
+    segment i+1 starts (consecutive segments share one sample). A new segment at a distance its
+    index does not give, or more than MAX_ROAD_AHEAD_M beyond the road kept, is stray and
+    rejected too (check_road_window)."""
     i, dx = msg.segment_index, msg.spacing
     prev = segments.get(i - 1)
     if prev is not None:
@@ -157,19 +157,18 @@ def check_road_join(msg: Any, segments: Mapping[int, Any]) -> None:
 
 def check_road_window(msg: Any, segments: Mapping[int, Any]) -> None:
     """Raise ValueError (one line) if a new segment index ``msg`` cannot belong to the road of
-    ``segments`` (non-empty): an index before the first kept (the road behind is forgotten), a
-    start distance other than its index gives (segments have one length, the last may be
-    shorter), or a start more than MAX_ROAD_AHEAD_M beyond the road kept."""
+    ``segments`` (non-empty): a start distance other than its index gives (segments have one
+    length, the last may be shorter), or a start more than MAX_ROAD_AHEAD_M beyond the road
+    kept. An index before the first kept is fine where its index puts it: a restarted vehicle
+    gets the latched segments ahead first, then the road again from under its axles."""
     i, lo, hi = msg.segment_index, min(segments), max(segments)
-    if i < lo:
-        raise ValueError(f"road segment {i} goes backwards: the road kept starts at segment {lo}")
     first = segments[lo]
     length = max(segment_end(s) - s.start_distance for s in segments.values())
     expected = first.start_distance + (i - lo) * length
     if abs(msg.start_distance - expected) > 1e-6 * msg.spacing + 1e-9 * abs(expected):
         raise ValueError(f"road segment {i}: start_distance = {msg.start_distance:.6g} m, but "
                          f"segment {lo} at {first.start_distance:.6g} m and {length:.6g} m per "
-                         f"segment put it at {expected:.6g} m")
+                         f"segment put it at {round(expected, 6):.6g} m")
     ahead = msg.start_distance - segment_end(segments[hi])
     if ahead > MAX_ROAD_AHEAD_M:
         raise ValueError(f"road segment {i} starts {ahead:.6g} m beyond the road kept: at most "
