@@ -571,7 +571,7 @@ FAULTS = [
           r"ignoring .*road segment \d+: slope between elevation\[\d+\] and \[\d+\] = .* is out of range",
           "vehicle_node", _road_variant(elevation_at=(4, 5.0)), road_stays_fresh),
     Fault("road_stray_segment", "one stray RoadProfile: segment index 0 at 100 km (far outside the window)",
-          r"ignoring .*road segment 0: start_distance = 100000 m, but segment \d+ at .* m put it at 0 m", "vehicle_node",
+          r"ignoring .*road segment 0: start_distance = 100000 m, but segment \d+ at .* per segment put it at 0 m", "vehicle_node",
           _road_variant(segment_index=0, start_distance=100_000.0), road_stays_fresh),
     Fault("road_old_stamp", "a copy of the latest segment stamped 10 s in the past (out-of-order stamp, same content)",
           "", "vehicle_node", _road_variant(stamp_back=10), road_stays_fresh),
