@@ -952,6 +952,13 @@ def test_lockstep_progress_garbage(tmp_path, lockstep_env):
     assert rejected is not None and rejected > 0, "vehicle_timing has no rejected_progress > 0 (helper B adds it)"
 
 
+def _measures_vs_clean(summary: dict, clean: dict) -> tuple[dict, dict, list[str]]:
+    """(metrics of the run, of the clean run, differences of their ride and braking measures)."""
+    got, want = summary["metrics"], clean["metrics"]
+    return got, want, _same_measures({"ride": got["ride"], "braking": got["braking"]},
+                                     {"ride": want["ride"], "braking": want["braking"]})
+
+
 def _clock_and_pitch_garbage(gate: fh.FlowGate, graph, held: int) -> None:
     clocks = []
     for sec in (2**31 - 1, 0, 3600):  # far future, back to the start, an hour ahead
@@ -981,9 +988,7 @@ def test_lockstep_hostile_clock_and_pitch(tmp_path, lockstep_env, lockstep_clean
           "ahead-of-vehicle samples into metrics (pitch_source = topic) while the vehicle is held",
           "every ride and braking measure equal to the clean run's; the garbage counted", "")
     summary, graph = fh.run_lockstep(tmp_path, lockstep_env, _clock_and_pitch_garbage, *LOCKSTEP_SETS)
-    got, want = summary["metrics"], lockstep_clean["metrics"]
-    diff = _same_measures({"ride": got["ride"], "braking": got["braking"]},
-                          {"ride": want["ride"], "braking": want["braking"]})
+    got, want, diff = _measures_vs_clean(summary, lockstep_clean)
     dropped = [ln for ln in graph.output.splitlines()
                if "[metrics_node]" in ln and re.search(r"ignoring /sprung/pitch sample \d+: pitch = (nan|inf)", ln)]
     _REPORT[cid]["observed"] = (f"measures {'equal to the clean run' if not diff else 'DIFFER: ' + '; '.join(diff[:3])}; "
@@ -1021,9 +1026,7 @@ def test_lockstep_stray_state_batches(tmp_path, lockstep_env, lockstep_clean):
           "(pitch 0.5 rad each) into metrics while the vehicle is held",
           "every ride and braking measure equal to the clean run's; each stray sample counted", "")
     summary, graph = fh.run_lockstep(tmp_path, lockstep_env, _stray_batches, *LOCKSTEP_SETS)
-    got, want = summary["metrics"], lockstep_clean["metrics"]
-    diff = _same_measures({"ride": got["ride"], "braking": got["braking"]},
-                          {"ride": want["ride"], "braking": want["braking"]})
+    got, want, diff = _measures_vs_clean(summary, lockstep_clean)
     rejected = got.get("rejected", {})
     _REPORT[cid]["observed"] = (f"measures {'equal to the clean run' if not diff else 'DIFFER: ' + '; '.join(diff[:3])}; "
                                 f"samples {got['samples']} (clean {want['samples']}); rejected {rejected}")
