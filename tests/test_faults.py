@@ -115,6 +115,7 @@ YAML_FILES = {
     "broken.yaml": "vehicle_node: [\n",
     "nan_value.yaml": "brake_node:\n  ros__parameters: {target_pressure_kpa: .nan}\n",
     "vehicle_bad.yaml": "ms: -1.0\n",
+    "no_ros_parameters.yaml": "vehicle_node:\n  initial_speed_kmh: 50.0\n",
 }
 
 CLI_CASES = [
@@ -145,6 +146,21 @@ CLI_CASES = [
         ("pitch-graph", "{d}/not_mapping.yaml"), r"expected a mapping of node: \{ros__parameters", True),
     Cli("graph_yaml_broken", "pitch-graph FILE that is not YAML", ("pitch-graph", "{d}/broken.yaml"),
         r"cannot read .*broken.yaml", True),
+    Cli("graph_yaml_no_ros_parameters", "pitch-graph FILE whose section has no ros__parameters "
+        "(its values were silently dropped)", ("pitch-graph", "{d}/no_ros_parameters.yaml"),
+        r"no_ros_parameters.yaml: section 'vehicle_node' has key 'initial_speed_kmh' outside ros__parameters", True),
+    Cli("graph_write_params_dir", "pitch-graph --write-params DIRECTORY", ("pitch-graph", "--write-params", "{d}"),
+        r"--write-params .*: is a directory; give a file name", True),
+    Cli("graph_write_params_unwritable", "pitch-graph --write-params under /proc (unwritable)",
+        ("pitch-graph", "--write-params", "/proc/pitch_sim_params.yaml"), r"--write-params .*: cannot write there", True),
+    Cli("graph_run_dir_file", "pitch-graph --run-dir naming a file", ("pitch-graph", "--run-dir", "{d}/broken.yaml"),
+        r"--run-dir .*broken.yaml: exists and is not a directory", True),
+    Cli("graph_bag_dir_file", "pitch-graph --bag-dir naming a file", ("pitch-graph", "--bag-dir", "{d}/broken.yaml"),
+        r"--bag-dir .*broken.yaml: exists and is not a directory", True),
+    Cli("graph_summary_json_unwritable", "pitch-graph --summary-json under /proc (checked before the run)",
+        ("pitch-graph", "--summary-json", "/proc/pitch_sim_summary.json"), r"--summary-json .*: cannot write there", True),
+    Cli("graph_record_s_inf", "pitch-graph ride --study-road --record-s inf",
+        ("pitch-graph", "ride", "--study-road", "--record-s", "inf"), r"record_s = inf s is out of range", True),
     Cli("graph_set_out_of_range", "pitch-graph --set vehicle_node.ksf=-1",
         ("pitch-graph", "--set", "vehicle_node.ksf=-1"), r"ksf = -1 N/m is out of range: must be > 0", True),
     Cli("graph_set_unknown_tuning", "pitch-graph --set vehicle_node.tuning=S9",
@@ -157,6 +173,15 @@ CLI_CASES = [
         r"--duration-s -3 must be > 0", True),
     Cli("graph_bad_mode", "pitch-graph --mode fast", ("pitch-graph", "--mode", "fast"),
         r"--mode: invalid choice: 'fast'", True),
+    Cli("study_braking_huge_speed", "pitch-study braking --speed-kmh 1e9 (once a NaN stop time, exit 0)",
+        ("pitch-study", "braking", "--speed-kmh", "1e9"), r"speed = 1e\+09 km/h is out of range: must be in \(0, 300\]"),
+    Cli("study_record_inf", "pitch-study ride --method time --record-s inf (once a traceback)",
+        ("pitch-study", "ride", "--method", "time", "--record-s", "inf"), r"--record-s inf s is out of range"),
+    Cli("study_record_too_big", "pitch-study ride --method time --record-s 1e9 (TiB of memory)",
+        ("pitch-study", "ride", "--method", "time", "--record-s", "1e9"),
+        r"GiB; this machine has .* GiB available \(at most \d+ s per case\)"),
+    Cli("study_warmup_huge", "pitch-study tables --method time --warmup-s 1e9 (once a numpy MemoryError)",
+        ("pitch-study", "tables", "--method", "time", "--warmup-s", "1e9"), r"GiB available"),
     # pitch-record
     Cli("record_bad_chunk_size", "pitch-record --chunk-size -5", ("pitch-record", "--chunk-size", "-5"),
         r"--chunk-size -5 must be > 0 bytes"),
@@ -233,8 +258,11 @@ def cli_results(tmp_path_factory, cli_domain):
     for c in CLI_CASES:
         argv = [a.format(**subs) for a in c.argv]
         if argv[0] == "pitch-graph":
-            # a private bag and run directory: "nothing started" is checked on them
-            argv += ["--bag-dir", str(d / f"bags_{c.id}"), "--run-dir", str(d / f"run_{c.id}")]
+            # a private bag and run directory (unless the case names one): "nothing started"
+            # is checked on them
+            for opt, sub in (("--bag-dir", f"bags_{c.id}"), ("--run-dir", f"run_{c.id}")):
+                if opt not in argv:
+                    argv += [opt, str(d / sub)]
         argvs[c.id] = argv
     return d, fh.run_clis(argvs, env, started=r"^pitch-graph: scenario ")
 
@@ -258,6 +286,9 @@ def test_cli_fault(case: Cli, cli_results):
             observed += "; STARTED: " + ", ".join(started)
     _note(case.id, "cli", case.description, pretty(case.expected), observed)
     assert not started, "; ".join(started) + f" (exit {r.returncode}; stderr: {err[-1:] or 'none'})"
+    assert r.returncode == 2, observed
+    assert "Traceback" not in r.stderr, observed
+    assert len(err) == 1 and re.search(case.expected, err[0]), observed
     assert not fh.traceback_in(r.stderr + r.stdout), r.stderr[-2000:]
     assert r.returncode == 2, f"exit {r.returncode}\n{r.stdout[-1500:]}\n{r.stderr[-1500:]}"
     assert len(err) == 1, f"expected one line on stderr, got {len(err)}:\n" + "\n".join(err[:12])
@@ -475,6 +506,36 @@ def metrics_finite(ctx: Ctx, missed_before: int | None = None) -> str:
     return "metrics finite and advancing"
 
 
+def metrics_not_reset(ctx: Ctx) -> str:
+    """After one stray sample: the statistics go on (cumulative sample count never drops, the
+    peak pitch never shrinks), no run of samples lost, the real samples still taken."""
+    mon = ctx.mon
+    before, missed_before = ctx.notes.pop(), ctx.notes.pop()
+    n0 = mon.metrics.count
+    mon.wait_until(lambda: mon.metrics.count >= n0 + 10, 10, "RideMetrics after the fault")
+    m = mon.last_metrics
+    assert m.cumulative.sample_count >= before.cumulative.sample_count, (
+        f"the statistics were reset: {m.cumulative.sample_count} samples after vs "
+        f"{before.cumulative.sample_count} before the stray sample")
+    assert m.cumulative.peak_pitch >= before.cumulative.peak_pitch, (
+        f"peak pitch fell from {before.cumulative.peak_pitch:.6g} to {m.cumulative.peak_pitch:.6g} rad")
+    jump = m.samples_missed - missed_before
+    assert jump < 50, f"samples_missed jumped by {jump} after one stray sample (real samples dropped)"
+    return metrics_finite(ctx) + f"; not reset ({m.cumulative.sample_count} samples)"
+
+
+def _stray_batch(step_ahead: int, **changes):
+    """_batch_variant, noting the metrics before it (for metrics_not_reset)."""
+    inject = _batch_variant(step_ahead, **changes)
+
+    def act(ctx: Ctx):
+        before = fh.copy_msg(ctx.mon.last_metrics)
+        out = inject(ctx)
+        ctx.notes.append(before)
+        return out
+    return act
+
+
 FAULTS = [
     # /road/profile -> vehicle_node
     Fault("road_nan_elevation", "RoadProfile (latest segment index) with elevation[3] = NaN",
@@ -500,6 +561,18 @@ FAULTS = [
     Fault("road_empty", "RoadProfile with no elevation samples",
           r"ignoring .*road segment \d+: .*0 (elevation )?samples.*(at least|need >=) 2", "vehicle_node", _road_variant(elevation=[]),
           road_stays_fresh),
+    Fault("road_huge_elevation", "RoadProfile with elevation[2] = 1e300 m (finite, passes a finiteness check)",
+          r"ignoring .*road segment \d+: elevation\[2\] = 1e\+300 m is out of range: \|z\| must be <= 10 m",
+          "vehicle_node", _road_variant(elevation_at=(2, 1e300)), road_stays_fresh),
+    Fault("road_huge_negative_elevation", "RoadProfile with elevation[1] = -1e300 m",
+          r"ignoring .*road segment \d+: elevation\[1\] = -1e\+300 m is out of range", "vehicle_node",
+          _road_variant(elevation_at=(1, -1e300)), road_stays_fresh),
+    Fault("road_steep_step", "RoadProfile with one sample 5 m above its neighbours (a 100:1 slope)",
+          r"ignoring .*road segment \d+: slope between elevation\[\d+\] and \[\d+\] = .* is out of range",
+          "vehicle_node", _road_variant(elevation_at=(4, 5.0)), road_stays_fresh),
+    Fault("road_stray_segment", "one stray RoadProfile: segment index 0 at 100 km (far outside the window)",
+          r"ignoring .*road segment 0: start_distance = 100000 m, but segment \d+ at .* per segment put it at 0 m", "vehicle_node",
+          _road_variant(segment_index=0, start_distance=100_000.0), road_stays_fresh),
     Fault("road_old_stamp", "a copy of the latest segment stamped 10 s in the past (out-of-order stamp, same content)",
           "", "vehicle_node", _road_variant(stamp_back=10), road_stays_fresh),
     # /brake/command -> vehicle_node
@@ -530,6 +603,18 @@ FAULTS = [
     Fault("brake_nan_valid_until", "BrakeCommand with valid_until = NaN",
           r"ignoring an invalid brake command: valid_until = nan s is not a number", "vehicle_node",
           _brake_variant(valid_until=math.nan), brake_recovers),
+    Fault("brake_huge_product", "BrakeCommand with target_pressure and torque_gain 1e300 each "
+          "(each passes its own check; the held torque overflows)",
+          r"ignoring an invalid brake command: (target_pressure_kpa = 1e\+300 kPa|held brake torque = ).* "
+          r"is out of range", "vehicle_node", _brake_variant(target_pressure=1e300, torque_gain=1e300),
+          brake_recovers),
+    Fault("brake_huge_gain", "BrakeCommand with torque_gain 1e300 N m/kPa at the real target pressure",
+          r"ignoring an invalid brake command: held brake torque = torque_gain x target_pressure = 1e\+300 "
+          r"N m/kPa x .* is out of range: must be <= 1e\+06 N m", "vehicle_node",
+          _brake_variant(torque_gain=1e300), brake_recovers),
+    Fault("brake_huge_pressure", "BrakeCommand with pressure = 1e300 kPa",
+          r"ignoring an invalid brake command: pressure = 1e\+300 kPa is out of range: must be <= 20000 kPa",
+          "vehicle_node", _brake_variant(pressure=1e300), brake_recovers),
     Fault("brake_old_stamp", "BrakeCommand stamped 5 s in the past with an expired lease (out-of-order stamp)",
           r"brake command stale since t = ", "vehicle_node", _brake_variant(stamp_back=5.0), brake_recovers),
     # /flow/progress -> vehicle_node (realtime: no declared consumers, so harmless here; the lockstep
@@ -553,6 +638,19 @@ FAULTS = [
     Fault("batch_far_step", "VehicleStateBatch with one sample 10^9 steps ahead (out-of-order step)",
           r"ignoring (a vehicle )?sample (at step )?\d+: \d+ steps after the last one", "metrics_node", _batch_variant(10**9),
           lambda ctx: metrics_finite(ctx, ctx.notes.pop())),
+    Fault("batch_step_zero", "VehicleStateBatch with one sample at step 0 in the middle of the run "
+          "(once reset the statistics: peak pitch 0.0097 instead of 0.0154)",
+          r"ignoring 1 sample\(s\) from step 0: the stream went on at step \d+", "metrics_node",
+          _stray_batch(0, step=0), metrics_not_reset),
+    Fault("batch_near_future", "VehicleStateBatch with one sample 500 steps ahead (would skip 500 real samples)",
+          r"ignoring 1 sample\(s\) from step \d+: the stream went on at step \d+", "metrics_node",
+          _stray_batch(500), metrics_not_reset),
+    Fault("batch_duplicate", "VehicleStateBatch with a copy of a sample 200 steps old (a duplicate)",
+          r"ignoring sample \d+: a duplicate or out of order \(expected step \d+\)", "metrics_node",
+          _stray_batch(-200), metrics_not_reset),
+    Fault("batch_huge_pitch", "VehicleStateBatch with one sample whose pitch is 1e300 rad (finite)",
+          r"ignoring sample \d+: pitch = 1e\+300 rad is out of range", "metrics_node",
+          _stray_batch(100, pitch=1e300), metrics_not_reset),
 ]
 
 
@@ -854,6 +952,13 @@ def test_lockstep_progress_garbage(tmp_path, lockstep_env):
     assert rejected is not None and rejected > 0, "vehicle_timing has no rejected_progress > 0 (helper B adds it)"
 
 
+def _measures_vs_clean(summary: dict, clean: dict) -> tuple[dict, dict, list[str]]:
+    """(metrics of the run, of the clean run, differences of their ride and braking measures)."""
+    got, want = summary["metrics"], clean["metrics"]
+    return got, want, _same_measures({"ride": got["ride"], "braking": got["braking"]},
+                                     {"ride": want["ride"], "braking": want["braking"]})
+
+
 def _clock_and_pitch_garbage(gate: fh.FlowGate, graph, held: int) -> None:
     clocks = []
     for sec in (2**31 - 1, 0, 3600):  # far future, back to the start, an hour ahead
@@ -883,9 +988,7 @@ def test_lockstep_hostile_clock_and_pitch(tmp_path, lockstep_env, lockstep_clean
           "ahead-of-vehicle samples into metrics (pitch_source = topic) while the vehicle is held",
           "every ride and braking measure equal to the clean run's; the garbage counted", "")
     summary, graph = fh.run_lockstep(tmp_path, lockstep_env, _clock_and_pitch_garbage, *LOCKSTEP_SETS)
-    got, want = summary["metrics"], lockstep_clean["metrics"]
-    diff = _same_measures({"ride": got["ride"], "braking": got["braking"]},
-                          {"ride": want["ride"], "braking": want["braking"]})
+    got, want, diff = _measures_vs_clean(summary, lockstep_clean)
     dropped = [ln for ln in graph.output.splitlines()
                if "[metrics_node]" in ln and re.search(r"ignoring /sprung/pitch sample \d+: pitch = (nan|inf)", ln)]
     _REPORT[cid]["observed"] = (f"measures {'equal to the clean run' if not diff else 'DIFFER: ' + '; '.join(diff[:3])}; "
@@ -895,3 +998,39 @@ def test_lockstep_hostile_clock_and_pitch(tmp_path, lockstep_env, lockstep_clean
     assert not diff, diff
     assert got["samples"] == want["samples"] and got["samples_missed"] == 0
     assert dropped, "metrics_node did not say it dropped the non-finite /sprung/pitch samples"
+
+
+def _stray_batches(gate: fh.FlowGate, graph, held: int) -> None:
+    from pitch_msgs_pkg.msg import VehicleState, VehicleStateBatch
+
+    k = gate.last_step  # the last batch sample the gate saw: k + 1 is the next real one
+    batches = []
+    # a step 0 (once reset the run), a duplicate, one 500 steps ahead (would skip 500 real
+    # samples), one 10**9 ahead; each a possible sample with a pitch that would show if folded
+    for step in (0, max(1, k - 50), held + 500, 10**9):
+        s = VehicleState(step=step, pitch=0.5, speed=10.0, cg_to_front=2.0, cg_to_rear=3.5,
+                         tire_load_static_front=5e4, tire_load_static_rear=9e4,
+                         tire_load_front=5e4, tire_load_rear=9e4)
+        s.header.stamp.sec, s.header.stamp.nanosec = stamp_from_step(min(step, 2**40))
+        s.header.frame_id = fh.INJECTED_FRAME
+        batches.append(VehicleStateBatch(header=s.header, samples=[s]))
+    gate.inject(VehicleStateBatch, STATE_BATCH_TOPIC, latched_qos(10), batches, min_subscribers=1)
+
+
+def test_lockstep_stray_state_batches(tmp_path, lockstep_env, lockstep_clean):
+    """One stray VehicleStateBatch sample each at step 0, a duplicate step, 500 and 10**9 steps
+    ahead, into metrics while the vehicle is held: every measure equals the clean run's (the
+    step 0 once reset the statistics: peak pitch 0.0097 instead of 0.0154), each counted."""
+    cid = "lockstep_stray_state_batches"
+    _note(cid, "lockstep", "VehicleStateBatch samples at step 0, a duplicate step, 500 and 10**9 steps ahead "
+          "(pitch 0.5 rad each) into metrics while the vehicle is held",
+          "every ride and braking measure equal to the clean run's; each stray sample counted", "")
+    summary, graph = fh.run_lockstep(tmp_path, lockstep_env, _stray_batches, *LOCKSTEP_SETS)
+    got, want, diff = _measures_vs_clean(summary, lockstep_clean)
+    rejected = got.get("rejected", {})
+    _REPORT[cid]["observed"] = (f"measures {'equal to the clean run' if not diff else 'DIFFER: ' + '; '.join(diff[:3])}; "
+                                f"samples {got['samples']} (clean {want['samples']}); rejected {rejected}")
+    assert not diff, diff
+    assert got["samples"] == want["samples"] and got["samples_missed"] == 0
+    # (which kind each stray is counted as depends on how far metrics had got: at least 3)
+    assert sum(rejected.values()) >= 3 and rejected.get("far ahead", 0) >= 1, rejected

@@ -7,23 +7,38 @@ and installs ONE on-set-parameters callback shared by all nodes: a value is chec
 (``check_param``) and then with the node's other values (the group check builds the core object,
 e.g. the whole ``VehicleParams``). The core decides validity: the reason returned to the caller
 is the core's one-line ``ParameterError`` sentence, and the old value is kept.
+
+An integer for a double parameter (``-p window_s:=1``, ``ros2 param set ... window_s 1``) is
+taken as that double, as ROS users expect (rclpy would reject it: at start-up with an
+InvalidParameterTypeException traceback). Any other type mismatch at start-up is one line,
+"window_s = 'abc': expected a double, got a string", and exit status 2.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from typing import Any, Callable, Sequence
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.parameter import Parameter
 
 from pitch_sim_pkg.contract.schema import Param, check_param
 from pitch_sim_pkg.core.params import ParameterError
 
+_TYPE_NAMES = {ParameterType.PARAMETER_DOUBLE: "a double", ParameterType.PARAMETER_INTEGER: "an integer",
+               ParameterType.PARAMETER_STRING: "a string", ParameterType.PARAMETER_BOOL: "a boolean",
+               ParameterType.PARAMETER_STRING_ARRAY: "a string array"}
+
 _TYPES = {"float": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
           "str": ParameterType.PARAMETER_STRING, "bool": ParameterType.PARAMETER_BOOL,
           "str_array": ParameterType.PARAMETER_STRING_ARRAY}
+#: rclpy's Parameter.Type names (in its InvalidParameterTypeException text) -> descriptor types.
+_TYPE_BY_NAME = {"double": ParameterType.PARAMETER_DOUBLE, "integer": ParameterType.PARAMETER_INTEGER,
+                 "string": ParameterType.PARAMETER_STRING, "bool": ParameterType.PARAMETER_BOOL,
+                 "string_array": ParameterType.PARAMETER_STRING_ARRAY}
 
 
 def descriptor(p: Param) -> ParameterDescriptor:
@@ -66,7 +81,27 @@ class NodeParameters:
         if more is not None:
             self._declare(more(dict(self.values)))
         # installed after every declaration: declaring never runs it on half the values
+        node.add_pre_set_parameters_callback(self._integers_as_doubles)
         node.add_on_set_parameters_callback(self._on_set)
+
+    def _declared(self, p: Param, default: Any) -> Any:
+        """``declare_parameter`` with a start-up value of the wrong type (``-p``,
+        ``--params-file``) as one ParameterError line instead of rclpy's traceback."""
+        try:
+            return self.node.declare_parameter(p.name, default, descriptor(p)).value
+        except InvalidParameterTypeException as exc:
+            m = re.search(r"to '(.*)' of type '(\w+)'", str(exc))
+            value, kind = (m.group(1), m.group(2).lower()) if m else ("?", "another type")
+            got = _TYPE_NAMES.get(_TYPE_BY_NAME.get(kind), f"a {kind}")
+            hint = f" (write {value}.0)" if p.kind == "float" and kind == "integer" else ""
+            raise ParameterError(f"{p.name} = {value}: expected {_TYPE_NAMES[_TYPES[p.kind]]}"
+                                 f"{hint}, got {got}") from None
+
+    def _integers_as_doubles(self, parameters: list) -> list:
+        """rclpy's pre-set callback: an integer for one of our double parameters as a double."""
+        return [Parameter(prm.name, Parameter.Type.DOUBLE, float(prm.value))
+                if prm.type_ == Parameter.Type.INTEGER and prm.name in self.specs
+                and self.specs[prm.name].kind == "float" else prm for prm in parameters]
 
     def _declare(self, specs: Sequence[Param]) -> None:
         for p in specs:
@@ -74,7 +109,7 @@ class NodeParameters:
             default = p.default
             if p.kind == "str_array" and not default:
                 default = Parameter.Type.STRING_ARRAY  # an empty list needs an explicit type
-            value = self.node.declare_parameter(p.name, default, descriptor(p)).value
+            value = self._declared(p, default)
             self.values[p.name] = (list(value) if value else []) if p.kind == "str_array" else value
 
     def check_all(self) -> None:
