@@ -49,7 +49,7 @@ RUN apt-get update && apt-get install -y --no-install-recommends \
 COPY requirements.txt /tmp/pitch_sim_requirements.txt
 RUN pip3 install --break-system-packages --no-cache-dir --ignore-installed --only-binary=:all: \
       --constraint /tmp/pitch_sim_requirements.txt \
-      numpy scipy matplotlib pyyaml lz4 zstandard \
+      numpy scipy matplotlib pyyaml lz4 zstandard dask distributed pyarrow \
       foxglove-sdk==0.30.3 mcap==1.6.0 mcap-ros2-support==0.6.0 rosbags==0.11.9 tqdm==4.70.1
 
 WORKDIR /ros2_ws

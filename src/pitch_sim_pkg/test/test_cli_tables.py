@@ -229,17 +229,18 @@ def test_fixture_bags():
 
 @pytest.mark.skipif(not FIXTURES.is_dir(), reason="bags/fixtures not in this tree")
 def test_the_readmes_command_on_the_shipped_fixtures(capsys):
-    """`pitch-tables bags/` on a fresh clone: the braking fixture tabled (flagged partial: 0.1 s,
-    no stop), the foreign and truncated ones named on stderr with their reason, exit 0."""
+    """`pitch-tables bags/` on a fresh clone: the braking fixture tabled (a 0.1 s graph run that
+    ended at its duration: complete, no stop yet), the foreign and truncated ones named on stderr
+    with their reason, exit 0."""
     assert tables.main([str(FIXTURES), "--format", "json"]) == 0
     out = capsys.readouterr()
     (row,) = json.loads(out.out)["braking"]
-    assert row["config"] == "I" and "before the stop" in row["partial"]
+    assert row["config"] == "I" and "partial" not in row and row["stop_time"] is None
     err = out.err.splitlines()
     assert any(ln.startswith("pitch-tables: skipped ") and "foreign" in ln and "not a pitch_sim bag" in ln
                for ln in err), err
     assert any("skipped " in ln and "truncated" in ln and "pitch-record --repair" in ln for ln in err), err
-    assert any("braking_short: partial run" in ln for ln in err), err
+    assert not any("braking_short: partial run" in ln for ln in err), err
 
 
 def _ride_bag(path: Path, n: int, duration_s: float, config="I", tuning="S1") -> Path:
