@@ -16,7 +16,7 @@ import yaml
 from mcap.reader import make_reader
 
 from pitch_sim_pkg import bags
-from pitch_sim_pkg.contract.clock import STEP_NS, step_of_stamped_cdr
+from pitch_sim_pkg.contract.clock import step_of_stamped_cdr
 
 pytestmark = pytest.mark.ros
 
