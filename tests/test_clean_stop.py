@@ -120,7 +120,9 @@ def test_sigint_ends_cleanly_every_time(ros_env, name):
             why.append(f"exit status {rc}")
         bad = _bad_lines(node, lines)
         if bad:
-            why.append("stderr: " + " | ".join(bad[:4]))
+            # a stop that hung past runner.STOP_GRACE_S left every thread's stack: show it all
+            hung = any(line.startswith("Timeout (") for line in bad)
+            why.append("stderr: " + " | ".join(bad if hung else bad[:4]))
         if once is not None and sum(bool(re.search(once, line)) for line in lines) != 1:
             why.append(f"{once!r} not exactly once")
         if why:

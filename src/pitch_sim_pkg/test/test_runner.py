@@ -2,6 +2,9 @@
 
 import os
 import signal
+import subprocess
+import sys
+import time
 
 import pytest
 
@@ -20,7 +23,7 @@ def restore_handlers():
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_sets_the_flag_and_calls_back_without_raising(restore_handlers, signum):
-    stop = StopRequest().install()
+    stop = StopRequest(grace_s=None).install()
     calls = []
     stop.on_stop(lambda: calls.append("loop"))
     assert not stop.requested and calls == []
@@ -29,11 +32,44 @@ def test_a_signal_sets_the_flag_and_calls_back_without_raising(restore_handlers,
 
 
 def test_a_callback_registered_after_the_request_runs_at_once(restore_handlers):
-    stop = StopRequest().install()
+    stop = StopRequest(grace_s=None).install()
     os.kill(os.getpid(), signal.SIGINT)
     calls = []
     stop.on_stop(lambda: calls.append(1))
     assert calls == [1]
+
+
+_STUCK = """
+import os
+from pitch_sim_pkg.nodes.runner import StopRequest
+StopRequest(grace_s={grace}).install()
+print("up", flush=True)
+r, w = os.pipe()
+os.read(r, 1)  # stuck: nothing ever ends this read (PEP 475 retries it after the handler)
+"""
+
+
+def test_a_stop_that_hangs_ends_after_the_grace_with_every_stack():
+    proc = subprocess.Popen([sys.executable, "-c", _STUCK.format(grace=0.5)], text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert proc.stdout.readline() == "up\n"
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=20)
+    assert proc.returncode == 1, err
+    assert time.monotonic() - t0 >= 0.5
+    assert "Timeout (0:00:00.500000)!" in err, err  # faulthandler's header
+    assert 'line 7 in <module>' in err, err  # the main thread's stack: where it hung
+
+
+def test_without_a_stop_request_the_watchdog_never_fires():
+    proc = subprocess.Popen([sys.executable, "-c", _STUCK.format(grace=0.2)], text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert proc.stdout.readline() == "up\n"
+    time.sleep(0.6)  # three graces without a signal: still running
+    assert proc.poll() is None
+    proc.kill()
+    proc.communicate(timeout=10)
 
 
 @pytest.mark.parametrize("argv", [["metrics_node", "--help"], ["/x/lib/pitch_sim_pkg/metrics_node", "-h",

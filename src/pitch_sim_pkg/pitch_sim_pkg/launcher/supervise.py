@@ -18,9 +18,11 @@ from pitch_sim_pkg.nodes.pacing import CPU_NONE, resolve_cpu
 from pitch_sim_pkg.output import UsageError
 from pitch_sim_pkg.procutil import die_with_parent
 
-# Stop order: the vehicle first (so the consumers see its last sample), the recorder last.
-STOP_ORDER = ("vehicle_node", "brake_node", "road_profile_node", "metrics_node", "pitch-foxglove",
-              "recorder")
+# Stop order, stage by stage: the vehicle first (so the consumers see its last sample), then the
+# other nodes together (none waits for another), the recorder last (it records their last words).
+STOP_STAGES = (("vehicle_node",), ("brake_node", "road_profile_node", "metrics_node", "pitch-foxglove"),
+               ("recorder",))
+STOP_ORDER = tuple(name for stage in STOP_STAGES for name in stage)
 
 
 def executable(name: str) -> list[str]:
@@ -123,13 +125,18 @@ class Child:
                 pass
 
     def stop(self, timeout_s: float) -> int:
-        """SIGINT, then SIGKILL after ``timeout_s``; returns the exit status.
+        """SIGINT, then SIGKILL after ``timeout_s``; returns the exit status."""
+        self.request_stop()
+        return self.wait_stopped(time.monotonic() + timeout_s)
 
-        A child that has printed nothing yet may still be importing, where SIGINT raises a
-        KeyboardInterrupt with a traceback: it gets SIGTERM instead, which ends it quietly
+    def request_stop(self) -> None:
+        """SIGINT, or SIGTERM to a child that has printed nothing yet: it may still be importing,
+        where SIGINT raises a KeyboardInterrupt with a traceback, and SIGTERM ends it quietly
         before rclpy is up and cleanly (rclpy's handler) after."""
         self.signal(signal.SIGINT if self.lines else signal.SIGTERM)
-        deadline = time.monotonic() + timeout_s
+
+    def wait_stopped(self, deadline: float) -> int:
+        """Wait for the exit until ``deadline`` (time.monotonic()), then SIGKILL; the exit status."""
         while self.poll() is None and time.monotonic() < deadline:
             time.sleep(0.02)
         if self.poll() is None:
@@ -140,15 +147,17 @@ class Child:
         return self.returncode  # type: ignore[return-value]
 
 
-
 def stop_all(children: list[Child], timeout_s: float) -> None:
-    """Stop every child in STOP_ORDER, then any other (each: SIGINT, SIGKILL after timeout_s)."""
-    for name in STOP_ORDER:
-        for c in children:
-            if c.name == name:
-                c.stop(timeout_s=timeout_s)
-    for c in children:
-        c.stop(timeout_s=timeout_s)
+    """Stop the children stage by stage (STOP_STAGES), then any other: in a stage, each gets
+    SIGINT at once and SIGKILL if it is still running ``timeout_s`` later."""
+    named = {n for stage in STOP_STAGES for n in stage}
+    stages = [[c for c in children if c.name in stage] for stage in STOP_STAGES]
+    for stage in stages + [[c for c in children if c.name not in named]]:
+        for c in stage:
+            c.request_stop()
+        deadline = time.monotonic() + timeout_s
+        for c in stage:
+            c.wait_stopped(deadline)
 
 
 def watch(children: list[Child], interrupted: Callable[[], bool]) -> int:

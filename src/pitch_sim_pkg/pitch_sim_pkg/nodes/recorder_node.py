@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
 import sys
 import time
 from pathlib import Path
@@ -44,7 +43,7 @@ from pitch_sim_pkg.contract.topics import PROGRESS_TOPIC, PROGRESS_TYPE, VEHICLE
 from pitch_sim_pkg.nodes.flow_client import FlowClient
 from pitch_sim_pkg.nodes.messages import message_class
 from pitch_sim_pkg.nodes.qos import is_durable, profile
-from pitch_sim_pkg.nodes.runner import WithMessageInfo, make_executor
+from pitch_sim_pkg.nodes.runner import StopRequest, WithMessageInfo, make_executor
 from pitch_sim_pkg.output import OneLineArgumentParser
 
 # Never recorded by default: ROS infrastructure (the flow-control chatter is left out by type).
@@ -249,6 +248,10 @@ class Recorder(Node):
         cb = WithMessageInfo(first)
         return cb
 
+    def received_total(self) -> int:
+        """Messages received so far, every topic."""
+        return sum(st.received for st in self.stats.values())
+
     def summary(self) -> dict[str, dict[str, int | None]]:
         out = {}
         for name, st in sorted(self.stats.items()):
@@ -259,15 +262,17 @@ class Recorder(Node):
         return out
 
 
-def _drain(executor, idle_s: float = 0.3, limit_s: float = 5.0) -> None:
-    """Process what is still queued (the publishers stopped first): until idle or limit."""
-    end = time.monotonic() + limit_s
-    quiet_since = time.monotonic()
+def _drain(executor, received: Callable[[], int], idle_s: float = 0.3, limit_s: float = 5.0) -> None:
+    """Process what is still queued (the publishers stopped first): until no message arrived
+    for ``idle_s`` (``received()``: messages so far) or ``limit_s`` passed. Idle is judged on
+    messages, not callbacks: the recorder's own timers (flush, discovery) run every 0.1 s."""
+    now = time.monotonic()
+    end, quiet_since, seen = now + limit_s, now, received()
     while time.monotonic() < end:
-        before = time.monotonic()
         executor.spin_once(timeout_sec=0.05)
-        if time.monotonic() - before < 0.045:  # a callback ran
-            quiet_since = time.monotonic()
+        count = received()
+        if count != seen:
+            seen, quiet_since = count, time.monotonic()
         elif time.monotonic() - quiet_since > idle_s:
             return
 
@@ -277,15 +282,9 @@ def record(args: argparse.Namespace) -> int:
     path = resolve_output(args.output)
     writer = bags.BagWriter(path, compression=args.compression, chunk_size=args.chunk_size,
                             flush_interval_s=args.flush_interval_s, params=params)
-    stop = {"flag": False}
-
-    def on_signal(signum, frame) -> None:
-        stop["flag"] = True
-
     # Our own handlers: on Ctrl-C/SIGTERM the context must stay up to drain the queues.
+    stop = StopRequest().install()
     rclpy.init(args=args.ros_args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
     node = None
     try:
         node = Recorder(writer, args.topics, args.lockstep, args.consumer)
@@ -293,9 +292,9 @@ def record(args: argparse.Namespace) -> int:
         executor.add_node(node)
         print(f"pitch-record: bag {path}", flush=True)
         deadline = time.monotonic() + args.duration_s if args.duration_s else None
-        while not stop["flag"] and (deadline is None or time.monotonic() < deadline):
+        while not stop.requested and (deadline is None or time.monotonic() < deadline):
             executor.spin_once(timeout_sec=0.1)
-        _drain(executor)
+        _drain(executor, node.received_total)
         summary = node.summary()
     finally:
         received = {k: v["received"] for k, v in (node.summary() if node else {}).items()}

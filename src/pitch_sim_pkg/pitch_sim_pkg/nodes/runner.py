@@ -12,10 +12,12 @@ is the context shut down.
 
 from __future__ import annotations
 
+import faulthandler
 import inspect
 import os
 import signal
 import sys
+import threading
 from typing import Any, Callable, TypeVar
 
 import rclpy
@@ -71,21 +73,41 @@ class WithMessageInfo:
         self.fn(*args)
 
 
+#: Seconds a process has, from its first stop request, to end cleanly; then it dumps every
+#: thread's stack to stderr and exits with status 1. A stop is bounded even if something hangs
+#: in C (where Python's own signal handler cannot run), and the hang says where it was.
+STOP_GRACE_S = 12.0
+
+
 class StopRequest:
     """SIGINT and SIGTERM as a request to stop: a flag and callbacks, nothing shut down.
 
     Python runs the handler in the main thread between two bytecodes, so a callback must only
-    set flags or events (e.g. ``SimLoop.stop``)."""
+    set flags or events (e.g. ``SimLoop.stop``). The main thread may be blocked in C at that
+    moment, so the signal also reaches a watchdog thread through ``signal.set_wakeup_fd``: it
+    arms ``faulthandler.dump_traceback_later(STOP_GRACE_S, exit=True)``."""
 
-    def __init__(self) -> None:
+    def __init__(self, grace_s: float | None = STOP_GRACE_S) -> None:  # None: no watchdog
         self.requested = False
+        self.grace_s = grace_s
         self._callbacks: list[Callable[[], None]] = []
 
     def install(self) -> "StopRequest":
         """Take over SIGINT and SIGTERM (before ``rclpy.init``, so a start-up Ctrl-C is caught)."""
         signal.signal(signal.SIGINT, self._on_signal)
         signal.signal(signal.SIGTERM, self._on_signal)
+        if self.grace_s is None:
+            return self
+        read_fd, write_fd = os.pipe()
+        os.set_blocking(write_fd, False)
+        signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
+        threading.Thread(target=self._watchdog, args=(read_fd,), name="stop-watchdog",
+                         daemon=True).start()
         return self
+
+    def _watchdog(self, read_fd: int) -> None:
+        os.read(read_fd, 1)  # the first SIGINT/SIGTERM, even while the main thread is in C
+        faulthandler.dump_traceback_later(self.grace_s, exit=True, file=sys.stderr)
 
     def _on_signal(self, signum: int, frame: Any) -> None:  # noqa: ARG002 - signal API
         self.requested = True
