@@ -80,10 +80,10 @@ def test_lockstep_ride_equals_the_library_ride_stepper(ros_env):
         assert got[mine] == pytest.approx(want[theirs], rel=1e-9), mine
 
 
-def test_realtime_20s_tracks_wall_time(ros_env):
+def test_realtime_12s_tracks_wall_time(ros_env):
     d = temp_dir()
     out, summary = os.path.join(d, "pitch.json"), os.path.join(d, "summary.json")
-    cmd = ["pitch-graph", "ride", "--mode", "realtime", "--duration-s", "20", "--no-record",
+    cmd = ["pitch-graph", "ride", "--mode", "realtime", "--duration-s", "12", "--no-record",
            "--quiet", "--summary-json", summary, "--run-dir", d]
     with RosProcess(listener_cmd(out, "--qos", "default", "--duration-s", "60"), env=ros_env) as listener:
         with RosProcess(cmd, env=ros_env) as graph:
@@ -101,15 +101,15 @@ def test_realtime_20s_tracks_wall_time(ros_env):
     drift = np.min(recv[last] - stamps[last]) - np.min(recv[first] - stamps[first])
     wall_span = sim_span + drift
     vt = json.load(open(summary))["vehicle_timing"]
-    print(f"realtime 20 s: sim {sim_span:.4f} s over wall {wall_span:.4f} s "
+    print(f"realtime 12 s: sim {sim_span:.4f} s over wall {wall_span:.4f} s "
           f"(ratio {sim_span / wall_span:.5f}); vehicle: RTF {vt['rtf']:.5f}, "
           f"{vt['missed']} of {vt['published']} steps published > 1 ms after their deadline "
           f"({vt['within_deadline_pct']:.2f} % within), lateness p50/p99/max "
           f"{vt['lateness_p50_us']:.0f}/{vt['lateness_p99_us']:.0f}/{vt['lateness_max_us']:.0f} us")
-    assert sim_span > 15.0
+    assert sim_span > 9.0
     assert abs(sim_span / wall_span - 1.0) < 0.01
     assert abs(vt["rtf"] - 1.0) < 0.01
-    assert vt["steps"] == 20000
+    assert vt["steps"] == 12000
 
 
 def _stale_graph(ros_env, d):

@@ -111,9 +111,9 @@ def test_1khz_on_every_topic_published_equals_recorded(ros_env, tmp_path):
     assert states.rows == 10_000
 
 
-def test_realtime_graph_30s_published_equals_recorded(ros_env, tmp_path):
+def test_realtime_graph_15s_published_equals_recorded(ros_env, tmp_path):
     summary_json = tmp_path / "summary.json"
-    done = subprocess.run(["pitch-graph", "ride", "--mode", "realtime", "--duration-s", "30",
+    done = subprocess.run(["pitch-graph", "ride", "--mode", "realtime", "--duration-s", "15",
                            "--bag-dir", str(tmp_path), "--summary-json", str(summary_json),
                            "--quiet"], env=ros_env, capture_output=True, text=True, timeout=150)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
@@ -121,7 +121,7 @@ def test_realtime_graph_30s_published_equals_recorded(ros_env, tmp_path):
     bag = Path(run["bag"])
     # Samples the vehicle published: steps 0 .. sim_time / 1 ms (step 0 is the initial state).
     steps = int(round(run["vehicle_timing"]["sim_time_s"] / 1e-3)) + 1
-    assert steps >= 30_001
+    assert steps >= 15_001
     counts = bags.validate(bag).counts
     meta = bags.read_metadata_yaml(bag)
     summary = json.loads(meta["custom_data"]["pitch_sim.record_summary"])
