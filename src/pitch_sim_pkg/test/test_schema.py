@@ -9,7 +9,7 @@ import pytest
 from pitch_sim_pkg.contract.schema import (ABSENT_FLOAT, ABSENT_STR, Param, check_param,
                                            check_values, field_default, from_core, is_absent,
                                            normalize_yaml_value, params_from_dataclass,
-                                           spec_table, to_core)
+                                           spec_table, to_core, unknown_parameters_text)
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core.braking_model import BrakingOptions
 from pitch_sim_pkg.core.params import ParameterError
@@ -88,3 +88,10 @@ def test_check_values_normalizes_and_names_unknown_parameters():
     with pytest.raises(ParameterError, match="some_node has no parameter 'y'; allowed: x"):
         check_values(specs, {"y": 1.0}, "some_node")
     assert normalize_yaml_value(specs["x"], 0) == 0.0 and normalize_yaml_value(specs["x"], True) is True
+
+
+def test_unknown_parameters_are_named_never_an_empty_list():
+    assert unknown_parameters_text("n", ["y"], ["b", "a"]) == "n has no parameter 'y'; allowed: a, b"
+    assert unknown_parameters_text("n", ["y", "z"], ["a"]) == "n has no parameters 'y', 'z'; allowed: a"
+    with pytest.raises(ValueError, match="needs the offending names"):
+        unknown_parameters_text("n", [], ["a"])

@@ -13,7 +13,8 @@ from pitch_sim_pkg.core.params import ParameterError
 
 def _cmd(**kw):
     base = dict(pressure=300.0, torque_front=10.0, torque_rear=math.nan, valid_until=math.inf,
-                target_pressure=172.0, torque_gain=98.2, reaction_lag=0.75, rise_time=0.25)
+                target_pressure=172.0, torque_gain=98.2, reaction_lag=0.75, rise_time=0.25,
+                demand_time=0.0, front_share=math.nan)
     base.update(kw)
     return types.SimpleNamespace(**base)
 
@@ -34,27 +35,39 @@ def test_brake_command_accepts_a_possible_command():
     validate.check_brake_command(_cmd(pressure=0.0, torque_front=math.nan, valid_until=1.5))
 
 
-@pytest.mark.parametrize("kw, words", [
-    ({"pressure": -1.0}, "pressure = -1 kPa is out of range"),
-    ({"pressure": math.inf}, "pressure = inf kPa"),
-    ({"torque_front": -2.0}, "torque_front = -2 N m is out of range"),
-    ({"torque_rear": math.inf}, "torque_rear = inf N m"),
-    ({"valid_until": math.nan}, "valid_until = nan s is not a number"),
-    ({"pressure": 1e300}, r"pressure = 1e\+300 kPa is out of range: must be <= 20000 kPa"),
-    ({"torque_front": 1e300}, r"torque_front = 1e\+300 N m is out of range: must be <= 1e\+06 N m"),
-    ({"target_pressure": 1e300}, r"target_pressure_kpa = 1e\+300 kPa is out of range"),
+NONFINITE, RANGE, PRODUCT = validate.NONFINITE, validate.OUT_OF_RANGE, validate.PRODUCT_OUT_OF_RANGE
+
+
+@pytest.mark.parametrize("kw, words, reason", [
+    ({"pressure": -1.0}, "pressure = -1 kPa is out of range", RANGE),
+    ({"pressure": math.inf}, "pressure = inf kPa", NONFINITE),
+    ({"torque_front": -2.0}, "torque_front = -2 N m is out of range", RANGE),
+    ({"torque_rear": math.inf}, "torque_rear = inf N m", NONFINITE),
+    ({"valid_until": math.nan}, "valid_until = nan s is not a number", NONFINITE),
+    ({"pressure": 1e300}, r"pressure = 1e\+300 kPa is out of range: must be <= 20000 kPa", RANGE),
+    ({"torque_front": 1e300}, r"torque_front = 1e\+300 N m is out of range: must be <= 1e\+06 N m", RANGE),
+    ({"target_pressure": 1e300}, r"target_pressure_kpa = 1e\+300 kPa is out of range", RANGE),
     # each factor alone is possible; their product is not (the vehicle once died of it)
     ({"target_pressure": 15000.0, "torque_gain": 1e300},
      r"held brake torque = torque_gain x target_pressure = 1e\+300 N m/kPa x 15000 kPa = "
-     r"1\.5e\+304 N m is out of range: must be <= 1e\+06 N m"),
-    ({"target_pressure": 10000.0, "torque_gain": 101.0}, r"= 1\.01e\+06 N m is out of range"),
-    ({"reaction_lag": 1e9}, r"reaction_lag_s = 1e\+09 s is out of range: must be <= 60 s"),
-    ({"rise_time": 61.0}, r"rise_time_s = 61 s is out of range"),
+     r"1\.5e\+304 N m is out of range: must be <= 1e\+06 N m", PRODUCT),
+    ({"target_pressure": 10000.0, "torque_gain": 101.0}, r"= 1\.01e\+06 N m is out of range", PRODUCT),
+    ({"reaction_lag": 1e9}, r"reaction_lag_s = 1e\+09 s is out of range: must be <= 60 s", RANGE),
+    ({"rise_time": 61.0}, r"rise_time_s = 61 s is out of range", RANGE),
+    # the program fields: the core's sentence (BrakeActuation's names and ranges)
+    ({"target_pressure": math.nan}, r"target_pressure_kpa = nan kPa is not a number", NONFINITE),
+    ({"target_pressure": -172.0}, r"target_pressure_kpa = -172 kPa is out of range", RANGE),
+    ({"torque_gain": math.nan}, r"torque_gain_nm_per_kpa = nan", NONFINITE),
+    ({"rise_time": math.inf}, r"rise_time_s = inf s is out of range", NONFINITE),
+    ({"reaction_lag": -0.1}, r"reaction_lag_s = -0.1 s is out of range", RANGE),
+    ({"front_share": 1.5}, r"front_share = 1.5 - is out of range", RANGE),
+    ({"demand_time": -math.inf}, r"demand_time_s = -inf s is out of range", NONFINITE),
 ])
-def test_brake_command_rejects_impossible_values(kw, words):
+def test_brake_command_rejects_impossible_values(kw, words, reason):
     with pytest.raises(ParameterError, match=words) as err:
         validate.check_brake_command(_cmd(**kw))
     assert "\n" not in str(err.value)
+    assert validate.rejection_reason(err.value) == reason
 
 
 def test_road_segment_checks():
@@ -71,10 +84,67 @@ def test_road_segment_checks():
         validate.check_road_segment(_seg(0, 0.0, spacing=0.2), spacing=0.1)
 
 
-def test_brake_plausibility_leaves_bad_program_fields_to_the_core():
-    # non-finite or negative program fields: the core's BrakeActuation check names them
-    validate.check_brake_command(_cmd(target_pressure=math.nan, torque_gain=-1.0, rise_time=math.inf))
+def test_brake_program_fields_pass_where_the_core_takes_them():
     validate.check_brake_command(_cmd(target_pressure=10000.0, torque_gain=100.0))  # 1e6: the bound
+    # NaN demand time: no demand yet; +inf: never; NaN front share: the static split
+    validate.check_brake_command(_cmd(demand_time=math.nan, front_share=0.3))
+    validate.check_brake_command(_cmd(demand_time=math.inf))
+
+
+def test_a_reason_for_every_rejection():
+    assert validate.rejection_reason(ValueError("a core check")) == validate.INVALID
+    err = validate.InputRejected(validate.FAR_AHEAD, "one line")
+    assert isinstance(err, ParameterError) and str(err) == "one line"
+    assert validate.rejection_reason(err) == validate.FAR_AHEAD
+
+
+def _reason(check, *args):
+    with pytest.raises(validate.InputRejected) as err:
+        check(*args)
+    return validate.rejection_reason(err.value)
+
+
+def test_road_rejections_have_their_reason():
+    seg = validate.check_road_segment
+    assert _reason(seg, _seg(3, 0.0, n=1)) == validate.MALFORMED
+    assert _reason(seg, _seg(0, 0.0, spacing=0.2), 0.1) == validate.MALFORMED
+    assert _reason(seg, _seg(0, 0.0, spacing=-0.1)) == validate.OUT_OF_RANGE
+    assert _reason(seg, _seg(0, 0.0, spacing=math.nan)) == validate.NONFINITE
+    assert _reason(seg, _seg(0, math.inf)) == validate.NONFINITE
+    assert _reason(seg, _seg(0, 0.0, elevation=[0.0, math.nan])) == validate.NONFINITE
+    assert _reason(seg, _seg(0, 0.0, elevation=[0.0, 1e300])) == validate.OUT_OF_RANGE
+    segs = {5: _seg(5, 2.0), 6: _seg(6, 2.4), 7: _seg(7, 2.8)}
+    join = validate.check_road_join
+    assert _reason(join, _seg(6, 2.5), segs) == validate.OUT_OF_ORDER  # does not join 5
+    assert _reason(join, _seg(0, 100_000.0), segs) == validate.OUT_OF_ORDER  # the stray
+    assert _reason(join, _seg(400_005, 2.0 + 400_000 * 0.4), segs) == validate.FAR_AHEAD
+
+
+@pytest.mark.parametrize("kw, words, reason", [
+    ({"distance": math.nan}, "distance = nan m is not finite", NONFINITE),
+    ({"distance": -1e300}, r"distance = -1e\+300 m is out of range: \|x\| must be <= 1e\+07 m", RANGE),
+    ({"tire_load_static_front": math.nan}, "tire_load_static_front = nan N is not finite", NONFINITE),
+    ({"tire_load_static_rear": 0.0}, r"tire_load_static_rear = 0 N is out of range: must be in "
+                                     r"\(0, 1e\+07\] N", RANGE),
+    ({"tire_load_static_front": -5e4}, "tire_load_static_front = -50000 N is out of range", RANGE),
+    ({"tire_load_static_rear": 1e300}, r"tire_load_static_rear = 1e\+300 N is out of range", RANGE),
+])
+def test_vehicle_state_inputs_of_the_road_and_brake_nodes(kw, words, reason):
+    good = dict(distance=12.5, tire_load_static_front=5e4, tire_load_static_rear=9e4)
+    validate.check_state_distance(types.SimpleNamespace(**good))
+    validate.check_state_static_loads(types.SimpleNamespace(**good))
+    msg = types.SimpleNamespace(**dict(good, **kw))
+    check = validate.check_state_distance if "distance" in kw else validate.check_state_static_loads
+    with pytest.raises(validate.InputRejected, match=words) as err:
+        check(msg)
+    assert validate.rejection_reason(err.value) == reason
+
+
+def test_rejection_counts_as_text():
+    assert validate.counts_text({}) == "none"
+    assert validate.counts_text({"nonfinite": 2, "far ahead": 1}) == "nonfinite 2, far ahead 1"
+    assert validate.inputs_text({"road": {"out of order": 1}, "brake": {}}) == (
+        "road: out of order 1; brake: none")
 
 
 @pytest.mark.parametrize("elevation, words", [

@@ -34,7 +34,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from pitch_sim_pkg.core.params import FieldRange, ParameterError
 
@@ -173,9 +173,20 @@ def check_values(specs: Mapping[str, Param], values: Mapping[str, Any], owner: s
             continue
         p = specs.get(name)
         if p is None:
-            raise ParameterError(f"{owner} has no parameter {name!r}; allowed: " + ", ".join(sorted(specs)))
+            raise ParameterError(unknown_parameters_text(owner, [name], specs))
         out[name] = check_param(p, normalize_yaml_value(p, value))
     return out
+
+
+def unknown_parameters_text(owner: str, names: Sequence[str], allowed: Iterable[str]) -> str:
+    """The one line for parameters ``owner`` does not have: "metrics_node has no parameter
+    'windw_s'; allowed: a, b, ..." (a YAML section, ``--set``, ``ros2 param set``). ``names``
+    must not be empty: the line names every offending parameter."""
+    if not names:
+        raise ValueError("unknown_parameters_text needs the offending names")
+    which = (f"parameter {names[0]!r}" if len(names) == 1
+             else "parameters " + ", ".join(repr(n) for n in names))
+    return f"{owner} has no {which}; allowed: " + ", ".join(sorted(allowed))
 
 
 def spec_table(specs: Sequence[Param]) -> list[dict[str, Any]]:

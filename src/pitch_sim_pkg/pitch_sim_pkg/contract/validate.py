@@ -7,13 +7,15 @@ value and the allowed range.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.core.brake_actuation import BrakeActuation
+from pitch_sim_pkg.core.params import ParameterError, check_field
 
 
 #: Plausible physical ranges of the graph's inputs: a message beyond one is corrupt, not a
@@ -28,6 +30,37 @@ MAX_PITCH_RAD = 1.0  # |pitch| of a vehicle sample (the paper's truck: 0.02 rad)
 MAX_SPEED_MPS = 100.0  # |speed| of a vehicle sample (the parameters allow 300 km/h)
 #: A road segment may start at most this far beyond the road kept (the look_ahead_m bound).
 MAX_ROAD_AHEAD_M = 1e5
+MAX_TIRE_LOAD_N = 1e7  # a static tire load of a vehicle sample (the paper's truck: about 1e5 N)
+MAX_DISTANCE_M = 1e7  # |distance| of a vehicle sample (roads are at most 1000 km: length_m)
+
+# --- why an input message was rejected: the reasons a node counts (Rejections) and reports ---
+NONFINITE = "nonfinite"  # NaN or +-inf where a number is needed
+OUT_OF_RANGE = "out of range"  # finite, but beyond the field's range
+PRODUCT_OUT_OF_RANGE = "product out of range"  # each factor possible, their product not
+OUT_OF_ORDER = "out of order"  # a segment or step that does not fit where the stream is
+FAR_AHEAD = "far ahead"  # a segment or step implausibly far beyond the stream
+MALFORMED = "malformed"  # too few samples, a spacing other than the road's
+DUPLICATE = "duplicate"  # a step already taken, or behind the stream
+NOT_CONTINUED = "not continued"  # held samples of a restart or gap the stream did not follow
+INVALID = "invalid"  # rejected by a check that gives no reason of its own
+
+
+class InputRejected(ParameterError):
+    """A rejected input message: one line naming the value and the allowed range (the text),
+    and the reason it is counted under (one of the constants above)."""
+
+    def __init__(self, reason: str, text: str) -> None:
+        super().__init__(text)
+        self.reason = reason
+
+
+def rejection_reason(exc: BaseException) -> str:
+    """The reason of a rejection (InputRejected), else INVALID (e.g. a check of the core's)."""
+    return getattr(exc, "reason", INVALID)
+
+
+def _value_reason(value: float) -> str:
+    return OUT_OF_RANGE if math.isfinite(value) else NONFINITE
 
 
 def first_nonfinite(msg: Any, fields: Sequence[str]) -> tuple[str, float] | None:
@@ -40,30 +73,54 @@ def first_nonfinite(msg: Any, fields: Sequence[str]) -> tuple[str, float] | None
 
 
 def check_brake_command(msg: Any) -> None:
-    """Reject a BrakeCommand whose reported values are impossible (ParameterError naming the
-    first bad value and the allowed range): pressure finite and >= 0, torques finite and >= 0
-    or NaN ("not reported"), valid_until not NaN (+inf: valid for ever). The program fields are
-    checked by the core (BrakeActuation)."""
+    """Reject a BrakeCommand whose values are impossible (InputRejected naming the first bad
+    value and the allowed range): pressure finite and >= 0, torques finite and >= 0 or NaN ("not
+    reported"), valid_until not NaN (+inf: valid for ever), the program fields within the core's
+    ranges (check_brake_program), then the plausible ranges (check_brake_plausible)."""
     p = msg.pressure
     if not (math.isfinite(p) and p >= 0.0):
-        raise ParameterError(f"pressure = {p:g} kPa is out of range: must be finite and >= 0")
+        raise InputRejected(_value_reason(p), f"pressure = {p:g} kPa is out of range: must be "
+                            "finite and >= 0")
     for name in ("torque_front", "torque_rear"):
         v = getattr(msg, name)
         if not math.isnan(v) and not (math.isfinite(v) and v >= 0.0):
-            raise ParameterError(f"{name} = {v:g} N m is out of range: must be finite and >= 0 "
-                                 "(NaN: not reported)")
+            raise InputRejected(_value_reason(v), f"{name} = {v:g} N m is out of range: must be "
+                                "finite and >= 0 (NaN: not reported)")
     if math.isnan(msg.valid_until):
-        raise ParameterError("valid_until = nan s is not a number (+inf: valid for ever)")
+        raise InputRejected(NONFINITE, "valid_until = nan s is not a number (+inf: valid for ever)")
+    check_brake_program(msg)
     check_brake_plausible(msg)
+
+
+#: BrakeCommand program field -> the BrakeActuation field (and range) it carries
+_PROGRAM_FIELDS = (("demand_time", "demand_time_s"), ("reaction_lag", "reaction_lag_s"),
+                   ("rise_time", "rise_time_s"), ("target_pressure", "target_pressure_kpa"),
+                   ("torque_gain", "torque_gain_nm_per_kpa"), ("front_share", "front_share"))
+_PROGRAM_RANGES = {f.name: f.metadata["range"] for f in dataclasses.fields(BrakeActuation)}
+
+
+def check_brake_program(msg: Any) -> None:
+    """Reject a BrakeCommand whose program fields the core's BrakeActuation would refuse, with
+    the core's sentence (its field names and ranges) and a reason; NaN is "absent" where the
+    core allows None (demand_time: no demand yet, front_share: the static split)."""
+    for field, name in _PROGRAM_FIELDS:
+        v, r = getattr(msg, field), _PROGRAM_RANGES[name]
+        if r.absent and math.isnan(v):
+            continue
+        try:
+            check_field(name, v, r)
+        except ParameterError as exc:
+            raise InputRejected(_value_reason(v), str(exc)) from None
 
 
 def _at_most(name: str, value: float, hi: float, unit: str) -> None:
     if value > hi:
-        raise ParameterError(f"{name} = {value:g} {unit} is out of range: must be <= {hi:g} {unit}")
+        raise InputRejected(OUT_OF_RANGE, f"{name} = {value:g} {unit} is out of range: must be "
+                            f"<= {hi:g} {unit}")
 
 
 def check_brake_plausible(msg: Any) -> None:
-    """Reject a BrakeCommand beyond the plausible ranges (ParameterError, one line): pressures
+    """Reject a BrakeCommand beyond the plausible ranges (InputRejected, one line): pressures
     <= MAX_BRAKE_PRESSURE_KPA, torques and the held torque target_pressure x torque_gain <=
     MAX_BRAKE_TORQUE_NM, lag and rise time <= MAX_BRAKE_TIME_S. Each factor may pass alone while
     their product overflows, so the product is checked too. Non-finite or negative program
@@ -77,9 +134,9 @@ def check_brake_plausible(msg: Any) -> None:
     if math.isfinite(p):
         _at_most("target_pressure_kpa", p, MAX_BRAKE_PRESSURE_KPA, "kPa")
     if math.isfinite(p) and math.isfinite(g) and p >= 0.0 and g >= 0.0 and p * g > MAX_BRAKE_TORQUE_NM:
-        raise ParameterError(f"held brake torque = torque_gain x target_pressure = {g:g} N m/kPa x "
-                             f"{p:g} kPa = {p * g:g} N m is out of range: must be <= "
-                             f"{MAX_BRAKE_TORQUE_NM:g} N m")
+        raise InputRejected(PRODUCT_OUT_OF_RANGE, f"held brake torque = torque_gain x "
+                            f"target_pressure = {g:g} N m/kPa x {p:g} kPa = {p * g:g} N m is out "
+                            f"of range: must be <= {MAX_BRAKE_TORQUE_NM:g} N m")
     for name, field in (("reaction_lag_s", "reaction_lag"), ("rise_time_s", "rise_time")):
         v = getattr(msg, field)
         if math.isfinite(v):
@@ -87,27 +144,28 @@ def check_brake_plausible(msg: Any) -> None:
 
 
 def check_road_segment(msg: Any, spacing: float | None = None) -> None:
-    """Raise ValueError (one line) if a RoadProfile segment cannot be part of a road: fewer than
-    2 samples, non-finite values, spacing <= 0 or different from ``spacing``."""
-    n = len(msg.elevation)
+    """Raise InputRejected (one line, a ValueError) if a RoadProfile segment cannot be part of a
+    road: fewer than 2 samples, non-finite values, spacing <= 0 or different from ``spacing``,
+    an implausible elevation or slope (road_implausible)."""
+    i, n, dx = msg.segment_index, len(msg.elevation), msg.spacing
     if n < 2:
-        raise ValueError(f"road segment {msg.segment_index}: {n} samples, need >= 2")
-    if not (math.isfinite(msg.spacing) and msg.spacing > 0):
-        raise ValueError(f"road segment {msg.segment_index}: spacing = {msg.spacing!r} m must be > 0")
-    if spacing is not None and abs(msg.spacing - spacing) > 1e-12 * spacing:
-        raise ValueError(f"road segment {msg.segment_index}: spacing {msg.spacing:g} m differs "
-                         f"from the road's {spacing:g} m")
+        raise InputRejected(MALFORMED, f"road segment {i}: {n} samples, need >= 2")
+    if not (math.isfinite(dx) and dx > 0):
+        raise InputRejected(_value_reason(dx), f"road segment {i}: spacing = {dx!r} m must be > 0")
+    if spacing is not None and abs(dx - spacing) > 1e-12 * spacing:
+        raise InputRejected(MALFORMED, f"road segment {i}: spacing {dx:g} m differs from the "
+                            f"road's {spacing:g} m")
     if not math.isfinite(msg.start_distance):
-        raise ValueError(f"road segment {msg.segment_index}: start_distance = {msg.start_distance!r} m")
+        raise InputRejected(NONFINITE, f"road segment {i}: start_distance = {msg.start_distance!r} m")
     elev = np.asarray(msg.elevation, dtype=float)
     bad = np.flatnonzero(~np.isfinite(elev))
     if bad.size:
-        i = int(bad[0])
-        raise ValueError(f"road segment {msg.segment_index}: elevation[{i}] = {elev[i]:g} m is "
-                         f"not finite ({bad.size} such sample{'s' if bad.size > 1 else ''})")
-    why = road_implausible(elev, msg.spacing)
+        j = int(bad[0])
+        raise InputRejected(NONFINITE, f"road segment {i}: elevation[{j}] = {elev[j]:g} m is not "
+                            f"finite ({bad.size} such sample{'s' if bad.size > 1 else ''})")
+    why = road_implausible(elev, dx)
     if why is not None:
-        raise ValueError(f"road segment {msg.segment_index}: {why}")
+        raise InputRejected(OUT_OF_RANGE, f"road segment {i}: {why}")
 
 
 def road_implausible(elevation: np.ndarray, spacing_m: float) -> str | None:
@@ -133,7 +191,8 @@ def segment_end(msg: Any) -> float:
 
 
 def check_road_join(msg: Any, segments: Mapping[int, Any]) -> None:
-    """Raise ValueError (one line) if segment ``msg`` does not join its neighbours by index in
+    """Raise InputRejected (one line, a ValueError; OUT_OF_ORDER, or FAR_AHEAD from
+    check_road_window) if segment ``msg`` does not join its neighbours by index in
     ``segments`` (index -> RoadProfile): it must start where segment i-1 ends and end where
     segment i+1 starts (consecutive segments share one sample). A new segment at a distance its
     index does not give, or more than MAX_ROAD_AHEAD_M beyond the road kept, is stray and
@@ -143,20 +202,22 @@ def check_road_join(msg: Any, segments: Mapping[int, Any]) -> None:
     if prev is not None:
         end = segment_end(prev)
         if abs(msg.start_distance - end) > 1e-6 * dx:
-            raise ValueError(f"road segment {i}: start_distance = {msg.start_distance:.6g} m does "
-                             f"not join segment {i - 1}, which ends at {end:.6g} m")
+            raise InputRejected(OUT_OF_ORDER, f"road segment {i}: start_distance = "
+                                f"{msg.start_distance:.6g} m does not join segment {i - 1}, which "
+                                f"ends at {end:.6g} m")
     nxt = segments.get(i + 1)
     if nxt is not None:
         end = segment_end(msg)
         if abs(nxt.start_distance - end) > 1e-6 * dx:
-            raise ValueError(f"road segment {i}: its end at {end:.6g} m does not join segment "
-                             f"{i + 1}, which starts at {nxt.start_distance:.6g} m")
+            raise InputRejected(OUT_OF_ORDER, f"road segment {i}: its end at {end:.6g} m does not "
+                                f"join segment {i + 1}, which starts at "
+                                f"{nxt.start_distance:.6g} m")
     if segments and i not in segments:
         check_road_window(msg, segments)
 
 
 def check_road_window(msg: Any, segments: Mapping[int, Any]) -> None:
-    """Raise ValueError (one line) if a new segment index ``msg`` cannot belong to the road of
+    """Raise InputRejected (one line) if a new segment index ``msg`` cannot belong to the road of
     ``segments`` (non-empty): a start distance other than its index gives (segments have one
     length, the last may be shorter), or a start more than MAX_ROAD_AHEAD_M beyond the road
     kept. An index before the first kept is fine where its index puts it: a restarted vehicle
@@ -166,13 +227,48 @@ def check_road_window(msg: Any, segments: Mapping[int, Any]) -> None:
     length = max(segment_end(s) - s.start_distance for s in segments.values())
     expected = first.start_distance + (i - lo) * length
     if abs(msg.start_distance - expected) > 1e-6 * msg.spacing + 1e-9 * abs(expected):
-        raise ValueError(f"road segment {i}: start_distance = {msg.start_distance:.6g} m, but "
-                         f"segment {lo} at {first.start_distance:.6g} m and {length:.6g} m per "
-                         f"segment put it at {round(expected, 6):.6g} m")
+        raise InputRejected(OUT_OF_ORDER, f"road segment {i}: start_distance = "
+                            f"{msg.start_distance:.6g} m, but segment {lo} at "
+                            f"{first.start_distance:.6g} m and {length:.6g} m per segment put it "
+                            f"at {round(expected, 6):.6g} m")
     ahead = msg.start_distance - segment_end(segments[hi])
     if ahead > MAX_ROAD_AHEAD_M:
-        raise ValueError(f"road segment {i} starts {ahead:.6g} m beyond the road kept: at most "
-                         f"{MAX_ROAD_AHEAD_M:g} m ahead")
+        raise InputRejected(FAR_AHEAD, f"road segment {i} starts {ahead:.6g} m beyond the road "
+                            f"kept: at most {MAX_ROAD_AHEAD_M:g} m ahead")
+
+
+def check_state_distance(msg: Any) -> None:
+    """The road node's input: a VehicleState's distance finite and |x| <= MAX_DISTANCE_M
+    (InputRejected, one line)."""
+    x = msg.distance
+    if not math.isfinite(x):
+        raise InputRejected(NONFINITE, f"distance = {x:g} m is not finite")
+    if abs(x) > MAX_DISTANCE_M:
+        raise InputRejected(OUT_OF_RANGE, f"distance = {x:g} m is out of range: |x| must be <= "
+                            f"{MAX_DISTANCE_M:g} m")
+
+
+def check_state_static_loads(msg: Any) -> None:
+    """The brake node's input: a VehicleState's static tire loads finite and in
+    (0, MAX_TIRE_LOAD_N] N (InputRejected, one line); a zero or negative one would give a torque
+    split outside [0, 1] and a command the vehicle rejects."""
+    for name in ("tire_load_static_front", "tire_load_static_rear"):
+        v = getattr(msg, name)
+        if not math.isfinite(v):
+            raise InputRejected(NONFINITE, f"{name} = {v:g} N is not finite")
+        if not 0.0 < v <= MAX_TIRE_LOAD_N:
+            raise InputRejected(OUT_OF_RANGE, f"{name} = {v:g} N is out of range: must be in "
+                                f"(0, {MAX_TIRE_LOAD_N:g}] N")
+
+
+def counts_text(counts: Mapping[str, int]) -> str:
+    """Rejections per reason as 'nonfinite 2, out of range 1', or 'none'."""
+    return ", ".join(f"{reason} {n}" for reason, n in counts.items()) or "none"
+
+
+def inputs_text(by_input: Mapping[str, Mapping[str, int]]) -> str:
+    """Rejections per input and reason as 'road: out of order 1; brake: none'."""
+    return "; ".join(f"{name}: {counts_text(c)}" for name, c in by_input.items())
 
 
 class Rejections:
@@ -233,11 +329,11 @@ class StepStream:
                 held.clear()
                 return restart, items, []
             if self.next_step <= step < held[0][0] or (self.held_restart and step >= self.next_step):
-                out.append(("not continued", f"ignoring {len(held)} sample(s) from step "
+                out.append((NOT_CONTINUED, f"ignoring {len(held)} sample(s) from step "
                             f"{held[0][0]}: the stream went on at step {step}"))
                 held.clear()
             elif held[0][0] <= step <= last:
-                return False, [], [("duplicate", f"ignoring sample {step}: a duplicate")]
+                return False, [], [(DUPLICATE, f"ignoring sample {step}: a duplicate")]
         n = self.next_step
         if n < 0 or step == n:
             self.next_step = step + 1
@@ -246,10 +342,10 @@ class StepStream:
             if step == 0 and not held:
                 self.held, self.held_restart = [(0, item)], True
                 return False, [], out
-            return False, [], out + [("duplicate", f"ignoring sample {step}: a duplicate or out "
+            return False, [], out + [(DUPLICATE, f"ignoring sample {step}: a duplicate or out "
                                       f"of order (expected step {n})")]
         if step - n > self.max_gap_steps:
-            return False, [], out + [("far ahead", f"ignoring sample {step}: {step - n + 1} steps "
+            return False, [], out + [(FAR_AHEAD, f"ignoring sample {step}: {step - n + 1} steps "
                                       f"after the last one (step {n - 1}); at most "
                                       f"{self.max_gap_steps}")]
         if not held:
