@@ -141,6 +141,18 @@ def test_summary_rows_show_pitch_samples_missed_only_with_pitch_source_topic():
     assert {"measure": "/sprung/pitch samples missed by metrics", "value": 3, "unit": ""} in rows
 
 
+def test_summary_rows_show_the_rejected_inputs_per_reason():
+    base = {"samples_missed": 0, "ride": {}, "braking": {}}
+    rows = launcher.summary_rows(dict(base, rejected={"far ahead": 2}), {"rejected": {
+        "road": {"out of order": 1}, "brake": {}, "progress": {"undeclared consumer": 3}}}, [])
+    values = {r["measure"]: r["value"] for r in rows}
+    assert values["inputs rejected by metrics"] == "far ahead 2"
+    assert values["inputs rejected by the vehicle"] == ("road: out of order 1; brake: none; "
+                                                       "progress: undeclared consumer 3")
+    names = [r["measure"] for r in launcher.summary_rows(base, {}, [])]
+    assert not any("rejected" in n for n in names)  # older summaries: no such rows
+
+
 def test_road_end_margin_covers_the_vehicles_look_ahead():
     """A road that ends ROAD_END_MARGIN_M past the last step still covers the lockstep vehicle's
     wait for ROAD_COVERAGE_MARGIN_M ahead of its front axle on that step."""

@@ -283,8 +283,9 @@ def test_lockstep_gate_holds_at_min_ack_plus_lead_and_rejects_garbage_acks():
     assert loop.push_progress("a", 5) is None and not loop.inputs_ready(loop.steps)  # b missing
     assert loop.push_progress("b", 5) is None
     wait_until(lambda: loop.steps == 5 + lead, "the lead over the acks")
-    for who, step in (("a", 2**64 - 1), ("b", loop.steps + 1), ("a", -1), ("zz", 3)):
-        assert loop.push_progress(who, step) is not None, (who, step)
+    reasons = [loop.push_progress(who, step)[0] for who, step in
+               (("a", 2**64 - 1), ("b", loop.steps + 1), ("a", -1), ("zz", 3))]
+    assert reasons == ["far ahead", "far ahead", "out of range", "undeclared consumer"]
     assert loop.rejected_progress == 4
     assert loop.steps == 15 and not loop.inputs_ready(15)  # garbage moved nothing
     assert th.is_alive()

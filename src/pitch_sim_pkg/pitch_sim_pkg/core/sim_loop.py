@@ -243,14 +243,18 @@ class SimLoop:
         self._road = (road, road.start_distance, road.end_distance)
         self._wake.set()
 
-    def push_progress(self, consumer: str, last_step: int) -> str | None:
-        """A consumer's acknowledged step; None if accepted, else why it was rejected (counted
-        in ``rejected_progress``). An ack can only fall behind the steps taken, never pass them."""
+    def push_progress(self, consumer: str, last_step: int) -> tuple[str, str] | None:
+        """A consumer's acknowledged step; None if accepted, else (reason, why) of its rejection
+        (counted in ``rejected_progress``; reasons as contract/validate.py names them:
+        "undeclared consumer", "far ahead", "out of range"). An ack can only fall behind the
+        steps taken, never pass them."""
         if consumer not in self.config.consumers:
-            why = f"progress from {consumer!r}, not a declared consumer {list(self.config.consumers)}"
+            rejected = ("undeclared consumer", f"progress from {consumer!r}, not a declared "
+                        f"consumer {list(self.config.consumers)}")
         elif not (0 <= last_step <= self.steps):
-            why = (f"progress from {consumer!r} at step {last_step}: out of range, must be in "
-                   f"[0, {self.steps}] (the steps taken)")
+            rejected = ("far ahead" if last_step > self.steps else "out of range",
+                        f"progress from {consumer!r} at step {last_step}: out of range, must be "
+                        f"in [0, {self.steps}] (the steps taken)")
         else:
             acks = self._acks
             if last_step > acks.get(consumer, -1):
@@ -260,7 +264,7 @@ class SimLoop:
             self._wake.set()
             return None
         self.rejected_progress += 1
-        return why
+        return rejected
 
     def set_end(self, end: str, duration_steps: int) -> None:
         """Change the end condition while running (a parameter change)."""

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from pitch_sim_pkg.contract.validate import counts_text, inputs_text
 from pitch_sim_pkg.output import json_safe, render
 from pitch_sim_pkg.launcher.supervise import Child
 
@@ -52,6 +53,10 @@ def summary_rows(metrics: dict[str, Any], timing: dict[str, Any], children: list
     if "pitch_samples_missed" in metrics:  # pitch_source = topic: samples without their /sprung/pitch
         row("/sprung/pitch samples missed by metrics", metrics["pitch_samples_missed"])
     row("stale road / brake steps", f"{metrics.get('stale_road_steps')} / {metrics.get('stale_brake_steps')}")
+    if "rejected" in metrics:  # per reason; none folded into the measures
+        row("inputs rejected by metrics", counts_text(metrics["rejected"]))
+    if "rejected" in timing:  # per input and reason; the vehicle kept its last good input
+        row("inputs rejected by the vehicle", inputs_text(timing["rejected"]))
     if timing:
         row("real-time factor", timing.get("rtf"))
         if "within_deadline_pct" in timing:

@@ -32,11 +32,9 @@ from __future__ import annotations
 
 import gc
 import json
-import math
 import os
 import sys
 import threading
-import time
 from typing import Any
 
 import rclpy
@@ -63,10 +61,11 @@ from pitch_sim_pkg.contract.flow import START_TIMEOUT_S, check_lockstep_periods,
 from pitch_sim_pkg.contract.qos import BATCH_HISTORY_S, STREAM_DEPTH
 from pitch_sim_pkg.contract.topics import (
     BRAKE_TOPIC, CLOCK_TOPIC, PITCH_TOPIC, PROGRESS_TOPIC, ROAD_TOPIC, STATE_BATCH_TOPIC, STATE_TOPIC)
-from pitch_sim_pkg.contract.validate import check_road_join, check_road_segment
+from pitch_sim_pkg.contract.validate import check_road_join, check_road_segment, inputs_text
 from pitch_sim_pkg.nodes.messages import actuation_from_command, road_from_segments
 from pitch_sim_pkg.nodes.qos import control_qos, latched_qos, stream_qos
 from pitch_sim_pkg.nodes.pacing import RealtimePacing, isolate_calling_thread, resolve_cpu
+from pitch_sim_pkg.nodes.rejections import InputRejections
 from pitch_sim_pkg.nodes.ros_params import NodeParameters
 from pitch_sim_pkg.nodes.vehicle_outputs import VehicleOutputs
 
@@ -134,7 +133,8 @@ class VehicleNode(Node):
             alive=self.context.ok, ready=self._outputs_matched)
         self._pubs = pubs
         self._segments: dict[int, Any] = {}
-        self._reject_logged: dict[str, float] = {}
+        # rejected input messages per input and reason (the summary's "rejected")
+        self.rejections = InputRejections(self.get_logger(), ("road", "brake", "progress"))
         if self.brake_from_topic:
             self.create_subscription(BrakeCommand, BRAKE_TOPIC, self._on_brake, latched_qos(1))
         if self.road_from_topic:
@@ -188,20 +188,11 @@ class VehicleNode(Node):
         return RideStepper(self.params, dt_s=STEP_S, road=road, speed_mps=speed)
 
     # --- input callbacks (executor thread): convert, check, push into the loop ----------------
-    def _reject(self, kind: str, text: str) -> None:
-        """One error line per kind and second for rejected input messages (last good kept)."""
-        now = time.monotonic()
-        if now - self._reject_logged.get(kind, -math.inf) >= 1.0:
-            self._reject_logged[kind] = now
-            self.get_logger().error(text + " (keeping the last good input)")
-
     def _on_brake(self, msg: BrakeCommand) -> None:
         try:
-            act = actuation_from_command(msg)
-            if math.isnan(msg.valid_until):
-                raise ParameterError("valid_until = nan s is not a number")
+            act = actuation_from_command(msg)  # contract's checks (valid_until too), then the core's
         except ParameterError as exc:
-            self._reject("brake", f"ignoring an invalid brake command: {exc}")
+            self.rejections.reject("brake", exc, f"ignoring an invalid brake command: {exc}")
             return
         self.loop.push_brake(act, float(msg.valid_until))
 
@@ -211,7 +202,7 @@ class VehicleNode(Node):
             check_road_segment(msg, next(iter(segs.values())).spacing if segs else None)
             check_road_join(msg, segs)  # stored, it would replace a good segment of that index
         except ValueError as exc:
-            self._reject("road", f"ignoring a road segment: {exc}")
+            self.rejections.reject("road", exc, f"ignoring a road segment: {exc}")
             return
         segs[msg.segment_index] = msg
         # Forget segments wholly behind the rear axle (with a margin).
@@ -231,14 +222,14 @@ class VehicleNode(Node):
             road = road_from_segments(run)
         except (ValueError, ParameterError) as exc:
             del segs[msg.segment_index]
-            self._reject("road", f"ignoring road segment {msg.segment_index}: {exc}")
+            self.rejections.reject("road", exc, f"ignoring road segment {msg.segment_index}: {exc}")
             return
         self.loop.push_road(road)
 
     def _on_progress(self, msg: ConsumerProgress) -> None:
-        why = self.loop.push_progress(msg.consumer, msg.last_step)
-        if why is not None:
-            self._reject("progress", f"ignoring {why} ({self.loop.rejected_progress} so far)")
+        rejected = self.loop.push_progress(msg.consumer, msg.last_step)
+        if rejected is not None:
+            self.rejections.reject("progress", rejected[0], f"ignoring {rejected[1]}")
 
     # --- the run (main thread) ----------------------------------------------------------------
     def run(self) -> int:
@@ -269,6 +260,10 @@ class VehicleNode(Node):
             late = self.loop.drain(self.prm.values["drain_timeout_s"])
             if late:
                 log.warning(f"consumers {', '.join(late)} did not report step {k} in time")
+        # after the drain (its progress messages are inputs too), both counts from now
+        summary["rejected_progress"] = self.loop.rejected_progress
+        summary["rejected"] = self.rejections.counts()
+        log.info("rejected inputs: " + inputs_text(summary["rejected"]))
         path = self.prm.values["timing_json"]
         if path:
             with open(path, "w", encoding="utf-8") as fh:
