@@ -35,9 +35,10 @@ from pitch_sim_pkg.contract.parameters import actuation_from_values, brake_node_
 from pitch_sim_pkg.contract.qos import EVENT_DEPTH
 from pitch_sim_pkg.contract.topics import (BRAKE_DEMAND_SERVICE, BRAKE_DEMAND_TOPIC, BRAKE_TOPIC,
                                            STATE_TOPIC)
-from pitch_sim_pkg.contract.validate import first_nonfinite
+from pitch_sim_pkg.contract.validate import InputRejected, check_state_static_loads
 from pitch_sim_pkg.nodes.messages import fill_brake_command
 from pitch_sim_pkg.nodes.qos import latched_qos, stream_qos
+from pitch_sim_pkg.nodes.rejections import InputRejections
 from pitch_sim_pkg.nodes.ros_params import NodeParameters
 from pitch_sim_pkg.nodes.runner import spin_node
 
@@ -56,6 +57,7 @@ class BrakeNode(Node):
         self.static_share: float | None = None
         self.valid_until = -math.inf
         self.msg = BrakeCommand()
+        self.rejections = InputRejections(self.get_logger(), ("state",))
         # A late subscriber gets the history too; the vehicle's depth-1 reader keeps the newest.
         self.pub = self.create_publisher(BrakeCommand, BRAKE_TOPIC, latched_qos(EVENT_DEPTH))
         self.create_subscription(VehicleState, STATE_TOPIC, self._on_state, stream_qos(10))
@@ -78,17 +80,17 @@ class BrakeNode(Node):
         self.publish()
 
     def _on_state(self, msg: VehicleState) -> None:
-        f, r = msg.tire_load_static_front, msg.tire_load_static_rear
-        bad = first_nonfinite(msg, ("tire_load_static_front", "tire_load_static_rear"))
-        if bad is not None:
-            self.get_logger().error(f"ignoring a vehicle state with {bad[0]} = {bad[1]:g} N "
-                                    "(must be finite)", throttle_duration_sec=1.0)
+        try:
+            check_state_static_loads(msg)
+        except InputRejected as exc:  # dropped, counted; the last good state is kept
+            self.rejections.reject("state", exc, f"ignoring a vehicle state with {exc}")
             return
+        f, r = msg.tire_load_static_front, msg.tire_load_static_rear
         t = stamp_to_s(msg.header.stamp)
         if t < self.sim_time - 1.0:  # the simulation restarted
             self.valid_until = -math.inf
         self.sim_time = t
-        self.static_share = f / (f + r) if f + r > 0 else None
+        self.static_share = f / (f + r)
         if t > self.valid_until - 0.5 * self.prm.values["lease_s"]:
             self.publish()
 
@@ -116,6 +118,10 @@ class BrakeNode(Node):
                             if response.success else self._already_braking())
         return response
 
+    def log_summary(self) -> None:
+        """At exit: the rejected inputs per reason (print: the context may be down already)."""
+        print(self.rejections.exit_line("brake_node"), flush=True)
+
     def publish(self) -> None:
         self.valid_until = self.sim_time + self.prm.values["lease_s"]
         fill_brake_command(self.msg, self.act, self.sim_time, self.valid_until, self.static_share)
@@ -124,7 +130,7 @@ class BrakeNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``brake_node``."""
-    spin_node("brake_node", BrakeNode, args)
+    spin_node("brake_node", BrakeNode, args, on_exit=BrakeNode.log_summary)
 
 
 if __name__ == "__main__":

@@ -24,10 +24,11 @@ from pitch_msgs_pkg.msg import RoadProfile, VehicleState
 
 from pitch_sim_pkg.contract.parameters import check_road_values, road_from_values, road_node_specs
 from pitch_sim_pkg.contract.topics import ROAD_TOPIC, STATE_TOPIC
-from pitch_sim_pkg.contract.validate import road_implausible
+from pitch_sim_pkg.contract.validate import InputRejected, check_state_distance, road_implausible
 from pitch_sim_pkg.core.params import ParameterError
 from pitch_sim_pkg.nodes.messages import fill_road_segment
 from pitch_sim_pkg.nodes.qos import latched_qos, stream_qos
+from pitch_sim_pkg.nodes.rejections import InputRejections
 from pitch_sim_pkg.nodes.ros_params import NodeParameters
 from pitch_sim_pkg.nodes.runner import spin_node
 
@@ -56,6 +57,7 @@ class RoadProfileNode(Node):
         self.rear = 0.0
         self.said_end = False
         self.msg = RoadProfile()
+        self.rejections = InputRejections(self.get_logger(), ("state",))
         self.publish_ahead()
         self.get_logger().info(
             f"road {v['road']} ({self.label}), {self.road.length:.0f} m from "
@@ -63,9 +65,10 @@ class RoadProfileNode(Node):
             f"{self.n_segments} segments of {self.seg_n * self.road.spacing:g} m")
 
     def _on_state(self, msg: VehicleState) -> None:
-        if not math.isfinite(msg.distance):
-            self.get_logger().error(f"ignoring a vehicle state with distance = {msg.distance!r} m",
-                                    throttle_duration_sec=1.0)
+        try:
+            check_state_distance(msg)
+        except InputRejected as exc:  # dropped, counted; the road window stays where it was
+            self.rejections.reject("state", exc, f"ignoring a vehicle state with {exc}")
             return
         x = msg.distance
         # A vehicle that went back (a new run) gets its road again, from the segment under its
@@ -77,6 +80,10 @@ class RoadProfileNode(Node):
             self.next_segment = j
         self.rear = x
         self.publish_ahead()
+
+    def log_summary(self) -> None:
+        """At exit: the rejected inputs per reason (print: the context may be down already)."""
+        print(self.rejections.exit_line("road_profile_node"), flush=True)
 
     def publish_ahead(self) -> None:
         """Publish every segment that starts before rear axle + look-ahead."""
@@ -100,7 +107,7 @@ class RoadProfileNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``road_profile_node``."""
-    spin_node("road_profile_node", RoadProfileNode, args)
+    spin_node("road_profile_node", RoadProfileNode, args, on_exit=RoadProfileNode.log_summary)
 
 
 if __name__ == "__main__":
