@@ -32,8 +32,8 @@ from pitch_msgs_pkg.msg import RideMetrics, SprungPitch, VehicleStateBatch
 from pitch_sim_pkg.contract.clock import STEP_S
 from pitch_sim_pkg.contract.qos import EVENT_DEPTH
 from pitch_sim_pkg.contract.topics import METRICS_TOPIC, PITCH_TOPIC, STATE_BATCH_TOPIC
-from pitch_sim_pkg.contract.validate import (MAX_PITCH_RAD, MAX_SPEED_MPS, Rejections, StepStream,
-                                             first_nonfinite)
+from pitch_sim_pkg.contract.validate import (MAX_PITCH_RAD, MAX_SPEED_MPS, NONFINITE, Rejections,
+                                             StepStream, first_nonfinite)
 from pitch_sim_pkg.contract.parameters import metrics_node_specs
 from pitch_sim_pkg.core.online_stats import OnlineBrakingStats, OnlineRideStats
 from pitch_sim_pkg.nodes.flow_client import FlowClient
@@ -64,13 +64,17 @@ class MetricsNode(Node):
         self.stale_road = 0
         self.stale_brake = 0
         self.stale_flags_seen = 0
-        # pitch_source = topic: /sprung/pitch samples not used yet, and batch samples waiting
-        # for theirs (the two topics arrive in either order)
-        self.pitch_q: deque[tuple[int, float, float]] = deque()
-        self.pending: deque[Any] = deque()
+        # pitch_source = topic: /sprung/pitch samples not used yet (run, step, pitch,
+        # pitch_accel), and batch samples waiting for theirs (run, sample): the two topics arrive
+        # in either order. Each stream has its own order check; "run" counts the restarts each
+        # confirmed, so a sample pairs only with the pitch sample of its own run.
+        self.pitch_q: deque[tuple[int, int, float, float]] = deque()
+        self.pending: deque[tuple[int, Any]] = deque()
         self.pitch_missed = 0
         self.rejections = Rejections()
         self.stream = StepStream(RESTART_CONFIRM_STEPS, MAX_STEP_GAP)
+        self.pitch_stream = StepStream(RESTART_CONFIRM_STEPS, MAX_STEP_GAP)
+        self.batch_run = self.pitch_run = 0
         self.last_pitch_step = -1
         self.next_publish_step = 0
         self.next_log_step = 0
@@ -88,14 +92,21 @@ class MetricsNode(Node):
     def _on_pitch(self, msg: SprungPitch) -> None:
         if not (math.isfinite(msg.pitch) and math.isfinite(msg.pitch_accel)):
             # dropped before it can be paired with a batch sample (its batch's copy is used)
-            self._reject("pitch", f"ignoring /sprung/pitch sample {msg.step}: pitch = {msg.pitch:g}, "
-                         f"pitch_accel = {msg.pitch_accel:g} (must be finite)")
+            self._reject(f"pitch {NONFINITE}", f"ignoring /sprung/pitch sample {msg.step}: pitch = "
+                         f"{msg.pitch:g}, pitch_accel = {msg.pitch_accel:g} (must be finite)")
             return
-        q = self.pitch_q
-        if q and msg.step <= q[-1][0]:
-            q.clear()  # the stream went back: a restart, or its history re-sent after a re-match
-        q.append((msg.step, msg.pitch, msg.pitch_accel))
-        self.last_pitch_step = msg.step
+        # The order check of the batches: a step that goes back (a duplicate, a stray) is
+        # rejected, never clears the queue; a restart counts once confirmed.
+        restart, taken, rejected = self.pitch_stream.push(
+            msg.step, (msg.step, msg.pitch, msg.pitch_accel))
+        for kind, text in rejected:
+            self._reject(f"pitch {kind}", f"/sprung/pitch: {text}")
+        if restart:
+            self.pitch_run += 1
+        if not taken:
+            return
+        self.pitch_q.extend((self.pitch_run, *item) for item in taken)
+        self.last_pitch_step = taken[-1][0]
         if self.pending:
             self._take_pending()
 
@@ -115,6 +126,7 @@ class MetricsNode(Node):
                 self._flush(accepted)
                 accepted = []
                 self.pending.clear()  # the old run's samples still waiting for their pitch
+                self.batch_run += 1
                 self.get_logger().info(f"the vehicle restarted (step 0 after step "
                                        f"{self.last_step}): new statistics")
                 self._new_run()
@@ -124,7 +136,7 @@ class MetricsNode(Node):
     def _flush(self, samples: list) -> None:
         """Fold accepted samples in order (pitch_source = topic: once paired)."""
         if self.pitch_from_topic:
-            self.pending.extend(samples)
+            self.pending.extend((self.batch_run, s) for s in samples)
             self._take_pending()
         elif samples:
             self._take(samples, repeat(None))
@@ -136,16 +148,16 @@ class MetricsNode(Node):
         p, q = self.pending, self.pitch_q
         samples, pitches = [], []
         while p:
-            k = p[0].step
-            while q and q[0][0] < k:
-                q.popleft()  # its batch sample was lost, or a duplicate
+            key = (p[0][0], p[0][1].step)  # (run, step): a later run's pitch is never this one's
+            while q and q[0][:2] < key:
+                q.popleft()  # its batch sample was lost, or an older run's
             if q:
-                pitches.append(q.popleft()[1:] if q[0][0] == k else None)
+                pitches.append(q.popleft()[2:] if q[0][:2] == key else None)
             elif len(p) > PITCH_WAIT_STEPS:
                 pitches.append(None)
             else:
                 break
-            samples.append(p.popleft())
+            samples.append(p.popleft()[1])
         if samples:
             self._take(samples, pitches)
 
