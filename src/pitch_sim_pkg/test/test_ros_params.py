@@ -5,6 +5,8 @@ import math
 from types import SimpleNamespace
 
 import pytest
+import rclpy
+from rcl_interfaces.srv import SetParameters
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.parameter import Parameter
 
@@ -12,7 +14,8 @@ from pitch_sim_pkg.contract.parameters import (metrics_node_specs, vehicle_from_
                                                vehicle_specs_after_labels)
 from pitch_sim_pkg.contract.schema import Param
 from pitch_sim_pkg.core.params import ParameterError, vehicle
-from pitch_sim_pkg.nodes.ros_params import NodeParameters, descriptor
+from pitch_sim_pkg.nodes.ros_params import (NodeParameters, UndeclaredParameters, descriptor,
+                                             refuse_undeclared)
 
 
 class FakeNode:
@@ -34,6 +37,9 @@ class FakeNode:
 
     def add_pre_set_parameters_callback(self, cb):
         self.pre = cb
+
+    def has_parameter(self, name):
+        return name in [n for n, *_ in self.declared]
 
     def get_logger(self):
         return SimpleNamespace(warning=self.warnings.append)
@@ -86,6 +92,7 @@ class OverridesNode(FakeNode):
         self.given = {n: Parameter(n, value=v) for n, v in given.items()}
 
     def declare_parameter(self, name, default, desc):
+        self.declared.append((name, default, desc))
         prm = self.given.get(name)
         if prm is not None and prm.type_.value != desc.type:  # what rclpy does
             raise InvalidParameterTypeException(prm, Parameter.Type(desc.type).name)
@@ -117,3 +124,47 @@ def test_another_type_mismatch_at_start_is_one_line(given, words):
     with pytest.raises(ParameterError) as err:
         NodeParameters(OverridesNode(**given), metrics_node_specs())
     assert str(err.value) == words
+
+
+@pytest.fixture
+def context():
+    """An rclpy context of this process (nodes, no other process, no waiting on DDS)."""
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    ctx.try_shutdown()
+
+
+def _set_via_service(node, **values):
+    """What `ros2 param set` gets back: rclpy's parameter service callback, called directly."""
+    req = SetParameters.Request(parameters=[Parameter(n, value=v).to_parameter_msg()
+                                            for n, v in values.items()])
+    return node._parameter_service._set_parameters_callback(req, SetParameters.Response()).results
+
+
+def test_an_undeclared_parameter_is_named_with_the_allowed_ones(context):
+    """rclpy alone answers "Invalid access to undeclared parameter(s): []" (issue 16)."""
+    node = rclpy.create_node("metrics_node", context=context)
+    try:
+        NodeParameters(node, metrics_node_specs()).check_all()
+        (r,) = _set_via_service(node, windw_s=2.0)
+        assert not r.successful and "\n" not in r.reason and "[]" not in r.reason
+        assert r.reason.startswith("metrics_node has no parameter 'windw_s'; allowed: ack_every_steps, ")
+        assert ", use_sim_time, " in r.reason and r.reason.endswith("window_s")
+        with pytest.raises(UndeclaredParameters, match=r"^metrics_node has no parameters 'a', 'b'; allowed: "):
+            node.set_parameters_atomically([Parameter("a", value=1), Parameter("b", value=2)])
+        (ok,) = _set_via_service(node, window_s=2.0)  # a declared one still goes through
+        assert ok.successful and node.get_parameter("window_s").value == 2.0
+    finally:
+        node.destroy_node()
+
+
+def test_a_node_without_a_schema_names_its_parameters_too(context):
+    node = rclpy.create_node("recorder", context=context)  # as Recorder and Replay do
+    try:
+        refuse_undeclared(node)
+        (r,) = _set_via_service(node, duration_s=5.0)
+        assert r.reason.startswith("recorder has no parameter 'duration_s'; allowed: ")
+        assert r.reason.endswith("use_sim_time") and "[]" not in r.reason  # rclpy's own names
+    finally:
+        node.destroy_node()

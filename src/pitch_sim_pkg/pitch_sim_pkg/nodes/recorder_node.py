@@ -44,6 +44,7 @@ from pitch_sim_pkg.contract.topics import PROGRESS_TOPIC, PROGRESS_TYPE, VEHICLE
 from pitch_sim_pkg.nodes.flow_client import FlowClient
 from pitch_sim_pkg.nodes.messages import message_class
 from pitch_sim_pkg.nodes.qos import is_durable, profile
+from pitch_sim_pkg.nodes.ros_params import refuse_undeclared
 from pitch_sim_pkg.nodes.runner import WithMessageInfo, make_executor
 from pitch_sim_pkg.output import OneLineArgumentParser
 
@@ -158,6 +159,7 @@ class Recorder(Node):
     def __init__(self, writer: bags.BagWriter, topics: list[str] | None, lockstep: bool,
                  consumer: str, discovery_period_s: float = 0.1) -> None:
         super().__init__("recorder")
+        refuse_undeclared(self)  # `ros2 param set` of a name it lacks: one line
         self.writer = writer
         self.wanted = set(topics) if topics else None
         self.stats: dict[str, TopicStats] = {}

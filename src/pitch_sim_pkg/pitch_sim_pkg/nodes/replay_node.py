@@ -37,6 +37,7 @@ from pitch_sim_pkg.contract import qos as qos_intents
 from pitch_sim_pkg.contract.topics import CLOCK_TOPIC
 from pitch_sim_pkg.nodes.messages import message_class
 from pitch_sim_pkg.nodes.qos import profile
+from pitch_sim_pkg.nodes.ros_params import refuse_undeclared
 from pitch_sim_pkg.output import OneLineArgumentParser
 
 
@@ -68,6 +69,7 @@ class Replay(Node):
 
     def __init__(self, info: bags.BagInfo, topics: list[str], own_clock: bool) -> None:
         super().__init__("replay")
+        refuse_undeclared(self)  # `ros2 param set` of a name it lacks: one line
         self.info = info
         self.topics = topics
         qos_of = _offered_qos(info)

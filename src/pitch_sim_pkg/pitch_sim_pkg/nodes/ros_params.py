@@ -22,10 +22,10 @@ from typing import Any, Callable, Sequence
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
-from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.exceptions import InvalidParameterTypeException, ParameterNotDeclaredException
 from rclpy.parameter import Parameter
 
-from pitch_sim_pkg.contract.schema import Param, check_param
+from pitch_sim_pkg.contract.schema import Param, check_param, unknown_parameters_text
 from pitch_sim_pkg.core.params import ParameterError
 
 _TYPE_NAMES = {ParameterType.PARAMETER_DOUBLE: "a double", ParameterType.PARAMETER_INTEGER: "an integer",
@@ -39,6 +39,34 @@ _TYPES = {"float": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETE
 _TYPE_BY_NAME = {"double": ParameterType.PARAMETER_DOUBLE, "integer": ParameterType.PARAMETER_INTEGER,
                  "string": ParameterType.PARAMETER_STRING, "bool": ParameterType.PARAMETER_BOOL,
                  "string_array": ParameterType.PARAMETER_STRING_ARRAY}
+
+
+class UndeclaredParameters(ParameterNotDeclaredException):
+    """A change of parameters the node does not have, as one line naming them and the allowed
+    ones. rclpy's own exception says "Invalid access to undeclared parameter(s): []" (its list
+    is an exhausted generator); its parameter service answers ``str(exc)`` as the reason, so
+    ``ros2 param set`` prints this line instead."""
+
+    def __init__(self, text: str) -> None:
+        Exception.__init__(self, text)  # not ParameterException's "msg: [names]" form
+
+
+def check_declared(node: Any, parameters: Sequence[Any]) -> None:
+    """Raise UndeclaredParameters (one line: the names ``node`` does not have, and those it
+    has) if a change names a parameter ``node`` has not declared."""
+    unknown = [prm.name for prm in parameters if not node.has_parameter(prm.name)]
+    if unknown:
+        allowed = node.list_parameters([], 0).names  # depth 0: every declared name
+        raise UndeclaredParameters(unknown_parameters_text(node.get_name(), unknown, allowed))
+
+
+def refuse_undeclared(node: Any) -> None:
+    """Install :func:`check_declared` as ``node``'s pre-set callback (a node without
+    NodeParameters, e.g. the recorder: ``ros2 param set`` names what it has)."""
+    def pre_set(parameters: list) -> list:
+        check_declared(node, parameters)
+        return parameters
+    node.add_pre_set_parameters_callback(pre_set)
 
 
 def descriptor(p: Param) -> ParameterDescriptor:
@@ -81,7 +109,7 @@ class NodeParameters:
         if more is not None:
             self._declare(more(dict(self.values)))
         # installed after every declaration: declaring never runs it on half the values
-        node.add_pre_set_parameters_callback(self._integers_as_doubles)
+        node.add_pre_set_parameters_callback(self._pre_set)
         node.add_on_set_parameters_callback(self._on_set)
 
     def _declared(self, p: Param, default: Any) -> Any:
@@ -97,8 +125,11 @@ class NodeParameters:
             raise ParameterError(f"{p.name} = {value}: expected {_TYPE_NAMES[_TYPES[p.kind]]}"
                                  f"{hint}, got {got}") from None
 
-    def _integers_as_doubles(self, parameters: list) -> list:
-        """rclpy's pre-set callback: an integer for one of our double parameters as a double."""
+    def _pre_set(self, parameters: list) -> list:
+        """rclpy's pre-set callback (before its own declared-check): a parameter the node does
+        not have is refused with one line naming it (UndeclaredParameters); an integer for one
+        of our double parameters is taken as that double."""
+        check_declared(self.node, parameters)
         return [Parameter(prm.name, Parameter.Type.DOUBLE, float(prm.value))
                 if prm.type_ == Parameter.Type.INTEGER and prm.name in self.specs
                 and self.specs[prm.name].kind == "float" else prm for prm in parameters]
