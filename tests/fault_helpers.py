@@ -39,7 +39,8 @@ STATE_NAN_ALLOWED = ("brake_demand_time",)
 
 #: The shared realtime graph: 36 km/h on a class B road, a light brake demand at t = 0 (the
 #: truck decelerates slowly, so the brake program is live all along), short road segments so
-#: that a stuck road shows as stale within a second.
+#: that a stuck road shows as stale within a second; metrics takes /sprung/pitch too (an input
+#: of its own, with faults of its own).
 GRAPH_PARAMS = """
 vehicle_node:
   ros__parameters: {mode: realtime, model: eq20, initial_speed_kmh: 36.0, end: none, nice: 0}
@@ -48,7 +49,7 @@ road_profile_node:
 brake_node:
   ros__parameters: {demand_time_s: 0.0, reaction_lag_s: 0.1, target_pressure_kpa: 5.0, lease_s: 0.5}
 metrics_node:
-  ros__parameters: {publish_rate_hz: 20.0, window_s: 2.0}
+  ros__parameters: {publish_rate_hz: 20.0, window_s: 2.0, pitch_source: topic}
 """
 
 #: Graph nodes in start order, with the log line that says each is up.

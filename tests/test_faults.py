@@ -14,7 +14,8 @@ Four groups, all with real processes:
 - A lockstep graph (pitch-graph, its own ROS domain) held at a known step by a consumer in this
   process (fault_helpers.FlowGate): garbage on /flow/progress (the vehicle stays held, counts it in
   ``rejected_progress``, the bag has every step), /clock and /sprung/pitch garbage (the metrics
-  equal a clean run's).
+  equal a clean run's), one stray RoadProfile segment and one bad BrakeCommand (one run for both:
+  the result equals the clean run's, each rejection counted once by its reason).
 
 With PITCH_SIM_FAULT_REPORT=path.json each case's id, description, expected message, observed
 outcome and pass/fail are written there (scripts/reliability_report.py makes the doc's table).
@@ -536,6 +537,33 @@ def _stray_batch(step_ahead: int, **changes):
     return act
 
 
+def _stray_pitch(step_back: int):
+    """One /sprung/pitch sample ``step_back`` steps behind the latest (pitch 0.5 rad: folded, it
+    would show), noting the metrics node's output mark and the metrics before it."""
+    def act(ctx: Ctx):
+        m = SprungPitch(step=max(1, ctx.mon.last_pitch.step - step_back), pitch=0.5, pitch_accel=50.0)
+        m.header.stamp.sec, m.header.stamp.nanosec = stamp_from_step(m.step)
+        m.header.frame_id = fh.INJECTED_FRAME
+        ctx.notes.append(fh.mark(ctx.graph.procs["metrics_node"]))
+        ctx.notes.append(ctx.mon.last_metrics.samples_missed)
+        ctx.notes.append(fh.copy_msg(ctx.mon.last_metrics))
+        # the metrics node and the recorder (besides this process's own subscription)
+        return ctx.mon.publish(SprungPitch, PITCH_TOPIC, stream_qos(10), [m], min_subscribers=2)
+    return act
+
+
+def pitch_queue_kept(ctx: Ctx) -> str:
+    """After a stray /sprung/pitch sample: the statistics not reset (metrics_not_reset), and no
+    batch sample lost its /sprung/pitch sample (a node that cleared its pitch queue on a step
+    going back then says 'no /sprung/pitch sample for step ...: using the batch's copy')."""
+    note = metrics_not_reset(ctx)
+    start = ctx.notes.pop()
+    lost = [ln for ln in fh.lines_after(ctx.graph.procs["metrics_node"], start)
+            if "no /sprung/pitch sample for step" in ln]
+    assert not lost, "the stray sample cleared the pitch queue: " + lost[0].split("]: ", 1)[-1][:160]
+    return note + "; no batch sample lost its /sprung/pitch sample"
+
+
 FAULTS = [
     # /road/profile -> vehicle_node
     Fault("road_nan_elevation", "RoadProfile (latest segment index) with elevation[3] = NaN",
@@ -651,6 +679,11 @@ FAULTS = [
     Fault("batch_huge_pitch", "VehicleStateBatch with one sample whose pitch is 1e300 rad (finite)",
           r"ignoring sample \d+: pitch = 1e\+300 rad is out of range", "metrics_node",
           _stray_batch(100, pitch=1e300), metrics_not_reset),
+    # /sprung/pitch -> metrics_node (pitch_source = topic)
+    Fault("pitch_step_back", "SprungPitch 500 steps behind the stream (pitch 0.5 rad) in the middle of "
+          "the run (once cleared the metrics' pitch queue: the batch's copies used instead)",
+          r"/sprung/pitch: ignoring sample \d+: a duplicate or out of order \(expected step \d+\) "
+          r"\(\d+ pitch duplicate rejected so far", "metrics_node", _stray_pitch(500), pitch_queue_kept),
 ]
 
 
@@ -811,6 +844,26 @@ def test_bad_runtime_parameter(live: Ctx):
     _common_checks(live, cid)
 
 
+def test_undeclared_runtime_parameter(live: Ctx):
+    """set_parameters on the live vehicle with a name it does not have: one line naming it and the
+    allowed ones (rclpy alone said "undeclared parameter(s): []"). The vehicle, not metrics_node:
+    after metrics_node's kill -9 and restart its service took 11 s to answer (discovery)."""
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    cid = "undeclared_runtime_parameter"
+    _note(cid, "params", "set_parameters vehicle_node duration = 5.0 (a misspelt name) during the run",
+          "rejected: vehicle_node has no parameter 'duration'; allowed: … (one line)", "")
+    req = SetParameters.Request()
+    req.parameters = [Parameter(name="duration", value=ParameterValue(
+        type=ParameterType.PARAMETER_DOUBLE, double_value=5.0))]
+    res = live.mon.call(SetParameters, "/vehicle_node/set_parameters", req, 15).results[0]
+    _REPORT[cid]["observed"] = f"successful={res.successful}; reason: {res.reason[:160]}"
+    assert not res.successful and "\n" not in res.reason and "[]" not in res.reason, res.reason
+    assert res.reason.startswith("vehicle_node has no parameter 'duration'; allowed: "), res.reason
+    assert "duration_s" in res.reason.split("allowed: ", 1)[1].split(", "), res.reason
+
+
 def test_clean_stop_and_no_bag_lost(live: Ctx):
     """SIGINT to every node (vehicle first, recorder last): exit 0, no traceback; the crashed
     bag is repaired by pitch-record --repair; every bag of the run opens with AnyReader."""
@@ -903,6 +956,8 @@ def test_lockstep_clean_run_is_lossless(lockstep_clean):
     assert not _record_losses(lockstep_clean)
     assert m["samples_missed"] == 0 and m["pitch_samples_missed"] == 0
     assert states.rows == m["samples"] > 5000
+    assert not m["rejected"], m["rejected"]
+    assert not any(lockstep_clean["vehicle_timing"]["rejected"].values()), lockstep_clean["vehicle_timing"]
 
 
 def test_lockstep_progress_garbage(tmp_path, lockstep_env):
@@ -993,11 +1048,15 @@ def test_lockstep_hostile_clock_and_pitch(tmp_path, lockstep_env, lockstep_clean
                if "[metrics_node]" in ln and re.search(r"ignoring /sprung/pitch sample \d+: pitch = (nan|inf)", ln)]
     _REPORT[cid]["observed"] = (f"measures {'equal to the clean run' if not diff else 'DIFFER: ' + '; '.join(diff[:3])}; "
                                 f"pitch_samples_missed {got.get('pitch_samples_missed')} (clean "
-                                f"{want.get('pitch_samples_missed')}); metrics said: "
+                                f"{want.get('pitch_samples_missed')}); rejected {got.get('rejected')}; metrics said: "
                                 + (dropped[0].split(']: ', 1)[-1][:160] if dropped else "nothing"))
     assert not diff, diff
     assert got["samples"] == want["samples"] and got["samples_missed"] == 0
     assert dropped, "metrics_node did not say it dropped the non-finite /sprung/pitch samples"
+    # the step going back (3) is rejected and counted, not applied: it once cleared the pitch
+    # queue, and a sample waiting for its pitch then took the batch's copy (1 missed, clean 0)
+    assert got["pitch_samples_missed"] == want["pitch_samples_missed"], got["pitch_samples_missed"]
+    assert got["rejected"].get("pitch duplicate", 0) >= 1, got["rejected"]
 
 
 def _stray_batches(gate: fh.FlowGate, graph, held: int) -> None:
@@ -1034,3 +1093,74 @@ def test_lockstep_stray_state_batches(tmp_path, lockstep_env, lockstep_clean):
     assert got["samples"] == want["samples"] and got["samples_missed"] == 0
     # (which kind each stray is counted as depends on how far metrics had got: at least 3)
     assert sum(rejected.values()) >= 3 and rejected.get("far ahead", 0) >= 1, rejected
+
+
+#: The stray inputs of the lockstep run below: a RoadProfile segment 0 at 100 km (on the study's
+#: flat road, spacing 0.05 m; once lost the road for the rest of a run) and a BrakeCommand whose
+#: gain x pressure overflows (each factor finite; once made the vehicle exit 1).
+STRAY_ROAD_LINE = r"\[vehicle_node\].*ignoring a road segment: road segment 0: .*(does not join|put it at)"
+BAD_BRAKE_LINE = (r"\[vehicle_node\].*ignoring an invalid brake command: held brake torque = torque_gain x "
+                  r"target_pressure = 1e\+300 N m/kPa x 172 kPa .* is out of range")
+
+
+def _stray_road_and_brake(gate: fh.FlowGate, graph, held: int) -> None:
+    from pitch_msgs_pkg.msg import BrakeCommand, RoadProfile
+
+    seg = RoadProfile(segment_index=0, start_distance=100_000.0, spacing=0.05,
+                      elevation=[0.0] * 501, road_class="flat")
+    cmd = BrakeCommand(pressure=0.0, torque_front=math.nan, torque_rear=math.nan, demand_time=0.0,
+                       valid_until=math.inf, reaction_lag=0.75, rise_time=0.25,
+                       target_pressure=172.0, torque_gain=1e300, front_share=math.nan)
+    # transient local: the vehicle gets them even if it matches after the recorder
+    gate.inject(RoadProfile, ROAD_TOPIC, latched_qos(1), [seg], min_subscribers=1)
+    gate.inject(BrakeCommand, BRAKE_TOPIC, latched_qos(1), [cmd], min_subscribers=1)
+    graph.wait_for(STRAY_ROAD_LINE, 10)
+    graph.wait_for(BAD_BRAKE_LINE, 10)
+
+
+@pytest.fixture(scope="module")
+def lockstep_stray_inputs(tmp_path_factory, lockstep_env):
+    """ONE lockstep run with both strays (one graph for the two cases below)."""
+    summary, graph = fh.run_lockstep(tmp_path_factory.mktemp("lockstep_stray_inputs"), lockstep_env,
+                                     _stray_road_and_brake, *LOCKSTEP_SETS)
+    return summary, graph.output
+
+
+def _stray_input_case(cid: str, source: str, reason: str, line: str, run, clean) -> None:
+    """The run with the stray ``source`` message equals the clean run (metrics' measures, sample
+    count, the vehicle's steps) and the vehicle counted it once, under ``reason``, and said so."""
+    summary, output = run
+    got, want, diff = _measures_vs_clean(summary, clean)
+    rejected = summary["vehicle_timing"].get("rejected", {})
+    said = [ln for ln in output.splitlines() if re.search(line, ln)]
+    steps, clean_steps = summary["vehicle_timing"]["steps"], clean["vehicle_timing"]["steps"]
+    _REPORT[cid]["observed"] = (f"measures {'equal to the clean run' if not diff else 'DIFFER: ' + '; '.join(diff[:3])}; "
+                                f"vehicle steps {steps} (clean {clean_steps}); vehicle rejected {rejected}; "
+                                "vehicle said: " + (said[0].split("]: ", 1)[-1][:160] if said else "nothing"))
+    assert not diff, diff
+    assert got["samples"] == want["samples"] and got["samples_missed"] == 0 and steps == clean_steps
+    assert rejected.get(source) == {reason: 1}, rejected
+    assert said, f"the vehicle did not say it rejected the {source} message"
+
+
+def test_lockstep_stray_road_segment(lockstep_stray_inputs, lockstep_clean):
+    """One stray RoadProfile segment (index 0 at 100 km) while the vehicle is held: the result
+    equals the clean run's (once the road was lost for the rest of the run), counted once."""
+    cid = "lockstep_stray_road_segment"
+    _note(cid, "lockstep", "one stray RoadProfile: segment 0 at 100 km, into the lockstep braking run while "
+          "the vehicle is held (the same run as lockstep_bad_brake_command)",
+          "every measure, the sample count and the vehicle's steps equal to the clean run's; "
+          "rejected road: out of order 1", "")
+    _stray_input_case(cid, "road", "out of order", STRAY_ROAD_LINE, lockstep_stray_inputs, lockstep_clean)
+
+
+def test_lockstep_bad_brake_command(lockstep_stray_inputs, lockstep_clean):
+    """One BrakeCommand with torque_gain 1e300 at 172 kPa (each factor passes its own check, the
+    held torque overflows) while the vehicle is held: the result equals the clean run's."""
+    cid = "lockstep_bad_brake_command"
+    _note(cid, "lockstep", "one BrakeCommand with torque_gain 1e300 N m/kPa x 172 kPa into the lockstep "
+          "braking run while the vehicle is held (the same run as lockstep_stray_road_segment)",
+          "every measure, the sample count and the vehicle's steps equal to the clean run's; "
+          "rejected brake: product out of range 1", "")
+    _stray_input_case(cid, "brake", "product out of range", BAD_BRAKE_LINE, lockstep_stray_inputs,
+                      lockstep_clean)

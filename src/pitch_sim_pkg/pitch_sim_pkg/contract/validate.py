@@ -2,7 +2,9 @@
 
 Each check only reads fields, so the nodes (rclpy messages), the offline tools (rosbags
 messages) and the unit tests (plain objects) share it. A bad message gives one line naming the
-value and the allowed range.
+value and the allowed range (:class:`InputRejected`), and the reason it is counted under
+(``NONFINITE``, ``OUT_OF_RANGE``, ``PRODUCT_OUT_OF_RANGE``, ``OUT_OF_ORDER``, ``FAR_AHEAD``, ...):
+a node drops it, keeps its last good input and counts it per reason (:class:`Rejections`).
 """
 
 from __future__ import annotations

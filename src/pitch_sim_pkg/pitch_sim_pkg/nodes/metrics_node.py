@@ -5,7 +5,9 @@ Samples come from /vehicle/state_batch (every step's full state, batched: one me
 the pitch channel from /sprung/pitch: a batch sample waits for its /sprung/pitch sample (the
 topics arrive in either order); one that never comes (a later step came first, or
 PITCH_WAIT_STEPS samples wait) is counted as ``pitch_samples_missed`` in the summary, and the
-batch's copy is used. Each sample costs O(1) (``core.online_stats``): rms pitch
+batch's copy is used. Both streams are order-checked (``contract.validate.StepStream``): a stray,
+duplicate or far-future step is rejected and counted (``rejected`` in the summary), never resets
+the statistics or clears the pitch queue. Each sample costs O(1) (``core.online_stats``): rms pitch
 acceleration, rms vertical acceleration at the 5 points, DLC, rms travel, peak nose-down pitch,
 peak travel over a sliding window and since start; largest deceleration, stop time and
 distance from the brake demand (the vehicle stamps the demand time on every sample).

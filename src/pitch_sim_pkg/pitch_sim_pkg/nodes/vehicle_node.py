@@ -24,6 +24,9 @@ Modes:
 
 The stepping loop runs in the main thread; an executor thread runs the subscriptions, whose
 callbacks only swap in new input objects (one attribute assignment, atomic under the GIL).
+An input message the contract's checks (``contract.validate``) or the core refuse is dropped,
+the last good input kept, and counted per input and reason (``rejected`` in the summary, a
+WARN line per reason at most once a second: ``nodes.rejections``).
 Ctrl-C (SIGINT) or SIGTERM stops the loop first; then the summary is logged, and only then the
 node and the context go (runner.StopRequest).
 """
