@@ -36,8 +36,10 @@ def fault_section(report: dict, returncode: int | None) -> str:
     groups = (("cli", "Command-line faults and bad parameter sets"),
               ("input", "Malformed messages on the input topics (shared realtime graph)"),
               ("kill", "kill -9 and restart during the realtime run"),
-              ("params", "Bad runtime parameter"), ("bags", "End of the run: clean stop, no bag lost"),
-              ("lockstep", "A lockstep graph: garbage flow-control progress, /clock and /sprung/pitch"))
+              ("params", "Bad runtime parameters: a bad value, a name the node does not have"),
+              ("bags", "End of the run: clean stop, no bag lost"),
+              ("lockstep", "A lockstep graph: garbage flow-control progress, /clock and /sprung/pitch, "
+               "stray state batches, a stray road segment and a bad brake command"))
     L = [BEGIN, "## Fault cases", "",
          "Written by `scripts/reliability_report.py` from the fault suite's JSON; do not edit by hand.", "",
          f"- date: {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
