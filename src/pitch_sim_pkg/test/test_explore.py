@@ -165,3 +165,21 @@ def test_time_domain_road_seeds_are_per_case():
     assert r0["sum_pitch"] == pytest.approx(row["rms_pitch_accel"], rel=1e-12)
     assert r0["sum_dlc"] == pytest.approx(row["dlc_front"] + row["dlc_rear"], rel=1e-12)
     assert abs(r1["sum_pitch"] / r0["sum_pitch"] - 1) > 1e-3
+
+
+@pytest.mark.parametrize("build, words", [
+    (lambda: ex.design_space({"ksf": [True, 4e5], "ksr": [4e5, 7e5]}, vehicle("I", "S1")),
+     "space.ksf = [True, 400000.0] is not a pair of numbers (N/m)"),
+    (lambda: ex.ride_scenario({"record_s": True, "method": "time"}), "ride.record_s = True is not a number (s)"),
+    (lambda: ex.ride_scenario({"speeds_kmh": ["70"]}), "speed = '70' is not a number (km/h)"),
+    (lambda: ex.braking_scenario({"gravity_term": "no"}),
+     "braking.gravity_term = 'no' is not a boolean (true or false)"),
+    (lambda: ex.payload_vehicle(vehicle("I", "S1"), True), "payload_kg = True is not a number (kg)"),
+    (lambda: ex.uncertainty({"draws": 2, "spread": {"ms": "5%"}}),
+     "uncertainty.spread.ms = '5%' is not a number (-)"),
+])
+def test_a_design_space_value_of_the_wrong_type_is_rejected(build, words):
+    """A YAML true or text where a number goes (once float(True) = 1: a 1 s record, 1 kg)."""
+    with pytest.raises(ParameterError) as err:
+        build()
+    assert str(err.value) == words

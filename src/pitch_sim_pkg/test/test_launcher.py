@@ -241,3 +241,36 @@ def test_paths_are_checked_before_anything_starts(tmp_path):
     launcher.check_paths(_args("--summary-json", str(tmp_path / "s.json"), "--run-dir", str(tmp_path / "r")))
     assert not (tmp_path / "s.json").exists()  # tried, then removed
     assert (tmp_path / "r").is_dir()
+
+
+@pytest.mark.parametrize("settings, words", [
+    ("{record: 'no'}", r"p.yaml: record = 'no' is not a boolean \(true or false\)"),
+    ("{study_road: 1}", r"p.yaml: study_road = 1 is not a boolean"),
+    ("{record_s: true, study_road: true}", r"p.yaml: record_s = True is not a number \(s\)"),
+    ("{seed: 2.7, study_road: true}", r"p.yaml: seed = 2.7 is not an integer"),
+    ("{recrd: false}", r"p.yaml: pitch_graph has no parameter 'recrd'; allowed: .*record"),
+])
+def test_the_launcher_section_is_checked_like_a_node(tmp_path, settings, words):
+    (tmp_path / "p.yaml").write_text(f"pitch_graph:\n  ros__parameters: {settings}\n"
+                                     "road_profile_node:\n  ros__parameters: {road: medium}\n")
+    with pytest.raises(UsageError, match=words):
+        launcher.build_run(_args(str(tmp_path / "p.yaml")))
+
+
+@pytest.mark.parametrize("item, words", [
+    ("brake_node.reaction_lag_s=abc", "reaction_lag_s = 'abc' is not a number (s)"),
+    ("brake_node.reaction_lag_s=true", "reaction_lag_s = True is not a number (s)"),
+    ("brake_node.reaction_lag_s=[1, 2]", "reaction_lag_s = [1, 2] is not a number (s)"),
+    ("vehicle_node.cpu=1.5", "cpu = 1.5 is not an integer"),
+    ("vehicle_node.tuning=3", "tuning = 3 is not a string"),
+])
+def test_set_of_the_wrong_type_is_one_clear_line(item, words):
+    with pytest.raises(ParameterError) as err:
+        launcher.build_run(_args("braking", "--set", item))
+    assert str(err.value) == words
+
+
+def test_set_reads_numbers_with_an_exponent():
+    _, params, _ = launcher.build_run(_args("braking", "--set", "vehicle_node.ksf=3e5",
+                                            "--set", "vehicle_node.ksr=6.0e5"))
+    assert (params["vehicle_node"]["ksf"], params["vehicle_node"]["ksr"]) == (3e5, 6e5)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from hypothesis import given, strategies as st
 
@@ -48,7 +49,11 @@ def test_static_loads_balance_the_weight():
     (dict(D=1.0), "D = 1 - is out of range: must be in (-1, 1)"),
     (dict(D=-1.5), "D = -1.5"),
     (dict(damping_ratio=-0.1), "damping_ratio = -0.1"),
-    (dict(tire_mu="lots"), "tire_mu = 'lots' is not a number"),
+    (dict(tire_mu="lots"), "tire_mu = 'lots' is not a number (-)"),
+    (dict(ms=True), "ms = True is not a number (kg)"),  # a YAML true is not 1 kg
+    (dict(ksf="3e5"), "ksf = '3e5' is not a number (N/m)"),  # text, even if it reads as one
+    (dict(h=[1.5]), "h = [1.5] is not a number (m)"),
+    (dict(csf=False), "csf = False is not a number (N s/m)"),
     (dict(colour=1.0), "unknown vehicle parameter 'colour'"),
 ])
 def test_impossible_values_are_rejected_in_one_line(change, words):
@@ -134,3 +139,42 @@ def test_none_only_where_the_field_says_what_it_means():
         vp.check_field("x", None, vp.FieldRange())
     assert vp.field_range("csf").absent and not vp.field_range("ksf").absent
     assert vp.field_range("D") == vp.FieldRange("-", -1.0, False, 1.0, False)
+
+
+def test_one_type_check_for_every_number():
+    assert vp.as_number("x", 3) == 3.0 and isinstance(vp.as_number("x", 3), float)
+    assert vp.as_number("x", np.float32(0.5)) == 0.5 and vp.as_number("x", np.int64(2)) == 2.0
+    for bad in (True, np.bool_(False), "1", None, [1.0], {"a": 1}):
+        with pytest.raises(ParameterError, match=r"^y = .* is not a number \(s\)$"):
+            vp.as_number("y", bad, "s")
+    assert vp.as_integer("n", np.int64(7)) == 7
+    for bad in (True, 2.7, 2.0, "7"):
+        with pytest.raises(ParameterError, match="is not an integer"):
+            vp.as_integer("n", bad)
+    assert vp.as_bool("b", False) is False
+    for bad in ("no", "false", 0, 1, None):
+        with pytest.raises(ParameterError, match=r"is not a boolean \(true or false\)"):
+            vp.as_bool("b", bad)
+
+
+@pytest.mark.parametrize("text, value", [
+    ("3e5", 3e5), ("1.0e5", 1e5), ("-2.5E-3", -2.5e-3), ("3.0e+5", 3e5), (".5", 0.5), ("7", 7),
+    ("'3e5'", "3e5"), ("true", True), ("1.2.3", "1.2.3"), ("e5", "e5"), (".nan", None)])
+def test_user_yaml_reads_numbers_as_yaml_1_2_and_ros_do(text, value):
+    """PyYAML (YAML 1.1) makes 3e5 a string; a user's ksf: 3e5 is a number (as rcl reads it)."""
+    got = vp.yaml_load(text)
+    if value is None:
+        assert math.isnan(got)
+    else:
+        assert got == value and type(got) is type(value)
+
+
+def test_a_vehicle_file_with_a_bool_or_text_for_a_number_is_rejected(tmp_path):
+    for text, words in [("ms: true\n", "ms = True is not a number (kg)"),
+                        ("vehicle: {ksf: '312300'}\n", "ksf = '312300' is not a number (N/m)")]:
+        (tmp_path / "v.yaml").write_text(text)
+        with pytest.raises(ParameterError) as err:
+            vp.load_yaml(str(tmp_path / "v.yaml"))
+        assert str(err.value) == words
+    (tmp_path / "v.yaml").write_text("config: I\ntuning: S1\nksf: 3.0e5\nksr: 6e5\n")
+    assert vp.load_yaml(str(tmp_path / "v.yaml")).ksf == 3e5  # exponents without a sign: numbers

@@ -1,6 +1,7 @@
-"""contract.schema: checks with one-line reasons, the one sentinel convention, specs derived
+"""contract.schema: checks with one-line reasons (params files, ROS values, command-line options), the one sentinel convention, specs derived
 from a core dataclass."""
 
+import argparse
 import dataclasses
 import math
 
@@ -8,8 +9,8 @@ import pytest
 
 from pitch_sim_pkg.contract.schema import (ABSENT_FLOAT, ABSENT_STR, Param, check_param,
                                            check_values, field_default, from_core, is_absent,
-                                           normalize_yaml_value, params_from_dataclass,
-                                           spec_table, to_core)
+                                           normalize_yaml_value, option_type,
+                                           params_from_dataclass, spec_table, to_core)
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core.braking_model import BrakingOptions
 from pitch_sim_pkg.core.params import ParameterError
@@ -88,3 +89,41 @@ def test_check_values_normalizes_and_names_unknown_parameters():
     with pytest.raises(ParameterError, match="some_node has no parameter 'y'; allowed: x"):
         check_values(specs, {"y": 1.0}, "some_node")
     assert normalize_yaml_value(specs["x"], 0) == 0.0 and normalize_yaml_value(specs["x"], True) is True
+
+
+@pytest.mark.parametrize("kind, value, words", [
+    ("float", "abc", "t = 'abc' is not a number (s)"),
+    ("float", True, "t = True is not a number (s)"),
+    ("float", [1, 2], "t = [1, 2] is not a number (s)"),
+    ("float", math.nan, "t = nan is not a number (s); must be in (0, 10]"),
+    ("int", 2.5, "t = 2.5 is not an integer"),
+    ("int", True, "t = True is not an integer"),
+    ("int", 11, "t = 11 s is out of range: must be in (0, 10]"),
+    ("bool", "no", "t = 'no' is not a boolean (true or false)"),
+    ("bool", 1, "t = 1 is not a boolean (true or false)"),
+    ("str_array", "ab", "t = 'ab' must be a list of non-empty strings"),  # not ['a', 'b']
+    ("str_array", 3, "t = 3 must be a list of non-empty strings"),
+])
+def test_a_value_of_the_wrong_type_is_one_clear_sentence(kind, value, words):
+    p = Param("t", None, "a test value", unit="s", kind=kind, lo=0.0, lo_open=True, hi=10.0)
+    with pytest.raises(ParameterError) as err:
+        check_param(p, value)
+    assert str(err.value) == words
+
+
+def test_an_option_is_checked_as_its_param_is():
+    p = Param("duration_s", 1.0, "how long", unit="s", lo=0.0, lo_open=True, hi=1e6)
+    parse = option_type(p)
+    assert parse("2.5") == 2.5 and parse("1e3") == 1000.0
+    for text, words in [("nan", "duration_s = nan is not a number (s); must be in (0, 1e+06]"),
+                        ("inf", "duration_s = inf s is out of range: must be in (0, 1e+06]"),
+                        ("-1", "duration_s = -1 s is out of range"),
+                        ("1e300", "duration_s = 1e+300 s is out of range"),
+                        ("soon", "duration_s = 'soon' is not a number (s)")]:
+        with pytest.raises(argparse.ArgumentTypeError) as err:
+            parse(text)
+        assert str(err.value).startswith(words), err.value
+    n = option_type(Param("chunk", 4, "bytes per chunk", unit="bytes", kind="int", lo=1, hi=1e8))
+    assert n("4096") == 4096
+    with pytest.raises(argparse.ArgumentTypeError, match="chunk = '4.5' is not an integer"):
+        n("4.5")

@@ -31,12 +31,13 @@ of an integer, documented with it.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
-from pitch_sim_pkg.core.params import FieldRange, ParameterError
+from pitch_sim_pkg.core.params import FieldRange, ParameterError, as_bool, as_integer, as_number
 
 #: The sentinel of a float parameter whose core value is None (see the module docstring).
 ABSENT_FLOAT = math.nan
@@ -132,35 +133,60 @@ def check_param(p: Param, value: Any) -> Any:
     Raises ParameterError with a sentence naming the value and the allowed range."""
     if is_absent(p, value):
         return value
+    allowed = p.allowed_text()
     if p.kind == "float":
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ParameterError(f"{p.name} = {value!r} is not a number ({p.unit or '-'})")
-        v = float(value)
+        v = as_number(p.name, value, p.unit)
         if math.isnan(v):
-            raise ParameterError(f"{p.name} = nan is not a number ({p.unit or '-'})")
+            raise ParameterError(f"{p.name} = nan is not a number ({p.unit or '-'})"
+                                 + (f"; must be {allowed}" if allowed else ""))
         if not _in_range(p, v):
-            raise ParameterError(f"{p.name} = {v:g} {p.unit} is out of range: must be {p.allowed_text()}")
+            raise ParameterError(f"{p.name} = {v:g} {p.unit} is out of range: must be {allowed}")
         value = v
     elif p.kind == "int":
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ParameterError(f"{p.name} = {value!r} is not an integer")
+        value = as_integer(p.name, value)
         if not _in_range(p, value):
-            raise ParameterError(f"{p.name} = {value} is out of range: must be {p.allowed_text()}")
+            unit = f" {p.unit}" if p.unit else ""
+            raise ParameterError(f"{p.name} = {value}{unit} is out of range: must be {allowed}")
     elif p.kind == "str":
         if not isinstance(value, str):
             raise ParameterError(f"{p.name} = {value!r} is not a string")
         if p.choices is not None and value not in p.choices:
             raise ParameterError(f"{p.name} = {value!r} is not allowed; allowed: {', '.join(p.choices)}")
     elif p.kind == "bool":
-        if not isinstance(value, bool):
-            raise ParameterError(f"{p.name} = {value!r} is not a boolean")
+        value = as_bool(p.name, value)
     elif p.kind == "str_array":
-        value = list(value)
-        if not all(isinstance(v, str) and v for v in value):
+        # (a string is a sequence too: list('ab') would be ['a', 'b'])
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) and v for v in value):
             raise ParameterError(f"{p.name} = {value!r} must be a list of non-empty strings")
+        value = list(value)
     if p.check is not None:
         p.check(value)
     return value
+
+
+def parse_text(p: Param, text: str) -> Any:
+    """A command-line word as ``p``'s kind ('2.5' -> 2.5 for a float, '7' -> 7 for an int); a
+    word that is not one stays text, so :func:`check_param` names it ("= 'abc' is not a number")."""
+    convert = {"float": float, "int": int}.get(p.kind)
+    if convert is None:
+        return text
+    try:
+        return convert(text)
+    except ValueError:
+        return text
+
+
+def option_type(p: Param) -> Callable[[str], Any]:
+    """argparse ``type=`` of an option whose value is ``p``: the word parsed (:func:`parse_text`)
+    and checked by :func:`check_param`, so a bad option value gets the same sentence, with the
+    allowed range, as a bad params-file or ROS value (one line through OneLineArgumentParser)."""
+    def parse(text: str) -> Any:
+        try:
+            return check_param(p, parse_text(p, text))
+        except ParameterError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    parse.__name__ = p.kind  # argparse's fallback wording, should anything else escape
+    return parse
 
 
 def check_values(specs: Mapping[str, Param], values: Mapping[str, Any], owner: str) -> dict[str, Any]:

@@ -49,8 +49,8 @@ from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core.braking_batch import simulate_stops
 from pitch_sim_pkg.core.braking_model import BrakingOptions
 from pitch_sim_pkg.core.measures import cpsr, pitch_margin, pm_bounds, psr, spring_rates_for_pm
-from pitch_sim_pkg.core.params import (FIELD_NAMES, ParameterError, VehicleParams, load_yaml,
-                                       read_yaml_mapping)
+from pitch_sim_pkg.core.params import (FIELD_NAMES, ParameterError, VehicleParams, as_bool,
+                                       as_number, load_yaml, read_yaml_mapping)
 from pitch_sim_pkg.core.road import PAPER_ROADS, road_spec
 
 RIDE_OBJECTIVES: tuple[str, ...] = ("nca_vertical", "nca_pitch", "ncd", "ncst")
@@ -297,8 +297,8 @@ def _range(name: str, value: Any, unit: str) -> Bound:
     if len(vals) != 2:
         raise ParameterError(f"space.{name} = {value!r} must be [low, high] ({unit}) or one number")
     try:
-        lo, hi = (float(v) for v in vals)
-    except (TypeError, ValueError):
+        lo, hi = (as_number(f"space.{name}", v, unit) for v in vals)
+    except ParameterError:
         raise ParameterError(f"space.{name} = {value!r} is not a pair of numbers ({unit})") from None
     if not (math.isfinite(lo) and math.isfinite(hi)):
         raise ParameterError(f"space.{name} = [{lo:g}, {hi:g}] {unit} is unbounded: give finite limits")
@@ -355,12 +355,12 @@ def payload_vehicle(v: VehicleParams, mass_kg: float, x_m: float = 0.0,
     """``v`` carrying a point payload of ``mass_kg`` at ``x_m`` ahead of the sprung c.g. and
     height ``h_m`` (default the c.g. height): new ms, c.g. (so D and the static loads), Is
     (parallel axes) and h."""
-    m, x = float(mass_kg), float(x_m)
+    m, x = as_number("payload_kg", mass_kg, "kg"), as_number("payload_x_m", x_m, "m")
     if not (math.isfinite(m) and m >= 0.0):
         raise ParameterError(f"payload_kg = {m:g} kg is out of range: must be >= 0")
     if not math.isfinite(x):
         raise ParameterError(f"payload_x_m = {x:g} m must be finite")
-    hp = v.h if h_m is None else float(h_m)
+    hp = v.h if h_m is None else as_number("payload_h_m", h_m, "m")
     if not (math.isfinite(hp) and hp > 0.0):
         raise ParameterError(f"payload_h_m = {hp:g} m is out of range: must be > 0")
     ms = v.ms + m
@@ -412,10 +412,7 @@ def uncertainty(spec: Mapping[str, Any] | None) -> Uncertainty:
         if name not in FIELD_NAMES or name in _DESIGN_FIELDS:
             raise ParameterError(f"uncertainty.spread.{name}: not an uncertain vehicle field "
                                  "(any numeric vehicle field except ksf, ksr, csf, csr)")
-        try:
-            f = float(s)
-        except (TypeError, ValueError):
-            raise ParameterError(f"uncertainty.spread.{name} = {s!r} is not a number") from None
+        f = as_number(f"uncertainty.spread.{name}", s)
         if not (math.isfinite(f) and 0.0 <= f < 1.0 / 3.0):
             raise ParameterError(f"uncertainty.spread.{name} = {f:g} is out of range: must be in "
                                  "[0, 0.333) (a relative 1-sigma, clipped at 3 sigma)")
@@ -447,8 +444,8 @@ def ride_scenario(spec: Mapping[str, Any] | None, method: str | None = None) -> 
     speeds = tuple(study.check_speed_kmh(v) for v in spec.get("speeds_kmh", study.SPEEDS_KMH))
     if not roads or not speeds:
         raise ParameterError("ride needs at least one road and one speed")
-    record_s = float(spec.get("record_s", study.RECORD_S))
-    warmup_s = float(spec.get("warmup_s", study.WARMUP_S))
+    record_s = as_number("ride.record_s", spec.get("record_s", study.RECORD_S), "s")
+    warmup_s = as_number("ride.warmup_s", spec.get("warmup_s", study.WARMUP_S), "s")
     study.check_record(record_s, warmup_s)
     seeds = spec.get("road_seeds", 1)
     if isinstance(seeds, bool) or not isinstance(seeds, int) or not 1 <= seeds <= 1000:
@@ -468,7 +465,8 @@ def braking_scenario(spec: Mapping[str, Any] | None) -> BrakingScenario:
     v = study.check_speed_kmh(spec.get("initial_speed_kmh", 100.0))
     act = BrakeActuation(**{k: spec[k] for k in ("target_pressure_kpa", "reaction_lag_s",
                                                  "rise_time_s", "front_share") if k in spec})
-    return BrakingScenario(act, BrakingOptions(gravity_term=bool(spec.get("gravity_term", False))),
+    gravity = as_bool("braking.gravity_term", spec.get("gravity_term", False))
+    return BrakingScenario(act, BrakingOptions(gravity_term=gravity),
                            v / 3.6)
 
 

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
+import re
 from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
@@ -25,6 +27,32 @@ G_STANDARD = 9.81  # m/s^2
 
 class ParameterError(ValueError):
     """An impossible parameter value; the message is one line naming the value and the range."""
+
+
+def as_number(name: str, value: Any, unit: str = "-") -> float:
+    """``value`` as a float if it is a number: an int or a float (numpy's too), never a bool (a
+    YAML ``true`` is not 1), a string (``'3'`` from a YAML file is text) or a list. The ONE type
+    check of every number a user gives (vehicle files, params files, ``--set``, ROS parameters,
+    command-line options): ParameterError "name = 'abc' is not a number (unit)" otherwise."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ParameterError(f"{name} = {value!r} is not a number ({unit or '-'})")
+    return float(value)
+
+
+def as_integer(name: str, value: Any) -> int:
+    """``value`` as an int if it is an integer (never a bool, a float such as 2.7 or a string);
+    else ParameterError "name = 2.7 is not an integer"."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ParameterError(f"{name} = {value!r} is not an integer")
+    return int(value)
+
+
+def as_bool(name: str, value: Any) -> bool:
+    """``value`` if it is a bool (YAML true/false); a string such as 'no' or a number is not
+    (``bool('no')`` is True): ParameterError "name = 'no' is not a boolean (true or false)"."""
+    if not isinstance(value, bool):
+        raise ParameterError(f"{name} = {value!r} is not a boolean (true or false)")
+    return value
 
 
 @dataclass(frozen=True)
@@ -231,12 +259,7 @@ def _coerce(name: str, value: Any) -> Any:
         return str(value)
     if value is None and name in _OPTIONAL:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        try:
-            return float(value)
-        except (TypeError, ValueError):
-            raise ParameterError(f"{name} = {value!r} is not a number") from None
-    return float(value)
+    return as_number(name, value, _RANGES[name][4])
 
 
 # (name, lower bound, inclusive?, upper bound, inclusive?, unit) for every numeric field.
@@ -318,9 +341,7 @@ def check_field(name: str, value: Any, r: FieldRange) -> float | None:
     with one line naming the value, the unit and the range."""
     if value is None and r.absent:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{name} = {value!r} is not a number ({r.unit})")
-    v = float(value)
+    v = as_number(name, value, r.unit)
     if math.isnan(v):
         raise ParameterError(f"{name} = nan {r.unit} is not a number")
     ok = (v >= r.lo if r.lo_inc else v > r.lo) and (v <= r.hi if r.hi_inc else v < r.hi)
@@ -355,9 +376,7 @@ def check_value(name: str, value: Any) -> None:
     if name in _OPTIONAL and value is None:
         return
     lo, lo_inc, hi, hi_inc, unit = _RANGES[name]
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{name} = {value!r} is not a number ({unit})")
-    v = float(value)
+    v = as_number(name, value, unit)
     ok = math.isfinite(v) and (v >= lo if lo_inc else v > lo) and (v <= hi if hi_inc else v < hi)
     if not ok:
         raise ParameterError(f"{name} = {v:g} {unit} is out of range: {_range_text(lo, lo_inc, hi, hi_inc)}")
@@ -399,12 +418,30 @@ def all_paper_vehicles() -> list[VehicleParams]:
     return [vehicle(c, t) for c in CONFIG_NAMES for t in TUNING_NAMES]
 
 
+class _Loader(yaml.SafeLoader):
+    """yaml.safe_load's loader, but numbers as YAML 1.2 (and ROS's params-file parser) read them:
+    ``3e5`` and ``1.0e5`` are floats (PyYAML's YAML 1.1 makes them strings, which the number
+    check then rightly rejects: a user's ``ksf: 3e5`` would be "not a number")."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(\.[0-9]+|[0-9][0-9_]*(\.[0-9_]*)?)([eE][-+]?[0-9]+)?$"),
+    list("-+.0123456789"))
+
+
+def yaml_load(text: Any) -> Any:
+    """Parse YAML text (or an open file) as every user file and ``--set`` value is parsed:
+    safe, numbers as :class:`_Loader` reads them."""
+    return yaml.load(text, Loader=_Loader)
+
+
 def read_yaml_mapping(path: str, what: str) -> dict[str, Any]:
     """The mapping at the top of the YAML file ``path`` ({} when empty); ParameterError naming
     ``what`` ("vehicle file", "design-space file") when it cannot be read or is not a mapping."""
     try:
         with open(path, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
+            data = yaml_load(fh)
     except OSError as exc:
         raise ParameterError(f"cannot read {what} {path!r}: {exc.strerror}") from None
     except yaml.YAMLError as exc:

@@ -33,7 +33,7 @@ import numpy as np
 from . import paper
 from .frequency import rms_frequency
 from .measures import cpsr, pitch_margin, pm_bounds, psr, spring_rates_for_pm
-from .params import CONFIG_NAMES, TUNING_NAMES, ParameterError, VehicleParams, vehicle
+from .params import CONFIG_NAMES, TUNING_NAMES, ParameterError, VehicleParams, as_number, vehicle
 from .ride_measures import ride_metrics_from_rms
 from .ride_sim import DT_DEFAULT, simulate_batch
 from .road import PAPER_ROADS, ROAD_CLASSES, SampledRoad, road_class, road_spec, synthesize
@@ -52,10 +52,7 @@ RIDE_KEYS: tuple[str, ...] = ("rms_vertical", "rms_pitch_accel", "dlc_front", "d
 
 def check_speed_kmh(v: float) -> float:
     """A study speed (km/h) must be finite and > 0 (a random road needs motion)."""
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise ParameterError(f"speed {v!r} km/h is not a number") from None
+    f = as_number("speed", v, "km/h")
     if not (np.isfinite(f) and 0.0 < f <= 300.0):
         raise ParameterError(f"speed = {f:g} km/h is out of range: must be in (0, 300]")
     return f
@@ -109,7 +106,7 @@ class StudyRoad:
 def check_record(record_s: float, warmup_s: float, seed: int = DEFAULT_SEED) -> None:
     """ParameterError unless record_s > 0, warmup_s >= 0 (finite, s) and seed >= 0 (an int)."""
     for name, val, lo_open in (("record_s", record_s, True), ("warmup_s", warmup_s, False)):
-        f = float(val)
+        f = as_number(name, val, "s")
         if not (np.isfinite(f) and (f > 0.0 if lo_open else f >= 0.0)):
             raise ParameterError(f"{name} = {f:g} s is out of range: must be "
                                  f"{'> 0' if lo_open else '>= 0'} and finite")

@@ -44,7 +44,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from pitch_sim_pkg.contract.parameters import FOXGLOVE_DEFAULT_PORT
+from pitch_sim_pkg.contract.parameters import FOXGLOVE_DEFAULT_PORT, vehicle_node_own_specs
+from pitch_sim_pkg.contract.schema import option_type
 from pitch_sim_pkg.core.params import ParameterError
 from pitch_sim_pkg.launcher.config import (LAUNCHER_SECTION, MODES, NODE_ORDER, RECORDER_CONSUMER,
                                            ROAD_END_MARGIN_M, SCENARIOS, apply_study_road,
@@ -55,6 +56,8 @@ from pitch_sim_pkg.launcher.supervise import (STOP_ORDER, Child, executable, sto
                                               wait_for_line, watch)
 from pitch_sim_pkg.output import OneLineArgumentParser, UsageError
 
+#: --duration-s is vehicle_node's duration_s: checked once, by its spec, as the option is parsed.
+DURATION_S = next(p for p in vehicle_node_own_specs() if p.name == "duration_s")
 FOXGLOVE_HOST = "127.0.0.1"  # pitch-foxglove's default host: the live view stays on this machine
 FOXGLOVE_START_S = 20.0  # bounded wait for its server to listen (imports + DDS start-up)
 
@@ -260,7 +263,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--record-topics", nargs="+", metavar="TOPIC", help="record only these topics")
     p.add_argument("--record-pitch", action="store_true",
                    help="deprecated, a no-op: every bag holds /sprung/pitch")
-    p.add_argument("--duration-s", type=float, help="simulated duration (ride) / longest stop (braking)")
+    p.add_argument("--duration-s", type=option_type(DURATION_S),
+                   help="simulated duration (ride) / longest stop (braking): vehicle_node."
+                        f"{DURATION_S.name}, {DURATION_S.allowed_text()} s")
     p.add_argument("--study-road", action="store_true",
                    help="ride: the road (seed, period, spacing) and warm-up of the time-domain "
                         "study's case for road_profile_node.road and the speed, running "

@@ -11,7 +11,6 @@ written with :func:`write_params_file`.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 from pathlib import Path
@@ -22,7 +21,9 @@ import yaml
 from pitch_sim_pkg import bags
 from pitch_sim_pkg.contract import parameters as cp
 from pitch_sim_pkg.core import study
+from pitch_sim_pkg.contract.schema import Param, check_values
 from pitch_sim_pkg.contract.topics import ROAD_COVERAGE_MARGIN_M
+from pitch_sim_pkg.core.params import ParameterError, yaml_load
 from pitch_sim_pkg.output import UsageError
 
 SCENARIOS = ("braking", "ride")
@@ -68,7 +69,7 @@ def scenario_path(name_or_path: str) -> Path:
 def load_params_file(path: Path) -> dict[str, dict[str, Any]]:
     """node -> parameters of a ROS 2 params file (UsageError on a malformed one)."""
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+        data = yaml_load(path.read_text(encoding="utf-8")) or {}
     except (OSError, yaml.YAMLError) as exc:
         raise UsageError(f"cannot read {path}: {str(exc).splitlines()[0]}") from None
     if not isinstance(data, dict):
@@ -93,7 +94,7 @@ def parse_set(item: str) -> tuple[str, str, Any]:
     key, text = item.split("=", 1)
     node, param = key.split(".", 1)
     try:
-        value = yaml.safe_load(text) if text.strip() else ""
+        value = yaml_load(text) if text.strip() else ""
     except yaml.YAMLError:
         value = text
     return node, param, value
@@ -104,6 +105,36 @@ def validate(params: dict[str, dict[str, Any]]) -> None:
     values are normalized in place (e.g. YAML ``0`` for a float parameter becomes 0.0)."""
     for node, values in cp.check_scenario(params).items():
         params[node] = values
+
+
+def launcher_specs(nodes: tuple[str, ...] = NODE_ORDER) -> dict[str, Param]:
+    """The ``pitch_graph`` section of a scenario file (read by the launchers only), checked like a
+    node's values: each key known, each value of its type (a YAML ``record: "no"`` is text, not
+    false). The ranges of record_s, warmup_s and seed are the study's own
+    (``core.study.check_record``), checked where the study road is built."""
+    specs = [
+        Param("scenario", "", "the scenario's name (bag names, the summary)", kind="str"),
+        Param("record", True, "start pitch-record (--no-record: not)", kind="bool"),
+        Param("road_for_run", False, "ride: road length = wheelbase + V * duration (+ margin)",
+              kind="bool"),
+        Param("study_road", False, "the time-domain study's road (record_s, warmup_s, seed)",
+              kind="bool"),
+        Param("record_s", study.RECORD_S, "with study_road: measured seconds after the warm-up",
+              unit="s"),
+        Param("warmup_s", study.WARMUP_S, "with study_road: settling seconds, not measured",
+              unit="s"),
+        Param("seed", study.DEFAULT_SEED, "with study_road: road seed base", kind="int"),
+    ] + [Param(f"start_{n}", True, f"start {n}", kind="bool") for n in nodes]
+    return {p.name: p for p in specs}
+
+
+def launcher_settings(path: Path, section: dict[str, Any]) -> dict[str, Any]:
+    """The scenario file's ``pitch_graph`` section checked like a node's values (every key known,
+    every value of its type: :func:`launcher_specs`); UsageError naming the file and the key."""
+    try:
+        return check_values(launcher_specs(), section, LAUNCHER_SECTION)
+    except ParameterError as exc:
+        raise UsageError(f"{path}: {exc}") from None
 
 
 def bag_name(scenario: str, params: dict[str, dict[str, Any]], mode: str) -> str:
@@ -121,7 +152,7 @@ def build_run(args: argparse.Namespace) -> tuple[str, dict[str, dict[str, Any]],
     """(scenario name, node params, launcher settings) after merging file, mode and --set."""
     path = scenario_path(args.scenario)
     params = load_params_file(path)
-    settings = params.pop(LAUNCHER_SECTION, {})
+    settings = launcher_settings(path, params.pop(LAUNCHER_SECTION, {}))
     scenario = str(settings.get("scenario", path.stem))
     for node in NODE_ORDER:
         params.setdefault(node, {})
@@ -129,9 +160,7 @@ def build_run(args: argparse.Namespace) -> tuple[str, dict[str, dict[str, Any]],
     if args.mode:
         v["mode"] = args.mode
     mode = v.setdefault("mode", cp.defaults(cp.VEHICLE_NODE)["mode"])
-    if args.duration_s is not None:
-        if not (args.duration_s > 0 and math.isfinite(args.duration_s)):
-            raise UsageError(f"--duration-s {args.duration_s:g} must be > 0")
+    if args.duration_s is not None:  # checked by its spec as the option was parsed
         v["duration_s"] = float(args.duration_s)
     user_set: set[tuple[str, str]] = set()
     for item in args.set or []:
@@ -190,11 +219,9 @@ def study_road_options(settings: dict[str, Any], args: argparse.Namespace) -> tu
         got = getattr(args, name, None)
         return settings.get(name, default) if got is None else got
 
-    try:  # ranges: study_road_params and the nodes' parameter specs check them
-        return (float(pick("record_s", study.RECORD_S)), float(pick("warmup_s", study.WARMUP_S)),
-                int(pick("seed", study.DEFAULT_SEED)))
-    except (TypeError, ValueError) as exc:
-        raise UsageError(f"study road settings (record_s, warmup_s, seed): {exc}") from None
+    # types: the section's specs (launcher_settings) or argparse; ranges: study_road_params
+    return (float(pick("record_s", study.RECORD_S)), float(pick("warmup_s", study.WARMUP_S)),
+            int(pick("seed", study.DEFAULT_SEED)))
 
 
 def apply_study_road(params: dict[str, dict[str, Any]], user_set: set[tuple[str, str]],
