@@ -64,10 +64,20 @@ def test_repair_recovers_every_complete_chunk_at_any_cut(tmp_path):
 
 def test_repair_of_a_valid_bag_keeps_everything(tmp_path):
     bag = write_bag(tmp_path / "ok", n=500)
+    mcap = bags.mcap_file_of(bag)
+    data, mtime = mcap.read_bytes(), mcap.stat().st_mtime_ns
+    healthy = bags.repair(bag)
+    assert healthy.was_valid and healthy.rewrote == () and healthy.messages == 550
     (bag / "metadata.yaml").unlink()
     report = bags.repair(bag)
-    assert report.was_valid and report.messages == 550
+    assert report.was_valid and report.messages == 550 and report.rewrote == ("metadata.yaml",)
+    meta = bags.read_metadata_yaml(bag)
+    assert meta["message_count"] == 550 and "pitch_sim.repaired" not in meta["custom_data"]
+    (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: {message_count: 3}\n")
+    assert bags.repair(bag).rewrote == ("metadata.yaml",)  # stale counts: regenerated
     assert bags.read_metadata_yaml(bag)["message_count"] == 550
+    assert (mcap.read_bytes(), mcap.stat().st_mtime_ns) == (data, mtime)  # never rewritten
+    assert sorted(p.name for p in bag.iterdir()) == ["metadata.yaml", mcap.name]
 
 
 def test_repair_keeps_the_publishers_qos_schema_and_type_hash(tmp_path):

@@ -86,8 +86,25 @@ def test_flush_interval_puts_messages_on_disk_before_close(tmp_path):
 def test_writer_rejects_bad_arguments(tmp_path):
     with pytest.raises(bags.BagError, match="compression 'gzip'"):
         bags.BagWriter(tmp_path / "a", compression="gzip")
-    with pytest.raises(bags.BagError, match="chunk_size 0"):
+    with pytest.raises(bags.BagError, match=r"chunk_size = 0 bytes is out of range: must be in \[1, 1e\+08\]"):
         bags.BagWriter(tmp_path / "b", chunk_size=0)
+    with pytest.raises(bags.BagError, match="flush_interval_s = nan is not a number"):
+        bags.BagWriter(tmp_path / "b", flush_interval_s=float("nan"))
     write_bag(tmp_path / "c", n=10)
     with pytest.raises(bags.BagError, match="already exists"):
         bags.BagWriter(tmp_path / "c")
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(bags.BagError, match="already exists"):
+        bags.BagWriter(tmp_path / "file")
+    assert not (tmp_path / "b").exists()  # nothing created for a bad argument
+
+
+def test_writer_says_where_it_cannot_write(tmp_path):
+    # /proc refuses new entries even to root (os.access would say yes to root anywhere)
+    with pytest.raises(bags.BagError, match=r"^/proc/pitch_sim_bag: cannot write there \("):
+        bags.BagWriter("/proc/pitch_sim_bag")
+    (tmp_path / "ro").mkdir()
+    (tmp_path / "ro" / "x").write_text("")
+    (tmp_path / "ro" / "x").chmod(0o444)
+    with pytest.raises(bags.BagError, match="cannot write there"):  # a file where a dir goes
+        bags.BagWriter(tmp_path / "ro" / "x" / "bag")

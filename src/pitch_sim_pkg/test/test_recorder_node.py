@@ -12,6 +12,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
+from bag_samples import write_bag
 from pitch_sim_pkg import bags
 from pitch_sim_pkg.contract.clock import stamp_from_step
 from pitch_sim_pkg.nodes import recorder_node as rn
@@ -55,16 +56,60 @@ def test_topic_stats_from_sequence_numbers():
     assert unknown.received == 1 and unknown.published() is None
 
 
+def _exit_status(argv: list[str]) -> int:
+    """rn.main's status, an argparse error (SystemExit) included."""
+    try:
+        return rn.main(argv)
+    except SystemExit as exc:
+        return int(exc.code)
+
+
+@pytest.fixture
+def no_ros(monkeypatch):
+    """rclpy.init made to fail the test: a rejected command line starts no ROS/DDS."""
+    def init(*_a, **_k):
+        raise AssertionError("ROS was started")
+    monkeypatch.setattr(rn.rclpy, "init", init)
+
+
 @pytest.mark.parametrize("argv, words", [
     (["--params-json", "/nonexistent/p.json", "-o", "/tmp/x_never"], "--params-json"),
-    (["--duration-s", "0"], "--duration-s 0"),
-    (["--chunk-size", "0"], "--chunk-size 0"),
+    (["--duration-s", "0"], "argument --duration-s: duration_s = 0 s is out of range: must be in (0, 1e+06]"),
+    (["--duration-s", "nan"], "argument --duration-s: duration_s = nan is not a number (s); must be in (0, 1e+06]"),
+    (["--duration-s", "inf"], "duration_s = inf s is out of range: must be in (0, 1e+06]"),
+    (["--duration-s", "-5"], "duration_s = -5 s is out of range: must be in (0, 1e+06]"),
+    (["--duration-s", "1e300"], "duration_s = 1e+300 s is out of range: must be in (0, 1e+06]"),
+    (["--duration-s", "soon"], "duration_s = 'soon' is not a number (s)"),
+    (["--chunk-size", "0"], "chunk_size = 0 bytes is out of range: must be in [1, 1e+08]"),
+    (["--chunk-size", "1.5"], "chunk_size = '1.5' is not an integer"),
+    (["--flush-interval-s", "inf"], "flush_interval_s = inf s is out of range: must be in (0, 3600]"),
+    (["-o", "/proc/pitch_sim_never"], "/proc/pitch_sim_never: cannot write there"),
     (["--repair", "/nonexistent/bag"], "no such file"),
 ])
-def test_bad_arguments_exit_2_with_one_line(argv, words, capsys):
-    assert rn.main(argv) == 2
+def test_bad_arguments_exit_2_with_one_line(argv, words, capsys, no_ros):
+    assert _exit_status(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0], err
+
+
+def test_output_naming_an_existing_file_is_refused_before_ros(tmp_path, capsys, no_ros):
+    f = tmp_path / "notes.txt"
+    f.write_text("keep me")
+    assert _exit_status(["-o", str(f)]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line == f"pitch-record: {f}: already exists; choose another bag name"
+    assert f.read_text() == "keep me"
+
+
+def test_repair_of_a_healthy_bag_changes_nothing(tmp_path, capsys):
+    bag = write_bag(tmp_path / "ok", n=200)
+    files = sorted(p for p in bag.iterdir())
+    before = {p.name: (p.read_bytes(), p.stat().st_mtime_ns) for p in files}
+    assert rn.main(["--repair", str(bag)]) == 0
+    (line,) = capsys.readouterr().out.strip().splitlines()
+    assert line == f"pitch-record: {bag} is complete: nothing to repair (220 messages)"
+    assert sorted(p for p in bag.iterdir()) == files  # no file added (no .repair left over)
+    assert {p.name: (p.read_bytes(), p.stat().st_mtime_ns) for p in files} == before
 
 
 def test_repair_command_on_a_truncated_copy(tmp_path, capsys):

@@ -38,7 +38,7 @@ from pitch_sim_pkg.bags.schema import (
 from pitch_sim_pkg.contract.topics import STATE_TYPES, normalize_type
 from pitch_sim_pkg.bags.writer import (
     BAG_VERSION, COMPRESSIONS, DEFAULT_CHUNK_SIZE, DEFAULT_FLUSH_INTERVAL_S, MCAP_MAGIC,
-    META_RECORD, ROSBAG2_RECORD, BagWriter)
+    META_RECORD, ROSBAG2_RECORD, WRITER_SPECS, BagWriter)
 
 __all__ = [
     "bag_name",
@@ -77,6 +77,7 @@ __all__ = [
     "Table",
     "typestore",
     "utc_stamp",
+    "WRITER_SPECS",
     "validate",
     "vehicle_states",
 ]

@@ -153,8 +153,9 @@ class RepairReport:
     counts: dict[str, int]
     first_ns: int | None
     last_ns: int | None
-    was_valid: bool  # the file already had its summary (only metadata.yaml was rewritten)
+    was_valid: bool  # the file already had its summary (the .mcap was not rewritten)
     stopped_at: str  # why reading stopped ("end of file", the error of the incomplete record)
+    rewrote: tuple[str, ...] = ()  # the files written (none: a complete, healthy bag)
 
 
 def _read_records(mcap_path: Path) -> tuple[list, str]:
@@ -169,10 +170,23 @@ def _read_records(mcap_path: Path) -> tuple[list, str]:
     return records, "end of file"
 
 
+def _healthy(path: Path, info: BagInfo) -> bool:
+    """Whether a bag whose MCAP file is valid needs nothing: a bare .mcap file, or a directory
+    whose metadata.yaml reads and counts what the file holds."""
+    if not path.is_dir():
+        return True
+    try:
+        meta = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    except (OSError, yaml.YAMLError, TypeError, KeyError):
+        return False
+    return isinstance(meta, dict) and meta.get("message_count") == sum(info.counts.values())
+
+
 def repair(bag: str | os.PathLike) -> RepairReport:
     """Recover a bag left by a killed recorder: keep every complete record, rewrite a valid MCAP
-    file (summary, indexes) in place and regenerate metadata.yaml. A valid bag only gets its
-    metadata.yaml rewritten (counts from the file). BagError if nothing is recoverable."""
+    file (summary, indexes) in place and regenerate metadata.yaml. A valid MCAP file is never
+    rewritten: a healthy bag is left as it is (``rewrote`` empty), a missing or stale
+    metadata.yaml is regenerated from the file. BagError if nothing is recoverable."""
     path = Path(bag)
     if not path.exists():
         raise BagError(f"{path}: no such file or directory")
@@ -183,10 +197,14 @@ def repair(bag: str | os.PathLike) -> RepairReport:
         if fh.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
             raise BagError(f"{mcap_path}: not an MCAP file (bad magic bytes): nothing to recover")
     try:
-        _summary_or_error(mcap_path)
+        info = inspect(path)
         was_valid = True
     except BagError:
         was_valid = False
+    if was_valid and _healthy(path, info):
+        return RepairReport(bag=path, mcap_path=mcap_path, messages=sum(info.counts.values()),
+                            counts=dict(info.counts), first_ns=info.start_ns, last_ns=info.end_ns,
+                            was_valid=True, stopped_at="end of file")
     records, stopped = _read_records(mcap_path)
     header = next((r for r in records if isinstance(r, Header)), None)
     if header is None:
@@ -204,9 +222,55 @@ def repair(bag: str | os.PathLike) -> RepairReport:
         if m.name == META_RECORD + ".close":
             received = json.loads(m.metadata.get("received", "null"))
 
-    tmp = mcap_path.with_suffix(".mcap.repair")
-    topics: dict[int, TopicEntry] = {}
+    if was_valid:  # a valid file with a missing or stale metadata.yaml: only that is written
+        topics = {cid: _topic_entry(ch, schemas, cid) for cid, ch in channels.items()}
+        first, last = _count(topics, messages)
+        rewrote: tuple[str, ...] = ()
+    else:
+        topics, first, last = _rewrite(mcap_path, header, metas, schemas, channels, messages,
+                                       compression, params, received)
+        rewrote = (mcap_path.name,)
+    bag_topics = list(topics.values())
+    meta = metadata_dict(mcap_path.name, bag_topics, first, last, compression, params,
+                         received, repaired=not was_valid)
+    if path.is_dir():
+        write_yaml_atomic(path / "metadata.yaml", meta)
+        rewrote += ("metadata.yaml",)
+    return RepairReport(bag=path, mcap_path=mcap_path, messages=len(messages),
+                        counts={t.name: t.count for t in bag_topics}, first_ns=first,
+                        last_ns=last, was_valid=was_valid, stopped_at=stopped, rewrote=rewrote)
+
+
+def _topic_entry(ch: Channel, schemas: dict[int, Schema], channel_id: int) -> TopicEntry:
+    """metadata.yaml's entry of a channel: type, type hash, offered QoS (count 0)."""
+    schema = schemas.get(ch.schema_id)
+    msgtype = schema.name if schema else ""
+    rihs = ch.metadata.get("topic_type_hash", "")
+    if not rihs:  # a bag of before topic_type_hash: the hash of its type
+        try:
+            rihs = typestore().hash_rihs01(msgtype)
+        except Exception:
+            rihs = ""
+    qos = ch.metadata.get("offered_qos_profiles")
+    return TopicEntry(ch.topic, msgtype, channel_id, rihs, yaml.safe_load(qos) if qos else [])
+
+
+def _count(topics: dict[int, TopicEntry], messages: list[Message]) -> tuple[int | None, int | None]:
+    """Count ``messages`` into their topics (by original channel id); (first, last) log time."""
     first = last = None
+    for msg in messages:
+        topics[msg.channel_id].count += 1
+        first = msg.log_time if first is None else min(first, msg.log_time)
+        last = msg.log_time if last is None else max(last, msg.log_time)
+    return first, last
+
+
+def _rewrite(mcap_path: Path, header: Header, metas: list[Metadata], schemas: dict[int, Schema],
+             channels: dict[int, Channel], messages: list[Message], compression: str,
+             params: dict[str, Any], received: Any) -> tuple[dict[int, TopicEntry], int | None, int | None]:
+    """A valid MCAP file of the complete records, written next to the file and moved over it;
+    (topics by original channel id, first, last log time)."""
+    tmp = mcap_path.with_suffix(".mcap.repair")
     with open(tmp, "wb") as fh:
         w = Writer(fh, chunk_size=DEFAULT_CHUNK_SIZE, compression=COMPRESSION_TYPES[compression])
         w.start(profile=header.profile or "ros2", library=header.library)
@@ -214,38 +278,20 @@ def repair(bag: str | os.PathLike) -> RepairReport:
             w.add_metadata(m.name, dict(m.metadata))
         schema_ids = {sid: w.register_schema(s.name, s.encoding, s.data)
                       for sid, s in schemas.items()}
-        for cid, ch in channels.items():
-            new_id = w.register_channel(ch.topic, ch.message_encoding,
-                                        schema_ids.get(ch.schema_id, 0), dict(ch.metadata))
-            schema = schemas.get(ch.schema_id)
-            msgtype = schema.name if schema else ""
-            rihs = ch.metadata.get("topic_type_hash", "")
-            if not rihs:  # a bag of before topic_type_hash: the hash of its type
-                try:
-                    rihs = typestore().hash_rihs01(msgtype)
-                except Exception:
-                    rihs = ""
-            qos = ch.metadata.get("offered_qos_profiles")
-            topics[cid] = TopicEntry(ch.topic, msgtype, new_id, rihs,
-                                 yaml.safe_load(qos) if qos else [])
+        topics = {cid: _topic_entry(ch, schemas, w.register_channel(
+            ch.topic, ch.message_encoding, schema_ids.get(ch.schema_id, 0), dict(ch.metadata)))
+            for cid, ch in channels.items()}
         for msg in messages:
-            t = topics[msg.channel_id]
-            w.add_message(t.channel_id, msg.log_time, msg.data, msg.publish_time, msg.sequence)
-            t.count += 1
-            first = msg.log_time if first is None else min(first, msg.log_time)
-            last = msg.log_time if last is None else max(last, msg.log_time)
-        bag_topics = list(topics.values())
-        info = metadata_dict(mcap_path.name, bag_topics, first, last, compression, params,
-                              received, repaired=not was_valid)
+            w.add_message(topics[msg.channel_id].channel_id, msg.log_time, msg.data,
+                          msg.publish_time, msg.sequence)
+        first, last = _count(topics, messages)
+        info = metadata_dict(mcap_path.name, list(topics.values()), first, last, compression,
+                             params, received, repaired=True)
         w.add_metadata(ROSBAG2_RECORD, {"serialized_metadata": yaml.safe_dump(
             info["rosbag2_bagfile_information"], sort_keys=False)})
         w.finish()
     tmp.replace(mcap_path)
-    if path.is_dir():
-        write_yaml_atomic(path / "metadata.yaml", info)
-    return RepairReport(bag=path, mcap_path=mcap_path, messages=len(messages),
-                        counts={t.name: t.count for t in bag_topics}, first_ns=first,
-                        last_ns=last, was_valid=was_valid, stopped_at=stopped)
+    return topics, first, last
 
 
 def compression_of(mcap_path: Path) -> str:

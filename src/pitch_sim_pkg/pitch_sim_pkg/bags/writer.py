@@ -15,15 +15,25 @@ from mcap.writer import CompressionType, Writer
 
 from pitch_sim_pkg.bags.names import utc_stamp
 from pitch_sim_pkg.bags.schema import BagError, msgdef, reliable_qos
+from pitch_sim_pkg.contract.schema import Param, check_param
 from pitch_sim_pkg.contract.topics import normalize_type
+from pitch_sim_pkg.core.params import ParameterError
 
 #: MCAP metadata record holding the run's parameters and (on clean close) the receive counts.
 META_RECORD = "pitch_sim"
 #: rosbag2 stores its own copy of metadata.yaml in an MCAP metadata record of this name.
 ROSBAG2_RECORD = "rosbag2"
 BAG_VERSION = 9  # rosbag2 metadata.yaml version written by Jazzy/Kilted
-DEFAULT_CHUNK_SIZE = 256 * 1024  # bytes
-DEFAULT_FLUSH_INTERVAL_S = 0.5  # a crash loses at most this much wall time of messages
+#: The writer's limits, as parameter specs: pitch-record's --chunk-size and --flush-interval-s
+#: are checked with them on the command line (contract.schema.option_type), BagWriter here.
+WRITER_SPECS = {p.name: p for p in (
+    Param("chunk_size", 256 * 1024, "MCAP chunk size (a chunk is held in memory until it is "
+          "closed)", unit="bytes", kind="int", lo=1, hi=1e8),
+    Param("flush_interval_s", 0.5, "close the open chunk at least this often: the most wall "
+          "time of messages a crash loses", unit="s", lo=0.0, lo_open=True, hi=3600.0),
+)}
+DEFAULT_CHUNK_SIZE = WRITER_SPECS["chunk_size"].default  # bytes
+DEFAULT_FLUSH_INTERVAL_S = WRITER_SPECS["flush_interval_s"].default  # s
 #: Chunk compressions (the storage's own, per MCAP chunk) and their mcap writer constants.
 COMPRESSION_TYPES = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                      "none": CompressionType.NONE}
@@ -62,19 +72,19 @@ class BagWriter:
                  params: Mapping[str, Any] | None = None) -> None:
         if compression not in COMPRESSIONS:
             raise BagError(f"compression {compression!r} is not one of {', '.join(COMPRESSIONS)}")
-        if chunk_size <= 0:
-            raise BagError(f"chunk_size {chunk_size} must be > 0 bytes")
-        if flush_interval_s <= 0:
-            raise BagError(f"flush_interval_s {flush_interval_s} must be > 0 s")
+        try:
+            chunk_size = check_param(WRITER_SPECS["chunk_size"], chunk_size)
+            flush_interval_s = check_param(WRITER_SPECS["flush_interval_s"], flush_interval_s)
+        except ParameterError as exc:
+            raise BagError(str(exc)) from None
         self.path = Path(path)
         if self.path.exists() and (not self.path.is_dir() or any(self.path.iterdir())):
             raise BagError(f"{self.path}: already exists; choose another bag name")
-        self.path.mkdir(parents=True, exist_ok=True)
         self.mcap_path = self.path / f"{self.path.name}_0.mcap"
         self.compression = compression
         self.flush_interval_s = float(flush_interval_s)
         self.params = dict(params or {})
-        self._file = open(self.mcap_path, "wb")
+        self._file = _create(self.path, self.mcap_path)
         self._writer = Writer(self._file, chunk_size=chunk_size,
                               compression=COMPRESSION_TYPES[compression])
         self._writer.start(profile="ros2", library="pitch_sim bags (mcap python)")
@@ -193,6 +203,22 @@ class BagWriter:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _create(bag: Path, mcap_path: Path):
+    """The bag directory and its open .mcap file; BagError (one line) where it cannot be
+    written (tried, not guessed: root passes os.access), the directory removed again."""
+    made = not bag.exists()
+    try:
+        bag.mkdir(parents=True, exist_ok=True)
+        return open(mcap_path, "wb")
+    except OSError as exc:
+        if made:
+            try:
+                bag.rmdir()
+            except OSError:
+                pass
+        raise BagError(f"{bag}: cannot write there ({exc.strerror or exc})") from None
 
 
 def metadata_dict(file_name: str, topics: Sequence[TopicEntry], first_ns: int | None,

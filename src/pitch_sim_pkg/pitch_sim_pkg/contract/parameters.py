@@ -370,3 +370,9 @@ def foxglove_node_specs() -> list[Param]:
               "per-step topic (/sprung/pitch, /vehicle/state, /vehicle/state_batch, /clock); "
               "0: every message", unit="Hz", lo=0.0),
     ]
+
+
+# --- pitch-record's options -------------------------------------------------------------------
+#: pitch-record --duration-s (the writer's --chunk-size and --flush-interval-s: bags.WRITER_SPECS).
+RECORD_DURATION_S = Param("duration_s", 0.0, "stop by itself after this wall time", unit="s",
+                          lo=0.0, lo_open=True, hi=1e6)

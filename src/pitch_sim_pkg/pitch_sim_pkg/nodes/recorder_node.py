@@ -40,6 +40,8 @@ from rclpy.utilities import remove_ros_args
 from pitch_sim_pkg import bags
 from pitch_sim_pkg.contract import qos as qos_intents
 from pitch_sim_pkg.contract.clock import step_of_stamped_cdr
+from pitch_sim_pkg.contract.parameters import RECORD_DURATION_S
+from pitch_sim_pkg.contract.schema import option_type
 from pitch_sim_pkg.contract.topics import PROGRESS_TOPIC, PROGRESS_TYPE, VEHICLE_TOPIC_NAMES, VEHICLE_TYPES
 from pitch_sim_pkg.nodes.flow_client import FlowClient
 from pitch_sim_pkg.nodes.messages import message_class
@@ -313,8 +315,11 @@ def record(args: argparse.Namespace) -> int:
 
 def repair_cmd(bag: str) -> int:
     report = bags.repair(bag)
-    if report.was_valid:
-        print(f"pitch-record: {report.bag} was complete; rewrote metadata.yaml "
+    if report.was_valid and not report.rewrote:
+        print(f"pitch-record: {report.bag} is complete: nothing to repair "
+              f"({report.messages} messages)")
+    elif report.was_valid:
+        print(f"pitch-record: {report.bag} was complete; rewrote only {', '.join(report.rewrote)} "
               f"({report.messages} messages)")
     else:
         span = ((report.last_ns - report.first_ns) * 1e-9
@@ -332,12 +337,13 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--params-json", help="JSON file of the run's parameters, stored in the bag")
     p.add_argument("--compression", choices=bags.COMPRESSIONS, default="zstd",
                    help="MCAP chunk compression (default zstd)")
-    p.add_argument("--chunk-size", type=int, default=bags.DEFAULT_CHUNK_SIZE,
-                   help="MCAP chunk size in bytes (default %(default)s)")
-    p.add_argument("--flush-interval-s", type=float, default=bags.DEFAULT_FLUSH_INTERVAL_S,
-                   help="close the open chunk at least this often: the most a crash loses "
-                   "(default %(default)s s)")
-    p.add_argument("--duration-s", type=float, help="stop by itself after this wall time")
+    chunk, flush = bags.WRITER_SPECS["chunk_size"], bags.WRITER_SPECS["flush_interval_s"]
+    p.add_argument("--chunk-size", type=option_type(chunk), default=chunk.default,
+                   help=f"{chunk.describe()} (default %(default)s)")
+    p.add_argument("--flush-interval-s", type=option_type(flush), default=flush.default,
+                   help=f"{flush.describe()} (default %(default)s s)")
+    p.add_argument("--duration-s", type=option_type(RECORD_DURATION_S),
+                   help=RECORD_DURATION_S.describe())
     p.add_argument("--lockstep", action="store_true",
                    help=f"be a declared consumer: publish ConsumerProgress on {PROGRESS_TOPIC} "
                    "(ready at the start, then lockstep flow control and the end-of-run drain)")
@@ -355,10 +361,6 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.repair:
             return repair_cmd(args.repair)
-        if args.duration_s is not None and args.duration_s <= 0:
-            raise bags.BagError(f"--duration-s {args.duration_s} must be > 0")
-        if args.chunk_size <= 0:
-            raise bags.BagError(f"--chunk-size {args.chunk_size} must be > 0 bytes")
         return record(args)
     except bags.BagError as exc:
         print(f"pitch-record: {exc}", file=sys.stderr)
