@@ -3,7 +3,9 @@ bags gives the library's numbers (pitch-study's) to 1e-9 relative."""
 
 from __future__ import annotations
 
+import fcntl
 import json
+import os
 import subprocess
 from pathlib import Path
 
@@ -11,6 +13,8 @@ import numpy as np
 import pytest
 
 from pitch_sim_pkg import bags
+from pitch_sim_pkg.cli import run_cmd
+from pitch_sim_pkg.domain_lock import lock_path
 from pitch_sim_pkg.core import study
 from pitch_sim_pkg.core.params import vehicle
 from procs import RosProcess
@@ -101,9 +105,32 @@ def test_short_ride_bag_gives_the_pitch_study_ride_row(ros_env, tmp_path):
     assert np.array_equal(road.elevation[:lib.elevation.size], lib.elevation)
 
 
+def _unheld_locks(skip: set[str]) -> list[str]:
+    """Lock files of pitch-study run's domains not in ``skip`` that nobody holds: left behind."""
+    out = []
+    for domain in run_cmd.DOMAIN_RANGE:
+        path = lock_path(domain)
+        if path in skip:
+            continue
+        try:
+            fd = os.open(path, os.O_RDWR)  # never created here
+        except FileNotFoundError:
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            out.append(path)  # we got it: no process holds it
+        except OSError:
+            pass  # another run's, held
+        finally:
+            os.close(fd)
+    return out
+
+
 def test_through_graph_rows_do_not_depend_on_the_engine(ros_env, tmp_path):
     """pitch-study run on the Dask engine: serially in-process and on an embedded cluster of two
-    workers (two graphs at once, each on its own domain), the same rows in case order."""
+    workers (two graphs at once, each on its own domain), the same rows in case order; neither
+    leaves a domain lock file behind."""
+    existing = {lock_path(d) for d in run_cmd.DOMAIN_RANGE if os.path.exists(lock_path(d))}
     def rows(scheduler_args: list[str], sub: str) -> list[dict]:
         cmd = ["pitch-study", "run", "--through-graph", "braking", "--config", "I", "--tuning",
                "S1", "S3", "--bag-dir", str(tmp_path / sub), "--format", "json", *scheduler_args]
@@ -115,3 +142,4 @@ def test_through_graph_rows_do_not_depend_on_the_engine(ros_env, tmp_path):
     cluster = rows(["--jobs", "2"], "cluster")
     assert [r["tuning"] for r in serial] == ["S1", "S3"]
     assert serial == cluster
+    assert _unheld_locks(existing) == []

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import subprocess
 import time
 
 import pytest
 
+from pitch_sim_pkg import domain_lock
 from pitch_sim_pkg.cli import run_cmd
 from pitch_sim_pkg.output import UsageError
 from pitch_sim_pkg.core.params import ParameterError
@@ -96,3 +98,31 @@ def test_unreachable_scheduler_exit_2_in_bounded_time(capsys, tmp_path):
     assert time.monotonic() - t0 < 30
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "unreachable" in err[0], err
+
+
+@pytest.mark.parametrize("graph_end", ["exit 0", "exit 1", "Ctrl-C"])
+def test_a_case_leaves_no_lock_file(graph_end, tmp_path, monkeypatch):
+    """Each case's ROS domain is held by a lock file while its graph runs (ROS_DOMAIN_ID tried
+    first) and the file is gone when the case ends: normal end, a failed graph, Ctrl-C."""
+    locks = tmp_path / "locks"
+    locks.mkdir()
+    monkeypatch.setattr(domain_lock, "LOCK_DIR", str(locks))
+    monkeypatch.setenv("ROS_DOMAIN_ID", "150")
+    seen = {}
+
+    def graph(cmd, env, **_kw):
+        seen["domain"], seen["locks"] = env["ROS_DOMAIN_ID"], sorted(p.name for p in locks.iterdir())
+        if graph_end == "Ctrl-C":
+            raise KeyboardInterrupt
+        return subprocess.CompletedProcess(cmd, int(graph_end[-1]), "", "graph said so")
+
+    monkeypatch.setattr(run_cmd.subprocess, "run", graph)
+    (case,) = run_cmd.cases(parse("--through-graph", "braking", "--config", "I", "--tuning", "S1"))
+    if graph_end == "Ctrl-C":
+        with pytest.raises(KeyboardInterrupt):
+            run_cmd.run_graph_cases("braking", str(tmp_path), [], [case])
+    else:
+        (result,) = run_cmd.run_graph_cases("braking", str(tmp_path), [], [case])
+        assert result["rc"] == int(graph_end[-1]) and result["row"] is None
+    assert seen == {"domain": "150", "locks": ["pitch_sim_domain_150.lock"]}
+    assert list(locks.iterdir()) == []
