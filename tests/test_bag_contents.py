@@ -25,9 +25,11 @@ MSG_DIR = Path(__file__).resolve().parents[1] / "src" / "pitch_msgs_pkg" / "msg"
 
 def _graph_bag(ros_env: dict, tmp_path: Path, mode: str) -> tuple[Path, dict]:
     summary_json = tmp_path / f"{mode}.json"
+    # realtime runs in wall time: its first 6 s (the brakes applied at 0.75 s) are enough
+    short = ["--duration-s", "6"] if mode == "realtime" else []
     done = subprocess.run(["pitch-graph", "braking", "--mode", mode, "--bag-dir", str(tmp_path),
                            "--summary-json", str(summary_json), "--run-dir", str(tmp_path / mode),
-                           "--quiet"], env=ros_env, capture_output=True, text=True, timeout=240)
+                           "--quiet", *short], env=ros_env, capture_output=True, text=True, timeout=240)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     run = json.loads(summary_json.read_text())
     return Path(run["bag"]), run
