@@ -6,7 +6,10 @@ so a noisy minute of the shared machine hits both alike. Per round and checkout:
 - braking step cost: ``simulate_stop`` of configuration I, S1 from 100 km/h (the library loop over
   the core stepper), the median of 5 repetitions, in microseconds per step;
 - lockstep throughput: ``pitch-graph braking --mode lockstep`` (recording on, flow control), sim
-  time / wall time of the vehicle's loop, and the samples the metrics node missed;
+  time / wall time of the vehicle's loop, and the samples the metrics node missed; each
+  checkout's default topics (since issue 12 every bag holds /sprung/pitch, one message a step
+  more), and the same work in both: the topics the pre-issue-12 default recorded (``SAME_TOPICS``),
+  and without the recorder;
 - realtime: ``pitch-graph ride --duration-s D`` (recording on): steps published within 1 ms of
   their deadline, and RTF.
 
@@ -62,12 +65,22 @@ def graph(root: str, args: str, env: dict, timeout_s: float) -> dict:
         return json.load(fh)
 
 
+#: The topics a lockstep bag held by default before issue 12: every graph topic but
+#: /sprung/pitch and the flow-control chatter. Both checkouts record exactly these.
+SAME_TOPICS = ("/vehicle/state", "/vehicle/state_batch", "/road/profile", "/brake/command",
+               "/metrics/ride", "/clock")
+
+
 def measure(root: str, env: dict, realtime_s: float) -> dict:
     cost = json.loads(in_checkout(root, f"python -c '{STEP_COST}'", env, 300))["us_per_step"]
     ls = graph(root, "braking --mode lockstep", env, 300)
+    same = graph(root, "braking --mode lockstep --record-topics " + " ".join(SAME_TOPICS), env, 300)
+    bare = graph(root, "braking --mode lockstep --no-record", env, 300)
     rt = graph(root, f"ride --mode realtime --duration-s {realtime_s:g}", env, realtime_s + 120)
     return {"us_per_step": cost, "lockstep_x": ls["vehicle_timing"]["rtf"],
             "lockstep_missed": ls["metrics"].get("samples_missed"),
+            "lockstep_same_x": same["vehicle_timing"]["rtf"],
+            "lockstep_bare_x": bare["vehicle_timing"]["rtf"],
             "rt_within_pct": rt["vehicle_timing"]["within_deadline_pct"],
             "rt_rtf": rt["vehicle_timing"]["rtf"]}
 
@@ -90,8 +103,10 @@ def main() -> int:
             print(f"compare: round {r + 1}/{a.rounds}, {which}", file=sys.stderr)
             results[which].append(measure(names[which], env, a.realtime_s))
     keys = [("us_per_step", "braking step cost (us/step, simulate_stop)", ".2f"),
-            ("lockstep_x", "lockstep throughput (x real time), braking, recording", ".2f"),
+            ("lockstep_x", "lockstep throughput (x real time), braking, each one's default recording", ".2f"),
             ("lockstep_missed", "lockstep: samples missed (metrics)", ""),
+            ("lockstep_same_x", "lockstep throughput (x), the same topics recorded (SAME_TOPICS)", ".2f"),
+            ("lockstep_bare_x", "lockstep throughput (x), no recorder", ".2f"),
             ("rt_within_pct", f"realtime ride {a.realtime_s:g} s: steps within 1 ms (%)", ".3f"),
             ("rt_rtf", "realtime ride: RTF", ".6f")]
     lines = ["## Before / after, side by side (bench/compare_commits.py)", "",
