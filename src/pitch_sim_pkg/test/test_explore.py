@@ -183,3 +183,82 @@ def test_a_design_space_value_of_the_wrong_type_is_rejected(build, words):
     with pytest.raises(ParameterError) as err:
         build()
     assert str(err.value) == words
+
+
+# --- the optimizer refinement ---------------------------------------------------------------
+@pytest.mark.parametrize("spec", [
+    {"ksf": [1e5, 4e5], "ksr": [5e5, 7e5]},
+    {"pm": [-0.1, 0.2], "kb": [8e5, 1e6], "damping_ratio_front": [0.1, 0.3]},
+])
+def test_design_vector_inverts_to_points(spec):
+    space = ex.design_space(spec, V)
+    X = space.sobol(8, 3)
+    assert X.shape == (8, len(spec))
+    pts = space.to_points(X, V)
+    assert pts == space.points(8, 3, V)
+    back = np.array([space.vector(p, V) for p in pts])
+    assert np.allclose(back, X, rtol=1e-12, atol=1e-15)
+    assert np.array_equal(space.sobol(11, 3)[:8], X)  # the sequence continues: the refinement's fill
+
+
+def test_design_vector_none_outside_the_space():
+    space = ex.design_space({"ksf": [1e5, 4e5], "ksr": 6e5}, V)
+    assert space.vector(ex.Point(2e5, 6e5), V).tolist() == [2e5]  # fixed ksr: no dimension
+    for pt in (ex.Point(5e5, 6e5), ex.Point(2e5, 6.5e5), ex.Point(2e5, 6e5, csf=1e4, csr=2e4),
+               ex.Point(2e5, 6e5, zeta_front=0.2)):
+        assert space.vector(pt, V) is None, pt
+
+
+def _row(f1, f2, violation=0.0):
+    ok = violation == 0.0 and math.isfinite(f1) and math.isfinite(f2)
+    return {"a": f1, "b": f2, "feasible": ok, "violation": violation}
+
+
+def test_energy_ranks_feasible_then_violation_then_non_finite():
+    sc = ex.Score(("a", "b"), (1.0, 2.0), (0.0, 1.0), (2.0, 1.0))
+    assert sc.value(_row(1.0, 3.0)) == pytest.approx(0.5 + 4.0)
+    rows = [_row(1e6, 1e6), _row(0.0, 1.0), _row(0.0, 1.0, 0.01), _row(0.0, 1.0, 1e6),
+            _row(math.nan, 1.0), _row(0.0, 1.0, math.inf)]
+    e = [sc.energy(r) for r in rows]
+    assert e[1] < e[0] < e[2] < e[3] < e[4] == e[5] == math.pi
+
+
+def _bowl(calls):
+    """evaluate(designs) -> rows of two objectives with one best design, ksf 2.7e5, ksr 6.3e5."""
+    def evaluate(pts):
+        calls.append(len(pts))
+        return [_row(((p.ksf - 2.7e5) / 1e5) ** 2 + ((p.ksr - 6.3e5) / 1e5) ** 2,
+                     abs(p.ksf - 2.7e5) / 1e5) for p in pts]
+    return evaluate
+
+
+def test_refine_one_call_per_generation_seeded_and_improving():
+    space = ex.design_space({"ksf": [1e5, 4e5], "ksr": [5e5, 7e5]}, V)
+    sc = ex.Score(("a", "b"), (1.0, 1.0), (0.0, 0.0), (1.0, 1.0))
+    pts = space.points(12, 1, V)
+    calls: list[int] = []
+    rows = _bowl(calls)(pts)
+    calls.clear()
+    a = ex.refine(space, V, sc, _bowl(calls), pts, rows, generations=6, popsize=8, seed=4)
+    assert a.generations == 6 and calls == [8] * 6  # the start is the sample's best 8: no call
+    assert len(a.rows) == len(a.points) == 48
+    assert all(space.vector(p, V) is not None for p in a.points)  # inside the bounds
+    sample_best = min(map(sc.energy, rows))
+    assert min(map(sc.energy, a.rows)) < sample_best
+    b = ex.refine(space, V, sc, _bowl([]), pts, rows, generations=6, popsize=8, seed=4)
+    assert b.points == a.points
+    # fewer designs in the space than a generation: the Sobol sequence fills the start (one call)
+    calls.clear()
+    c = ex.refine(space, V, sc, _bowl(calls), pts[:3], rows[:3], generations=1, popsize=5, seed=1)
+    assert calls == [2, 5] and c.points[:2] == space.points(5, 1, V)[3:]
+
+
+def test_refine_limits():
+    for gens, pop, match in ((1, 4, "refine_popsize = 4 is out of range: must be >= 5"),
+                             (10_000, 10_000, "is 100000000 designs: must be at most 10000000")):
+        with pytest.raises(ParameterError, match=match):
+            ex.check_refine(gens, pop)
+    fixed = ex.design_space({"ksf": 2e5, "ksr": 6e5}, V)
+    with pytest.raises(ParameterError, match="needs a design variable with a range"):
+        ex.refine(fixed, V, None, None, [], [], 1, 5, 1)
+    assert ex.default_popsize(ex.design_space({"ksf": [1e5, 4e5], "ksr": 6e5}, V)) == 15

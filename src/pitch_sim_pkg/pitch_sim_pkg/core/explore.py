@@ -28,6 +28,12 @@ The pieces, with the paper's names (MODEL.md):
 - **Front**: the feasible points no other feasible point dominates (:func:`pareto_front`);
   **recommended**: the knee (the front point nearest the ideal point after scaling every objective
   to [0, 1] over the front) or the smallest weighted sum of those scaled objectives.
+- **Refinement** (:func:`refine`, optional): differential evolution (scipy) over the free
+  variables' bounds, started from the best evaluated designs, minimizing :class:`Score`: the
+  weighted sum of the objectives scaled as the recommendation scales them (frozen at the
+  sample's front; equal weights without ``--weights``), constraints as a feasibility-first
+  penalty (:meth:`Score.energy`). Each generation's whole population is one ``evaluate`` call
+  (one engine map); its designs join the evaluated points.
 """
 
 from __future__ import annotations
@@ -39,9 +45,10 @@ import os
 import re
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
+from scipy.optimize import differential_evolution
 from scipy.stats import qmc
 
 from pitch_sim_pkg.core import study
@@ -110,21 +117,38 @@ class DesignSpace:
     def names(self) -> tuple[str, ...]:
         return tuple(b.name for b in self.bounds)
 
+    @property
+    def free(self) -> tuple[Bound, ...]:
+        """The variables with a range (lo < hi): the dimensions of sampling and refinement."""
+        return tuple(b for b in self.bounds if b.hi > b.lo)
+
+    def sobol(self, n: int, seed: int) -> np.ndarray:
+        """(n, len(free)) values of the free variables from a scrambled Sobol sequence seeded
+        with ``seed``: the first n of the sequence (so ``sobol(n + k)[n:]`` continues it)."""
+        check_samples(n)
+        free = self.free
+        if not free:
+            return np.empty((n, 0))
+        with warnings.catch_warnings():  # n need not be a power of 2 for our use
+            warnings.simplefilter("ignore", UserWarning)
+            u = qmc.Sobol(d=len(free), scramble=True, seed=int(seed)).random(n)
+        return np.column_stack([b.lo + (b.hi - b.lo) * u[:, i] for i, b in enumerate(free)])
+
     def points(self, n: int, seed: int, vehicle: VehicleParams) -> list[Point]:
         """``n`` designs from a scrambled Sobol sequence seeded with ``seed`` (fixed variables
         take no dimension), the (pm, kb) form converted at ``vehicle``'s D."""
-        check_samples(n)
-        free = [b for b in self.bounds if b.hi > b.lo]
-        u = np.empty((n, 0))
-        if free:
-            with warnings.catch_warnings():  # n need not be a power of 2 for our use
-                warnings.simplefilter("ignore", UserWarning)
-                u = qmc.Sobol(d=len(free), scramble=True, seed=int(seed)).random(n)
+        return self.to_points(self.sobol(n, seed), vehicle)
+
+    def to_points(self, X: np.ndarray, vehicle: VehicleParams) -> list[Point]:
+        """The designs of rows of free-variable values ``X`` (n, len(free)), the fixed
+        variables at their value, the (pm, kb) form converted at ``vehicle``'s D."""
+        X = np.atleast_2d(np.asarray(X, float))
+        n = len(X)
         cols: dict[str, np.ndarray] = {}
         i = 0
         for b in self.bounds:
             if b.hi > b.lo:
-                cols[b.name] = b.lo + (b.hi - b.lo) * u[:, i]
+                cols[b.name] = X[:, i]
                 i += 1
             else:
                 cols[b.name] = np.full(n, b.lo)
@@ -136,6 +160,29 @@ class DesignSpace:
         return [Point(float(ksf[k]), float(ksr[k]),
                       zeta_front=None if zf is None else float(zf[k]),
                       zeta_rear=None if zr is None else float(zr[k])) for k in range(n)]
+
+    def vector(self, pt: Point, vehicle: VehicleParams) -> np.ndarray | None:
+        """The free-variable values of design ``pt`` (the inverse of :meth:`to_points`), or
+        None when ``pt`` is not in this space: outside a range or a fixed value, or of another
+        form (explicit damping, or damping ratios the space does not have / lacks)."""
+        if pt.csf is not None or pt.csr is not None:
+            return None
+        values = {"ksf": pt.ksf, "ksr": pt.ksr, "kb": pt.ksf + pt.ksr,
+                  "pm": float(pitch_margin(pt.ksf, pt.ksr, vehicle.D)),
+                  "damping_ratio_front": pt.zeta_front, "damping_ratio_rear": pt.zeta_rear}
+        names = self.names
+        if (pt.zeta_front is None) != ("damping_ratio_front" not in names) or \
+                (pt.zeta_rear is None) != ("damping_ratio_rear" not in names):
+            return None
+        out = []
+        for b in self.bounds:
+            x = float(values[b.name])
+            tol = 1e-9 * max(abs(b.lo), abs(b.hi), 1.0)  # the pm/kb round trip's rounding
+            if not b.lo - tol <= x <= b.hi + tol:
+                return None
+            if b.hi > b.lo:
+                out.append(min(max(x, b.lo), b.hi))
+        return np.array(out)
 
 
 @dataclass(frozen=True)
@@ -666,12 +713,17 @@ def pareto_front(F: np.ndarray) -> np.ndarray:
     return np.array(sorted(idx), dtype=int)
 
 
+def _scaling(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, span) scaling every column of ``F`` to [0, 1] (span 1 where a column is constant)."""
+    lo, hi = F.min(axis=0), F.max(axis=0)
+    return lo, np.where(hi > lo, hi - lo, 1.0)
+
+
 def recommend(F: np.ndarray, weights: Sequence[float] | None = None) -> int:
     """Row of ``F`` (a front, minimized) recommended: each objective scaled to [0, 1] over ``F``;
     then the smallest weighted sum with ``weights``, or the knee: nearest the ideal point (0, …)."""
     F = np.asarray(F, float)
-    lo, hi = F.min(axis=0), F.max(axis=0)
-    span = np.where(hi > lo, hi - lo, 1.0)
+    lo, span = _scaling(F)
     S = (F - lo) / span
     if weights is not None:
         return int(np.argmin(S @ np.asarray(weights, float)))
@@ -721,3 +773,144 @@ def select(st: Study, rows: Sequence[dict[str, Any]], weights: Sequence[float] |
     front = [feas[i] for i in pareto_front(F)]
     best = front[recommend(np.array([[rows[i][k] for k in st.objectives] for i in front]), weights)]
     return Outcome(list(rows), front, best)
+
+
+# --- the optimizer refinement ------------------------------------------------------------
+#: Fewest designs a generation of differential evolution can have (scipy's minimum).
+MIN_POPSIZE = 5
+#: Designs a generation by default, per free design variable (scipy's default multiplier).
+POPSIZE_PER_VARIABLE = 15
+
+
+@dataclass(frozen=True)
+class Score:
+    """The scalar the refinement minimises, the recommendation's own: the study's objectives (at
+    the rank statistic) scaled as :func:`recommend` scales them, (f − lo)/span, with lo and span
+    frozen at the initial sample's front, summed with the ``--weights`` (equal weights without:
+    the sum of the normalized objectives)."""
+
+    objectives: tuple[str, ...]
+    weights: tuple[float, ...]
+    lo: tuple[float, ...]
+    span: tuple[float, ...]
+
+    def value(self, row: Mapping[str, Any]) -> float:
+        """The weighted sum of ``row``'s scaled objectives (nan if one is not finite)."""
+        f = np.array([row[k] for k in self.objectives], float)
+        if not np.all(np.isfinite(f)):
+            return math.nan
+        return float(((f - np.array(self.lo)) / np.array(self.span)) @ np.array(self.weights))
+
+    def energy(self, row: Mapping[str, Any]) -> float:
+        """What differential evolution minimises: Deb's feasibility rules as one number (the
+        constraints as a penalty). Feasible designs in (−π/2, π/2) by score, then infeasible
+        ones in (π/2, π) by violation, then designs with a non-finite objective or violation
+        (π). DE only compares energies, so this monotone encoding changes none of its choices."""
+        if row["feasible"]:
+            return math.atan(self.value(row))
+        v, s = float(row["violation"]), self.value(row)
+        if v > 0.0 and math.isfinite(v) and math.isfinite(s):
+            return math.pi / 2 + math.atan(v)
+        return math.pi
+
+
+def score(st: Study, rows: Sequence[dict[str, Any]], weights: Sequence[float] | None = None) -> Score:
+    """The refinement's :class:`Score` for ``rows`` (the initial sample): scaled over their
+    front (over every row with finite objectives when none is feasible)."""
+    idx = select(st, rows).front or [i for i, r in enumerate(rows)
+                                      if all(math.isfinite(r[k]) for k in st.objectives)]
+    if idx:
+        lo, span = _scaling(np.array([[rows[i][k] for k in st.objectives] for i in idx], float))
+    else:
+        lo, span = np.zeros(len(st.objectives)), np.ones(len(st.objectives))
+    w = tuple(map(float, weights)) if weights is not None else (1.0,) * len(st.objectives)
+    return Score(tuple(st.objectives), w, tuple(map(float, lo)), tuple(map(float, span)))
+
+
+def check_refine(generations: int, popsize: int) -> None:
+    """``--refine`` generations × ``--refine-popsize`` designs: popsize >= MIN_POPSIZE and at
+    most MAX_SAMPLES designs in all (the limit of a sample)."""
+    if popsize < MIN_POPSIZE:
+        raise ParameterError(f"refine_popsize = {popsize} is out of range: must be >= {MIN_POPSIZE}")
+    if generations * popsize > MAX_SAMPLES:
+        raise ParameterError(f"refine = {generations} generations × refine_popsize = {popsize} is "
+                             f"{generations * popsize} designs: must be at most {MAX_SAMPLES}")
+
+
+def default_popsize(space: DesignSpace) -> int:
+    """Designs a generation when none is given: 15 per free variable, at least MIN_POPSIZE."""
+    return max(MIN_POPSIZE, POPSIZE_PER_VARIABLE * len(space.free))
+
+
+@dataclass(frozen=True)
+class Refinement:
+    """What :func:`refine` evaluated: its designs and their rows in evaluation order, and the
+    generations run."""
+
+    points: list[Point]
+    rows: list[dict[str, Any]]
+    generations: int
+    popsize: int
+
+
+def _start(space: DesignSpace, vehicle: VehicleParams, sc: Score, points: Sequence[Point],
+           rows: Sequence[dict[str, Any]], popsize: int, seed: int) -> tuple[np.ndarray, list]:
+    """The first generation: the ``popsize`` lowest-energy evaluated designs that lie in the
+    space, then (if too few) the Sobol sequence of ``seed`` continued past the sample. Returns
+    the (popsize, d) values and their known rows (None: not yet evaluated)."""
+    ranked = sorted(range(len(rows)), key=lambda i: sc.energy(rows[i]))
+    X: list[np.ndarray] = []
+    known: list[dict[str, Any] | None] = []
+    for i in ranked:
+        x = space.vector(points[i], vehicle)
+        if x is not None and len(X) < popsize:
+            X.append(x)
+            known.append(rows[i])
+    k = popsize - len(X)
+    if k:
+        X.extend(space.sobol(len(points) + k, seed)[len(points):])
+        known.extend([None] * k)
+    return np.array(X, float), known
+
+
+def refine(space: DesignSpace, vehicle: VehicleParams, sc: Score,
+           evaluate: Callable[[list[Point]], list[dict[str, Any]]], points: Sequence[Point],
+           rows: Sequence[dict[str, Any]], generations: int, popsize: int, seed: int) -> Refinement:
+    """Differential evolution (scipy, ``best1bin``) of :meth:`Score.energy` over the space's
+    free variables, started from the best evaluated designs (:func:`_start`): ``generations``
+    generations of ``popsize`` designs, each generation ONE call ``evaluate(designs) -> rows``
+    (vectorized, deferred updating; no polishing, which would evaluate designs one by one;
+    tol = 0, so every generation runs unless the energies are all equal). Seeded by ``seed``:
+    the same rows give the same designs. The first generation costs only the designs not yet
+    evaluated, and the best design never gets worse than the best of ``rows`` in the space."""
+    check_refine(generations, popsize)
+    free = space.free
+    if not free:
+        raise ParameterError("refinement needs a design variable with a range (low < high) in the space")
+    x0, known = _start(space, vehicle, sc, points, rows, popsize, seed)
+    out_points: list[Point] = []
+    out_rows: list[dict[str, Any]] = []
+    span = np.array([b.hi - b.lo for b in free])
+    first = True
+
+    def energies(xt: np.ndarray) -> np.ndarray:
+        nonlocal first
+        X = np.atleast_2d(np.asarray(xt, float).T)  # scipy sends (d, S)
+        got: list[dict[str, Any] | None] = [None] * len(X)
+        if first and X.shape == x0.shape and np.all(np.abs(X - x0) <= 1e-9 * span):
+            got = list(known)  # the start: its evaluated rows (scipy rescales x0: rounding)
+        first = False
+        todo = [i for i, r in enumerate(got) if r is None]
+        if todo:
+            pts = space.to_points(X[todo], vehicle)
+            new = evaluate(pts)
+            out_points.extend(pts)
+            out_rows.extend(new)
+            for i, r in zip(todo, new):
+                got[i] = r
+        return np.array([sc.energy(r) for r in got])
+
+    res = differential_evolution(energies, [(b.lo, b.hi) for b in free], maxiter=generations,
+                                 init=x0, rng=int(seed), tol=0.0, atol=0.0, polish=False,
+                                 vectorized=True, updating="deferred")
+    return Refinement(out_points, out_rows, int(res.nit), popsize)
