@@ -100,8 +100,13 @@ class Engine:
         return len(self.client.scheduler_info(n_workers=-1).get("workers", {}))
 
     def info(self) -> dict[str, Any]:
-        """The engine as plain data (the ``engine`` object of a JSON result)."""
-        return {"scheduler": self.scheduler, "workers": self.n_workers, **self.stats}
+        """The engine as plain data (the ``engine`` object of a JSON result): over every
+        :meth:`map_batches` so far, the ``maps``, ``cases``, ``batches`` and ``wall_s`` in all
+        and the largest ``batch_size``."""
+        stats = dict(self.stats)
+        if "wall_s" in stats:
+            stats["wall_s"] = round(stats["wall_s"], 3)
+        return {"scheduler": self.scheduler, "workers": self.n_workers, **stats}
 
     def map_batches(self, fn: Callable[[Sequence], list], cases: Sequence, size: int,
                     progress: Callable[[int, int], None] | None = None) -> list:
@@ -119,8 +124,11 @@ class Engine:
                     progress(len(out), total)
         else:
             out = self._run_distributed(fn, parts, total, progress)
-        self.stats.update(cases=total, batches=len(parts), batch_size=int(size),
-                          wall_s=round(time.perf_counter() - t0, 3))
+        s = self.stats  # summed over the maps (an explore refinement maps once a generation)
+        s.update(maps=s.get("maps", 0) + 1, cases=s.get("cases", 0) + total,
+                 batches=s.get("batches", 0) + len(parts),
+                 batch_size=max(s.get("batch_size", 0), int(size)),
+                 wall_s=s.get("wall_s", 0.0) + time.perf_counter() - t0)
         return out
 
     def _run_distributed(self, fn, parts, total, progress) -> list:

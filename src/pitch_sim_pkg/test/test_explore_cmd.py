@@ -1,6 +1,7 @@
 """``pitch-study explore`` (cli/explore_cmd.py) end to end, in-process (--scheduler none; the
 engines are compared in test_engine.py): the paper's S1–S5 reproduce ``pitch-study tables``,
-the JSON document, an exact front, Parquet and plots, and the bad inputs of issue 14 part 6."""
+the JSON document, an exact front, Parquet and plots, and the bad inputs of issue 14 part 6;
+the --refine refinement, serially and on the embedded cluster, and its bad values."""
 
 import json
 import re
@@ -133,3 +134,62 @@ def test_unreachable_scheduler_bounded(capsys, paper_points):
     err = capsys.readouterr().err
     assert code == 2 and "unreachable within 1.5 s" in err and err.count("\n") == 1
     assert time.monotonic() - t0 < 10.0
+
+
+REFINE_SPACE = ("space: {ksf: [150.0e3, 500.0e3], ksr: [400.0e3, 800.0e3]}\n"
+                "ride: {roads: [medium], speeds_kmh: [60]}\nobjectives: [nca_pitch, ncd]\n")
+
+
+def test_refine_serial_equals_embedded_cluster_and_improves(capsys, tmp_path):
+    """8 Sobol designs, then 2 generations of 5 (the first from the sample's best 5: no new
+    case); --batch-size 2 spreads a generation over several tasks. One engine map per
+    generation; the same points, front and recommendation on both engines."""
+    argv = ["--config", "I", "--space", _space(tmp_path, REFINE_SPACE), "--samples", "8",
+            "--refine", "2", "--refine-popsize", "5", "--batch-size", "2", "--format", "json"]
+    code, out, _ = _run(capsys, *argv)
+    assert code == 0
+    serial = json.loads(out)
+    assert main(["explore", "--scheduler", "local", "--workers", "2", *argv]) == 0
+    cluster = json.loads(capsys.readouterr().out)
+    ref = serial["refine"]
+    assert (ref["generations"], ref["popsize"], ref["evaluations"]) == (2, 5, 10)
+    pts = serial["points"]
+    assert [p["source"] for p in pts] == ["sample"] * 8 + ["refine"] * 10
+    assert serial["engine"]["maps"] == 3 and serial["engine"]["cases"] == 9 + 10
+    assert cluster["engine"]["scheduler"] == "local" and cluster["engine"]["workers"] == 2
+    for key in ("points", "front", "recommended", "refine"):
+        assert serial[key] == cluster[key], key
+    sample_best = min(p["score"] for p in pts[:8])
+    assert ref["sample_best_score"] == sample_best
+    assert min(p["score"] for p in pts[8:]) < sample_best  # the refinement found a better design
+    assert ref["best"]["source"] == "refine" and ref["best"]["score"] == min(p["score"] for p in pts)
+    assert ref["best"]["on_front"]  # the front is computed over all points
+
+
+@pytest.mark.parametrize("extra,match", [
+    (["--refine", "-1"], r"argument --refine: refine = -1 is out of range: must be in \[0, 10000\]"),
+    (["--refine", "nan"], "argument --refine: refine = 'nan' is not an integer"),
+    (["--refine", "1e300"], "argument --refine: refine = '1e300' is not an integer"),
+    (["--refine", "99999999999"], "refine = 99999999999 is out of range"),
+    (["--refine", "2", "--refine-popsize", "4"], r"refine_popsize = 4 is out of range: must be in \[5, 100000\]"),
+    (["--refine", "10000", "--refine-popsize", "10000"], "100000000 designs: must be at most 10000000"),
+    (["--refine", "1", "FIXED"], "needs a design variable with a range"),
+    (["--refine", "1", "POINTS"], "design space is empty: .*--refine searches it"),
+])
+def test_refine_bad_values_exit_2_one_line(capsys, tmp_path, paper_points, extra, match):
+    """Rejected before any case runs: argparse's option check (contract.schema.option_type) or
+    core.explore.check_refine."""
+    where = {"FIXED": ["--space", _space(tmp_path, "space: {ksf: 2.0e5, ksr: 6.0e5}\n")],
+             "POINTS": ["--points", paper_points]}
+    args = ["--config", "I"] + [w for a in extra for w in where.get(a, [a])]
+    if not set(extra) & set(where):
+        args += ["--space", _space(tmp_path, REFINE_SPACE)]
+    t0 = time.monotonic()
+    try:
+        code, out, err = _run(capsys, *args)
+    except SystemExit as exc:  # an argparse error exits from parse_args
+        code, (out, err) = exc.code, capsys.readouterr()
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert re.search(match, err), err
+    assert time.monotonic() - t0 < 5.0  # no case ran

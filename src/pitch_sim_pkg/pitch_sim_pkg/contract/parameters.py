@@ -376,3 +376,12 @@ def foxglove_node_specs() -> list[Param]:
 #: pitch-record --duration-s (the writer's --chunk-size and --flush-interval-s: bags.WRITER_SPECS).
 RECORD_DURATION_S = Param("duration_s", 0.0, "stop by itself after this wall time", unit="s",
                           lo=0.0, lo_open=True, hi=1e6)
+
+
+# --- pitch-study explore's refinement options -------------------------------------------------
+#: pitch-study explore --refine: generations of differential evolution after the sample (0: none).
+EXPLORE_REFINE = Param("refine", 0, "generations of differential evolution after the sample "
+                       "(0: no refinement)", kind="int", lo=0, hi=10_000)
+#: --refine-popsize: designs a generation (scipy needs at least 5; core.explore.MIN_POPSIZE).
+EXPLORE_REFINE_POPSIZE = Param("refine_popsize", None, "designs a generation (default 15 per free "
+                               "design variable)", kind="int", lo=5, hi=100_000)
