@@ -33,9 +33,7 @@ node and the context go (runner.StopRequest).
 
 from __future__ import annotations
 
-import gc
 import json
-import os
 import sys
 import threading
 from typing import Any
@@ -67,7 +65,8 @@ from pitch_sim_pkg.contract.topics import (
 from pitch_sim_pkg.contract.validate import check_road_join, check_road_segment, inputs_text
 from pitch_sim_pkg.nodes.messages import actuation_from_command, road_from_segments
 from pitch_sim_pkg.nodes.qos import control_qos, latched_qos, stream_qos
-from pitch_sim_pkg.nodes.pacing import RealtimePacing, isolate_calling_thread, resolve_cpu
+from pitch_sim_pkg.nodes.pacing import RealtimePacing
+from pitch_sim_pkg.nodes.realtime import enter_realtime
 from pitch_sim_pkg.nodes.rejections import InputRejections
 from pitch_sim_pkg.nodes.ros_params import NodeParameters
 from pitch_sim_pkg.nodes.vehicle_outputs import VehicleOutputs
@@ -238,18 +237,12 @@ class VehicleNode(Node):
     def run(self) -> int:
         """Step until the end condition or a stop request; returns the exit status."""
         log = self.get_logger()
-        if self.mode == "realtime":
-            self.isolated_cpu = self._isolate_cpu()
+        if self.mode == "realtime":  # CPU, priority, GC: nodes.realtime
+            v = self.prm.values
+            self.isolated_cpu = enter_realtime(v["cpu"], v["nice"], v["fifo_priority"],
+                                               self.executor_tid, log)
             if self.isolated_cpu is not None:
                 self.loop.pacing.pacer.spin_ns = STEP_NS  # the CPU is ours: never let it go idle
-            self._raise_priority()
-            # A cyclic-GC pass can stall a step by milliseconds; the loop allocates (almost)
-            # nothing, so collect now and freeze. A shorter GIL switch interval bounds how long
-            # the stepping thread waits for the executor thread after waking up.
-            gc.collect()
-            gc.freeze()
-            gc.disable()
-            sys.setswitchinterval(0.0002)
         try:
             summary = self.timing_summary = self.loop.run()
         except StartTimeout as exc:
@@ -272,56 +265,6 @@ class VehicleNode(Node):
             with open(path, "w", encoding="utf-8") as fh:
                 json.dump(summary, fh, indent=1)
         return 0
-
-    def _isolate_cpu(self) -> int | None:
-        """Realtime with ``cpu`` set: pin the stepping thread alone on its CPU (see pacing);
-        returns that CPU, or None (not pinned)."""
-        try:
-            cpu = resolve_cpu(self.prm.values["cpu"])
-            if cpu is None:
-                return None
-            others = isolate_calling_thread(cpu)
-        except (ValueError, OSError) as exc:
-            self.get_logger().warning(f"running unpinned: {exc}")
-            return None
-        self.get_logger().info(f"stepping thread alone on CPU {cpu} (busy-waiting between steps); "
-                               f"other threads on CPUs {sorted(others)}")
-        return cpu
-
-    def _raise_priority(self) -> None:
-        """Realtime: the best scheduling the OS permits (niceness, SCHED_FIFO), each said once."""
-        v = self.prm.values
-        log = self.get_logger()
-        if v["nice"] != 0:
-            try:  # Linux: the calling (stepping) thread's niceness
-                os.setpriority(os.PRIO_PROCESS, 0, v["nice"])
-            except OSError as exc:
-                log.warning(f"could not raise the scheduling priority: nice {v['nice']} not "
-                            f"permitted ({exc.strerror}; grant CAP_SYS_NICE, e.g. Docker "
-                            "--cap-add SYS_NICE): normal niceness")
-        prio = v["fifo_priority"]
-        if prio > 0 and self.isolated_cpu is not None:
-            # A thread that never sleeps would hit the kernel's realtime throttling
-            # (sched_rt_runtime_us: 950 ms per s) and stall 50 ms every second.
-            log.info("fifo_priority ignored on an isolated CPU (busy-waiting SCHED_FIFO would be "
-                     "throttled)")
-        elif prio > 0:
-            try:
-                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
-                if self.executor_tid:
-                    # The executor thread holds the GIL while a callback runs: preempted there by
-                    # an ordinary process, it would keep the stepping thread waiting (priority
-                    # inversion). Just below the stepping thread; it runs a few callbacks a second.
-                    os.sched_setscheduler(self.executor_tid, os.SCHED_FIFO,
-                                          os.sched_param(max(1, prio - 1)))
-            except OSError as exc:
-                log.warning(f"could not raise the scheduling priority: SCHED_FIFO {prio} not "
-                            f"permitted ({exc.strerror}; grant CAP_SYS_NICE or an rtprio limit, "
-                            f"e.g. `ulimit -r {prio}`, Docker --cap-add SYS_NICE --ulimit "
-                            "rtprio=99): normal scheduling")
-            else:
-                log.info(f"stepping thread at SCHED_FIFO {prio}, executor thread at "
-                         f"{max(1, prio - 1)}")
 
 
 def main(args: list[str] | None = None) -> None:

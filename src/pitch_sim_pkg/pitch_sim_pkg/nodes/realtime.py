@@ -1,0 +1,92 @@
+"""The OS side of a realtime vehicle run: a CPU of its own, niceness, SCHED_FIFO, a quiet GC.
+
+Called once by the stepping thread before its first step (``vehicle_node``'s ``cpu``, ``nice``
+and ``fifo_priority`` parameters). Each setting the OS refuses is said once, in one line naming
+what to grant, and the run goes on with what it has: a realtime node never exits for want of
+privileges. The pacing itself (deadlines, timing statistics) is in :mod:`nodes.pacing`.
+"""
+
+from __future__ import annotations
+
+import gc
+import os
+import sys
+from typing import Any
+
+from pitch_sim_pkg.nodes.pacing import isolate_calling_thread, resolve_cpu
+
+#: The GIL switch interval of a realtime run (s): it bounds how long the stepping thread waits
+#: for the executor thread after waking up (Python's default is 5 ms, five steps).
+SWITCH_INTERVAL_S = 0.0002
+
+
+def enter_realtime(cpu: int, nice: int, fifo_priority: int, executor_tid: int, log: Any) -> int | None:
+    """Everything a realtime run sets up in the calling (stepping) thread: its CPU
+    (:func:`isolate_stepping_thread`), its priority (:func:`raise_priority`), then the
+    interpreter (:func:`quiet_interpreter`). Returns the CPU it has alone, or None."""
+    isolated = isolate_stepping_thread(cpu, log)
+    raise_priority(nice, fifo_priority, isolated is not None, executor_tid, log)
+    quiet_interpreter()
+    return isolated
+
+
+def isolate_stepping_thread(cpu: int, log: Any) -> int | None:
+    """With ``cpu`` set (the parameter: a CPU, CPU_AUTO or CPU_NONE): pin the calling thread
+    alone on its CPU (``pacing.isolate_calling_thread``) and say so; returns that CPU, or None
+    (not pinned: CPU_NONE, or the OS refused, warned once)."""
+    try:
+        resolved = resolve_cpu(cpu)
+        if resolved is None:
+            return None
+        others = isolate_calling_thread(resolved)
+    except (ValueError, OSError) as exc:
+        log.warning(f"running unpinned: {exc}")
+        return None
+    log.info(f"stepping thread alone on CPU {resolved} (busy-waiting between steps); "
+             f"other threads on CPUs {sorted(others)}")
+    return resolved
+
+
+def raise_priority(nice: int, fifo_priority: int, isolated: bool, executor_tid: int,
+                   log: Any) -> None:
+    """The best scheduling the OS permits the calling (stepping) thread, each refusal said once:
+    niceness ``nice`` (0: unchanged), then SCHED_FIFO ``fifo_priority`` (0: none; not on an
+    ``isolated`` CPU), the executor thread ``executor_tid`` (0: unknown) just below it."""
+    if nice != 0:
+        try:  # Linux: the calling (stepping) thread's niceness
+            os.setpriority(os.PRIO_PROCESS, 0, nice)
+        except OSError as exc:
+            log.warning(f"could not raise the scheduling priority: nice {nice} not "
+                        f"permitted ({exc.strerror}; grant CAP_SYS_NICE, e.g. Docker "
+                        "--cap-add SYS_NICE): normal niceness")
+    prio = fifo_priority
+    if prio > 0 and isolated:
+        # A thread that never sleeps would hit the kernel's realtime throttling
+        # (sched_rt_runtime_us: 950 ms per s) and stall 50 ms every second.
+        log.info("fifo_priority ignored on an isolated CPU (busy-waiting SCHED_FIFO would be "
+                 "throttled)")
+    elif prio > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+            if executor_tid:
+                # The executor thread holds the GIL while a callback runs: preempted there by
+                # an ordinary process, it would keep the stepping thread waiting (priority
+                # inversion). Just below the stepping thread; it runs a few callbacks a second.
+                os.sched_setscheduler(executor_tid, os.SCHED_FIFO, os.sched_param(max(1, prio - 1)))
+        except OSError as exc:
+            log.warning(f"could not raise the scheduling priority: SCHED_FIFO {prio} not "
+                        f"permitted ({exc.strerror}; grant CAP_SYS_NICE or an rtprio limit, "
+                        f"e.g. `ulimit -r {prio}`, Docker --cap-add SYS_NICE --ulimit "
+                        "rtprio=99): normal scheduling")
+        else:
+            log.info(f"stepping thread at SCHED_FIFO {prio}, executor thread at {max(1, prio - 1)}")
+
+
+def quiet_interpreter() -> None:
+    """A cyclic-GC pass can stall a step by milliseconds; the loop allocates (almost) nothing,
+    so collect now and freeze, then no GC for the rest of the process; and a shorter GIL switch
+    interval (SWITCH_INTERVAL_S)."""
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    sys.setswitchinterval(SWITCH_INTERVAL_S)

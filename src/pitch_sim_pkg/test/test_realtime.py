@@ -1,0 +1,124 @@
+"""nodes/realtime.py: the OS side of a realtime run, each refusal one line naming what to grant
+(a stand-in logger and stand-in OS calls: no privileges needed, nothing changed in this process)."""
+
+from __future__ import annotations
+
+import errno
+import os
+import subprocess
+import sys
+
+import pytest
+
+from pitch_sim_pkg.nodes import realtime
+from pitch_sim_pkg.nodes.pacing import CPU_NONE
+
+
+class _Log:
+    def __init__(self) -> None:
+        self.lines: list[tuple[str, str]] = []
+
+    def info(self, text: str) -> None:
+        self.lines.append(("info", text))
+
+    def warning(self, text: str) -> None:
+        self.lines.append(("warning", text))
+
+
+def _refused(*_args) -> None:
+    raise OSError(errno.EPERM, "Operation not permitted")
+
+
+@pytest.fixture
+def sched(monkeypatch):
+    """Records the SCHED_FIFO requests as (tid, priority) instead of making them."""
+    calls: list[tuple[int, int]] = []
+    monkeypatch.setattr(realtime.os, "sched_setscheduler",
+                        lambda tid, policy, param: calls.append((tid, param.sched_priority)))
+    monkeypatch.setattr(realtime.os, "setpriority", lambda *a: calls.append(("nice", a[2])))
+    return calls
+
+
+def test_no_cpu_no_pinning_and_nothing_said():
+    log = _Log()
+    assert realtime.isolate_stepping_thread(CPU_NONE, log) is None and log.lines == []
+
+
+def test_a_cpu_outside_the_mask_runs_unpinned_with_one_warning():
+    log = _Log()
+    assert realtime.isolate_stepping_thread(4095, log) is None
+    assert len(log.lines) == 1 and log.lines[0][0] == "warning"
+    assert log.lines[0][1].startswith("running unpinned: cpu 4095 cannot be given to the stepping "
+                                      "thread alone: allowed CPUs")
+
+
+def test_a_cpu_of_its_own_is_said_with_the_cpus_left(monkeypatch):
+    monkeypatch.setattr(realtime, "resolve_cpu", lambda value: 3)
+    monkeypatch.setattr(realtime, "isolate_calling_thread", lambda cpu: {2, 0, 1})
+    log = _Log()
+    assert realtime.isolate_stepping_thread(-2, log) == 3
+    assert log.lines == [("info", "stepping thread alone on CPU 3 (busy-waiting between steps); "
+                                  "other threads on CPUs [0, 1, 2]")]
+    monkeypatch.setattr(realtime, "isolate_calling_thread", _refused)
+    assert realtime.isolate_stepping_thread(-2, log) is None
+    assert log.lines[-1] == ("warning", "running unpinned: [Errno 1] Operation not permitted")
+
+
+def test_sched_fifo_for_the_stepping_thread_and_just_below_for_the_executor(sched):
+    log = _Log()
+    realtime.raise_priority(-10, 10, False, 4321, log)
+    assert sched == [("nice", -10), (0, 10), (4321, 9)]
+    assert log.lines == [("info", "stepping thread at SCHED_FIFO 10, executor thread at 9")]
+    sched.clear()
+    realtime.raise_priority(0, 1, False, 0, log)  # nice 0: unchanged; no executor id: not set
+    assert sched == [(0, 1)]
+    assert log.lines[-1] == ("info", "stepping thread at SCHED_FIFO 1, executor thread at 1")
+
+
+def test_on_an_isolated_cpu_no_sched_fifo(sched):
+    log = _Log()
+    realtime.raise_priority(0, 10, True, 4321, log)
+    assert sched == []
+    assert log.lines == [("info", "fifo_priority ignored on an isolated CPU (busy-waiting "
+                                  "SCHED_FIFO would be throttled)")]
+    realtime.raise_priority(0, 0, False, 4321, log)  # 0: normal scheduling, nothing said
+    assert sched == [] and len(log.lines) == 1
+
+
+def test_each_refusal_is_one_warning_naming_what_to_grant(monkeypatch):
+    monkeypatch.setattr(realtime.os, "setpriority", _refused)
+    monkeypatch.setattr(realtime.os, "sched_setscheduler", _refused)
+    log = _Log()
+    realtime.raise_priority(-10, 10, False, 4321, log)
+    assert log.lines == [
+        ("warning", "could not raise the scheduling priority: nice -10 not permitted (Operation "
+                    "not permitted; grant CAP_SYS_NICE, e.g. Docker --cap-add SYS_NICE): normal "
+                    "niceness"),
+        ("warning", "could not raise the scheduling priority: SCHED_FIFO 10 not permitted "
+                    "(Operation not permitted; grant CAP_SYS_NICE or an rtprio limit, e.g. "
+                    "`ulimit -r 10`, Docker --cap-add SYS_NICE --ulimit rtprio=99): normal "
+                    "scheduling")]
+
+
+def test_enter_realtime_pins_then_raises_then_quiets(monkeypatch):
+    order = []
+    monkeypatch.setattr(realtime, "isolate_stepping_thread",
+                        lambda cpu, log: order.append(("cpu", cpu)) or 1)
+    monkeypatch.setattr(realtime, "raise_priority",
+                        lambda *a: order.append(("priority", a[:4])))
+    monkeypatch.setattr(realtime, "quiet_interpreter", lambda: order.append(("gc",)))
+    assert realtime.enter_realtime(-2, -10, 10, 99, _Log()) == 1
+    assert order == [("cpu", -2), ("priority", (-10, 10, True, 99)), ("gc",)]
+
+
+def test_quiet_interpreter_freezes_and_disables_the_gc():
+    # in a child: the test process keeps its GC
+    code = ("import gc, sys\nfrom pitch_sim_pkg.nodes.realtime import quiet_interpreter\n"
+            "quiet_interpreter()\nprint(gc.isenabled(), gc.get_freeze_count() > 0, "
+            "sys.getswitchinterval())")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                          env=os.environ)
+    assert done.returncode == 0, done.stderr
+    enabled, frozen, interval_s = done.stdout.split()
+    assert (enabled, frozen) == ("False", "True")
+    assert float(interval_s) == pytest.approx(realtime.SWITCH_INTERVAL_S, rel=1e-6)  # (kept in microseconds)
