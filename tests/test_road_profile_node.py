@@ -8,7 +8,7 @@ import pytest
 from graph_helpers import InProcessNode
 from procs import RosProcess, temp_dir
 from pitch_sim_pkg.contract.topics import ROAD_TOPIC, STATE_TOPIC
-from pitch_sim_pkg.nodes.messages import road_from_segments
+from pitch_sim_pkg.contract.road_segments import road_from_segments
 from pitch_sim_pkg.nodes.qos import latched_qos
 
 pytestmark = pytest.mark.ros

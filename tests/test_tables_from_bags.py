@@ -19,7 +19,7 @@ from pitch_sim_pkg.core import study
 from pitch_sim_pkg.core.params import vehicle
 from procs import RosProcess
 from pitch_sim_pkg.contract.topics import ROAD_TOPIC, STATE_BATCH_TOPIC
-from pitch_sim_pkg.nodes.messages import road_from_segments
+from pitch_sim_pkg.contract.road_segments import road_from_segments
 
 pytestmark = pytest.mark.ros
 

@@ -10,6 +10,7 @@ import pytest
 from pitch_msgs_pkg import msg
 
 from pitch_sim_pkg.contract import clock, fields
+from pitch_sim_pkg.contract.road_segments import road_from_segments
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core.braking_sim import BrakingStepper
 from pitch_sim_pkg.core.online_stats import OnlineRideStats
@@ -73,16 +74,17 @@ def test_actuation_from_a_bad_command_is_rejected():
 
 
 def test_road_segments_join_into_the_same_samples():
+    """fill_road_segment, then contract.road_segments.road_from_segments: the road back."""
     road = synthesize(road_spec("C"), 50.0, 0.05, seed=3)
     n, segs = 100, []
     for j, i0 in enumerate(range(0, road.elevation.size - 1, n)):
         segs.append(mm.fill_road_segment(msg.RoadProfile(), road, i0,
                                          min(i0 + n, road.elevation.size - 1), j, "C", 256e-6, 2.0))
-    back = mm.road_from_segments(segs[::-1])  # any order
+    back = road_from_segments(segs[::-1])  # any order
     np.testing.assert_array_equal(back.elevation, road.elevation)
     assert back.start_distance == road.start_distance and back.spacing == road.spacing
     with pytest.raises(ValueError, match="do not join"):
-        mm.road_from_segments([segs[0], segs[2]])
+        road_from_segments([segs[0], segs[2]])
 
 
 def test_ride_statistics_carry_every_summary_value():

@@ -9,14 +9,12 @@ from __future__ import annotations
 
 import importlib
 import math
-from typing import Any, Callable, Mapping, Sequence
-
-import numpy as np
+from typing import Any, Callable, Mapping
 
 from pitch_sim_pkg.contract.clock import NS_PER_S, STEP_NS
 from pitch_sim_pkg.contract.fields import PARAM_FIELDS, STEPPER_FIELDS
 from pitch_sim_pkg.contract.topics import normalize_type
-from pitch_sim_pkg.contract.validate import check_brake_command, segment_end
+from pitch_sim_pkg.contract.validate import check_brake_command
 from pitch_sim_pkg.core import brake_actuation as ba
 from pitch_sim_pkg.core.road import SampledRoad
 
@@ -134,7 +132,7 @@ def actuation_from_command(msg: Any) -> ba.BrakeActuation:
     )
 
 
-# --- RoadProfile <-> core.road --------------------------------------------------------------------
+# --- core.road -> RoadProfile (the way back: contract.road_segments) ---------------------------
 def fill_road_segment(msg: Any, road: SampledRoad, i0: int, i1: int, index: int, road_class: str,
                       gd_n0: float, waviness: float) -> Any:
     """Fill a RoadProfile with samples ``i0..i1`` (inclusive) of a ``SampledRoad``."""
@@ -147,24 +145,6 @@ def fill_road_segment(msg: Any, road: SampledRoad, i0: int, i1: int, index: int,
     msg.waviness = float(waviness)
     msg.seed = int(road.seed)
     return msg
-
-
-def road_from_segments(segments: Sequence[Any]) -> SampledRoad:
-    """One ``SampledRoad`` from consecutive RoadProfile segments (sorted by start distance; each
-    segment's last sample is the next one's first). Raises ValueError on a gap."""
-    segs = sorted(segments, key=lambda s: s.start_distance)
-    parts = []
-    dx = segs[0].spacing
-    for a, b in zip(segs, segs[1:]):
-        end_a = segment_end(a)
-        if abs(b.start_distance - end_a) > 1e-6 * dx:
-            raise ValueError(f"road segments {a.segment_index} and {b.segment_index} do not join: "
-                             f"{end_a:.6g} m vs {b.start_distance:.6g} m")
-        parts.append(np.asarray(a.elevation)[:-1])
-    parts.append(np.asarray(segs[-1].elevation))
-    return SampledRoad(start_distance=segs[0].start_distance, spacing=dx,
-                       elevation=np.concatenate(parts), name=segs[0].road_class,
-                       seed=int(segs[0].seed))
 
 
 # --- RideStatistics -------------------------------------------------------------------------------

@@ -60,10 +60,11 @@ from pitch_sim_pkg.nodes.runner import init_quietly, make_node
 from pitch_sim_pkg.contract.clock import STEP_NS, STEP_S, every_steps
 from pitch_sim_pkg.contract.flow import START_TIMEOUT_S, check_lockstep_periods, span_depth
 from pitch_sim_pkg.contract.qos import BATCH_HISTORY_S, STREAM_DEPTH
+from pitch_sim_pkg.contract.road_segments import RoadSegments
 from pitch_sim_pkg.contract.topics import (
     BRAKE_TOPIC, CLOCK_TOPIC, PITCH_TOPIC, PROGRESS_TOPIC, ROAD_TOPIC, STATE_BATCH_TOPIC, STATE_TOPIC)
-from pitch_sim_pkg.contract.validate import check_road_join, check_road_segment, inputs_text
-from pitch_sim_pkg.nodes.messages import actuation_from_command, road_from_segments
+from pitch_sim_pkg.contract.validate import inputs_text
+from pitch_sim_pkg.nodes.messages import actuation_from_command
 from pitch_sim_pkg.nodes.qos import control_qos, latched_qos, stream_qos
 from pitch_sim_pkg.nodes.pacing import RealtimePacing
 from pitch_sim_pkg.nodes.realtime import enter_realtime
@@ -134,7 +135,7 @@ class VehicleNode(Node):
             road_source=ROAD_TOPIC, start_timeout_s=START_TIMEOUT_S), self.out, pacing,
             alive=self.context.ok, ready=self._outputs_matched)
         self._pubs = pubs
-        self._segments: dict[int, Any] = {}
+        self.road_segments = RoadSegments()  # kept, checked, stitched into the loop's road
         # rejected input messages per input and reason (the summary's "rejected")
         self.rejections = InputRejections(self.get_logger(), ("road", "brake", "progress"))
         if self.brake_from_topic:
@@ -199,34 +200,12 @@ class VehicleNode(Node):
         self.loop.push_brake(act, float(msg.valid_until))
 
     def _on_road(self, msg: RoadProfile) -> None:
-        segs = self._segments
-        try:  # a bad segment is rejected alone: it must not poison the road kept so far
-            check_road_segment(msg, next(iter(segs.values())).spacing if segs else None)
-            check_road_join(msg, segs)  # stored, it would replace a good segment of that index
-        except ValueError as exc:
-            self.rejections.reject("road", exc, f"ignoring a road segment: {exc}")
-            return
-        segs[msg.segment_index] = msg
-        # Forget segments wholly behind the rear axle (with a margin).
-        rear = self.loop.stepper.front_start + self.loop.distance - self.params.wheelbase - 5.0
-        for i in [i for i, s in segs.items()
-                  if s.start_distance + (len(s.elevation) - 1) * s.spacing < rear]:
-            del segs[i]
-        if not segs:
-            return
-        order = sorted(segs)
-        run = [segs[order[0]]]
-        for i in order[1:]:  # the contiguous run of segments from the first one
-            if i != run[-1].segment_index + 1:
-                break
-            run.append(segs[i])
-        try:
-            road = road_from_segments(run)
-        except (ValueError, ParameterError) as exc:
-            del segs[msg.segment_index]
-            self.rejections.reject("road", exc, f"ignoring road segment {msg.segment_index}: {exc}")
-            return
-        self.loop.push_road(road)
+        rear_axle_m = self.loop.stepper.front_start + self.loop.distance - self.params.wheelbase
+        verdict = self.road_segments.offer(msg, rear_axle_m)  # checked, kept, stitched: contract's
+        if verdict.rejected:
+            self.rejections.reject("road", verdict.error, verdict.text)
+        elif verdict.road is not None:
+            self.loop.push_road(verdict.road)
 
     def _on_progress(self, msg: ConsumerProgress) -> None:
         rejected = self.loop.push_progress(msg.consumer, msg.last_step)
