@@ -9,7 +9,8 @@ the core; the nodes declare these specs, the launcher validates a scenario with 
 (``contract.schema``).
 
 The ``*_from_values`` functions build the core object a node's values describe, validated by
-the core (one-line ParameterError); they are the nodes' group checks, and the launcher's.
+the core (one-line ParameterError); they are the nodes' group checks, and the launcher's
+(the vehicle node's own: :func:`vehicle_node_check`; its stepper: :func:`stepper_from_values`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from pitch_sim_pkg.contract.clock import STEP_S, every_steps
+from pitch_sim_pkg.contract.flow import check_lockstep_periods
 from pitch_sim_pkg.contract.schema import (Param, check_values, field_default, is_absent,
                                            params_from_dataclass, to_core)
 from pitch_sim_pkg.contract.topics import GRAPH_TOPICS
@@ -28,7 +31,10 @@ from pitch_sim_pkg.core import road as rd
 from pitch_sim_pkg.core import sim_loop
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core.braking_model import BrakingOptions
+from pitch_sim_pkg.core.braking_sim import BrakingStepper
 from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.core.ride_sim import RideStepper
+from pitch_sim_pkg.core.stepper import Stepper
 
 VEHICLE_NODE = "vehicle_node"
 ROAD_NODE = "road_profile_node"
@@ -194,6 +200,38 @@ def vehicle_from_values(values: Mapping[str, Any]) -> vp.VehicleParams:
     if not (isinstance(pm, float) and math.isnan(pm)):
         params = measures.with_pitch_margin(params, pm)
     return params
+
+
+def consumer_names(value: str) -> tuple[str, ...]:
+    """The ``consumers`` parameter ('metrics_node, recorder') as names."""
+    return tuple(c.strip() for c in value.split(",") if c.strip())
+
+
+def vehicle_node_check(values: Mapping[str, Any]) -> vp.VehicleParams:
+    """The vehicle node's group check: in lockstep with consumers, each topic's period fits in
+    the lead (``flow.check_lockstep_periods``); then the vehicle of ``values``
+    (:func:`vehicle_from_values`: the core validates, PM applied once)."""
+    if values["mode"] == "lockstep" and consumer_names(values["consumers"]):
+        periods = {f"{name} = {values[name]:g}": steps for name, steps in (
+            ("batch_size", values["batch_size"]),
+            ("clock_every_steps", values["clock_every_steps"]),
+            ("state_rate_hz", every_steps(values["state_rate_hz"]))) if steps}
+        check_lockstep_periods(values["max_lead_steps"], periods)
+    return vehicle_from_values(values)
+
+
+def stepper_from_values(values: Mapping[str, Any], params: vp.VehicleParams,
+                        road: Any = None) -> Stepper:
+    """A new core stepper at t = 0 for vehicle node ``values`` (``model``: eq20 -> BrakingStepper,
+    eq1 -> RideStepper) on ``road`` (flat by default), exactly as the library builds it
+    (simulate_stop / RideStepper), at the graph's step (STEP_S)."""
+    speed_mps = values["initial_speed_kmh"] / 3.6
+    road = rd.FlatRoad() if road is None else road
+    if values["model"] == "eq20":
+        options = BrakingOptions(gravity_term=values["gravity_term"],
+                                 stop_speed_mps=values["stop_speed_mps"])
+        return BrakingStepper(params, options, speed_mps, STEP_S, road)
+    return RideStepper(params, dt_s=STEP_S, road=road, speed_mps=speed_mps)
 
 
 # --- brake_node -----------------------------------------------------------------------------

@@ -33,6 +33,7 @@ node and the context go (runner.StopRequest).
 
 from __future__ import annotations
 
+import functools
 import json
 import sys
 import threading
@@ -46,19 +47,15 @@ from pitch_msgs_pkg.msg import (BrakeCommand, ConsumerProgress, RoadProfile, Spr
                                 VehicleState, VehicleStateBatch)
 from rosgraph_msgs.msg import Clock
 
-from pitch_sim_pkg.contract.parameters import (vehicle_from_values, vehicle_label_specs,
+from pitch_sim_pkg.contract.parameters import (consumer_names, stepper_from_values,
+                                               vehicle_label_specs, vehicle_node_check,
                                                vehicle_specs_after_labels)
 from pitch_sim_pkg.core import params as vp
-from pitch_sim_pkg.core.braking_model import BrakingOptions
-from pitch_sim_pkg.core.braking_sim import BrakingStepper
 from pitch_sim_pkg.core.params import ParameterError
-from pitch_sim_pkg.core.ride_sim import RideStepper
-from pitch_sim_pkg.core.road import FlatRoad
 from pitch_sim_pkg.core.sim_loop import LoopConfig, NoPacing, SimLoop, StartTimeout
-from pitch_sim_pkg.core.stepper import Stepper
 from pitch_sim_pkg.nodes.runner import init_quietly, make_node
 from pitch_sim_pkg.contract.clock import STEP_NS, STEP_S, every_steps
-from pitch_sim_pkg.contract.flow import START_TIMEOUT_S, check_lockstep_periods, span_depth
+from pitch_sim_pkg.contract.flow import START_TIMEOUT_S, span_depth
 from pitch_sim_pkg.contract.qos import BATCH_HISTORY_S, STREAM_DEPTH
 from pitch_sim_pkg.contract.road_segments import RoadSegments
 from pitch_sim_pkg.contract.topics import (
@@ -73,20 +70,13 @@ from pitch_sim_pkg.nodes.ros_params import NodeParameters
 from pitch_sim_pkg.nodes.vehicle_outputs import VehicleOutputs
 
 
-def _consumers(value: str) -> tuple[str, ...]:
-    """The `consumers` parameter ('metrics_node, recorder') as names."""
-    return tuple(c.strip() for c in value.split(",") if c.strip())
-
-
-
-
 class VehicleNode(Node):
     """Parameters, subscriptions and publications around one SimLoop; see the module docstring."""
 
     def __init__(self) -> None:
         super().__init__("vehicle_node")
         # config and tuning first: the other vehicle fields' defaults are those of that case
-        self.prm = NodeParameters(self, vehicle_label_specs(), group_check=self._group_check,
+        self.prm = NodeParameters(self, vehicle_label_specs(), group_check=vehicle_node_check,
                                   on_change=self._on_change, more=vehicle_specs_after_labels)
         self.prm.check_all()  # bad start-up values: ParameterError -> main() exits 2
         v = self.prm.values
@@ -98,7 +88,7 @@ class VehicleNode(Node):
         self.batch_size = v["batch_size"]
         self.clock_every = v["clock_every_steps"]
         self.state_every = every_steps(v["state_rate_hz"])
-        self.consumers = _consumers(v["consumers"])
+        self.consumers = consumer_names(v["consumers"])
         self.max_lead = v["max_lead_steps"]
         self.road_from_topic = v["road_input"] == "topic"
         self.brake_from_topic = v["brake_input"] == "topic"
@@ -128,7 +118,9 @@ class VehicleNode(Node):
                                   self.state_every)
         realtime = self.mode == "realtime"
         pacing = RealtimePacing(STEP_NS, v["spin_us"] * 1000) if realtime else NoPacing()
-        self.loop = SimLoop(self._make_stepper, self.params, LoopConfig(
+        # the stepper from the start-up values (its parameters apply at the next start)
+        make_stepper = functools.partial(stepper_from_values, dict(v), self.params)
+        self.loop = SimLoop(make_stepper, self.params, LoopConfig(
             realtime=realtime, dt_s=STEP_S, brake_input=self.brake_from_topic and self.has_brakes,
             road_input=self.road_from_topic, consumers=self.consumers, max_lead_steps=self.max_lead,
             end=self.end, duration_steps=self.duration_steps, brake_source=BRAKE_TOPIC,
@@ -161,34 +153,12 @@ class VehicleNode(Node):
         return ("subscribers of " + ", ".join(late)) if late else ""
 
     # --- parameters -------------------------------------------------------------------------
-    def _group_check(self, values: dict[str, Any]) -> vp.VehicleParams:
-        """The vehicle of ``values`` (the core validates; PM applied once), after the lockstep
-        periods check."""
-        if values["mode"] == "lockstep" and _consumers(values["consumers"]):
-            periods = {f"{name} = {values[name]:g}": steps for name, steps in (
-                ("batch_size", values["batch_size"]),
-                ("clock_every_steps", values["clock_every_steps"]),
-                ("state_rate_hz", every_steps(values["state_rate_hz"]))) if steps}
-            check_lockstep_periods(values["max_lead_steps"], periods)
-        return vehicle_from_values(values)
-
     def _on_change(self, names: list[str]) -> None:
         v = self.prm.values
         if "end" in names or "duration_s" in names:
             self.end = v["end"]
             self.duration_steps = int(round(v["duration_s"] / STEP_S))
             self.loop.set_end(self.end, self.duration_steps)
-
-    def _make_stepper(self, road: Any = None) -> Stepper:
-        """A new core stepper at t = 0 on ``road`` (flat by default), exactly as the library
-        builds it (simulate_stop / RideStepper)."""
-        v = self.prm.values
-        speed = v["initial_speed_kmh"] / 3.6
-        road = FlatRoad() if road is None else road
-        if self.model == "eq20":
-            options = BrakingOptions(gravity_term=v["gravity_term"], stop_speed_mps=v["stop_speed_mps"])
-            return BrakingStepper(self.params, options, speed, STEP_S, road)
-        return RideStepper(self.params, dt_s=STEP_S, road=road, speed_mps=speed)
 
     # --- input callbacks (executor thread): convert, check, push into the loop ----------------
     def _on_brake(self, msg: BrakeCommand) -> None:
