@@ -10,6 +10,10 @@ from __future__ import annotations
 
 import dataclasses
 
+from pitch_sim_pkg.contract.clock import STEP_S
+from pitch_sim_pkg.contract.flow import span_depth
+from pitch_sim_pkg.contract.topics import CLOCK_TOPIC, PITCH_TOPIC, STATE_BATCH_TOPIC, STATE_TOPIC
+
 VOLATILE = "volatile"
 TRANSIENT_LOCAL = "transient_local"
 RELIABLE = "reliable"
@@ -73,3 +77,25 @@ def offered(durable: bool, depth: int) -> QosIntent:
     """What a recorder or replay uses for a topic whose writers all offer transient local
     (``durable``; as rosbag2 does: a transient-local reader matches only such writers) or not."""
     return latched(depth) if durable else stream(depth)
+
+
+def vehicle_writers(lockstep: bool, max_lead_steps: int, batch_size: int, state_every_steps: int,
+                    clock_every_steps: int) -> dict[str, QosIntent]:
+    """Topic -> the intent of the vehicle's writer of it (``state_every_steps`` 0: off).
+
+    Every writer keeps the same span of steps, the samples a reader's transport dropped are
+    resent from there (NODES.md). Lockstep: the span exceeds the lead, and the step topics are
+    transient local, so a consumer matched late still gets every sample the flow control let
+    through. Realtime cannot wait for a slow reader: /sprung/pitch keeps 1 s (STREAM_DEPTH), the
+    others BATCH_HISTORY_S. /clock and /sprung/pitch are volatile, as ROS users expect of a
+    clock and a 1 kHz stream (a late `ros2 topic echo` gets no history and prints no "message
+    was lost"): the start waits for the declared consumers."""
+    if lockstep:
+        pitch_depth = span_steps = max_lead_steps + 2 * batch_size + 10
+    else:
+        pitch_depth = STREAM_DEPTH
+        span_steps = int(round(BATCH_HISTORY_S / STEP_S))
+    return {PITCH_TOPIC: stream(pitch_depth),
+            STATE_BATCH_TOPIC: latched(span_depth(span_steps, batch_size)),
+            STATE_TOPIC: latched(span_depth(span_steps, state_every_steps or span_steps)),
+            CLOCK_TOPIC: stream(span_depth(span_steps, clock_every_steps))}

@@ -1,11 +1,12 @@
 """vehicle_node: the truck's pitch dynamics at a fixed 1 ms step, as a ROS 2 node.
 
 The adapter of :class:`pitch_sim_pkg.core.sim_loop.SimLoop`: parameters -> ``VehicleParams``, a
-core stepper (``BrakingStepper``, Eq. 20, or ``RideStepper``, Eq. 1) and the loop's
-configuration; subscriptions (road segments, brake program, consumer progress) -> pushed into the
-loop; the loop's samples -> preallocated messages (``vehicle_outputs``); pacing and CPU/priority
-setup in realtime. The loop itself (input gates, lockstep flow control, stale inputs, end of the
-run) is in the core; no physics here.
+core stepper (``BrakingStepper``, Eq. 20, or ``RideStepper``, Eq. 1: ``contract.parameters``) and
+the loop's configuration; subscriptions (road segments, brake program, consumer progress) ->
+pushed into the loop; the loop's samples -> preallocated messages (``vehicle_outputs``); pacing
+(``nodes.pacing``) and CPU/priority setup (``nodes.realtime``) in realtime. The loop itself
+(input gates, lockstep flow control, stale inputs, end of the run) is in the core, the road
+segments' checks and stitching in ``contract.road_segments``; no physics here.
 
 Every step k -> k+1 is computed exactly as the library does (``simulate_stop``): torques
 ``torques_nm(k·dt)`` of the brake program, one ``step``, then sample k+1 is published. Sample 0
@@ -55,14 +56,14 @@ from pitch_sim_pkg.core.params import ParameterError
 from pitch_sim_pkg.core.sim_loop import LoopConfig, NoPacing, SimLoop, StartTimeout
 from pitch_sim_pkg.nodes.runner import init_quietly, make_node
 from pitch_sim_pkg.contract.clock import STEP_NS, STEP_S, every_steps
-from pitch_sim_pkg.contract.flow import START_TIMEOUT_S, span_depth
-from pitch_sim_pkg.contract.qos import BATCH_HISTORY_S, STREAM_DEPTH
+from pitch_sim_pkg.contract.flow import START_TIMEOUT_S
+from pitch_sim_pkg.contract.qos import vehicle_writers
 from pitch_sim_pkg.contract.road_segments import RoadSegments
 from pitch_sim_pkg.contract.topics import (
     BRAKE_TOPIC, CLOCK_TOPIC, PITCH_TOPIC, PROGRESS_TOPIC, ROAD_TOPIC, STATE_BATCH_TOPIC, STATE_TOPIC)
 from pitch_sim_pkg.contract.validate import inputs_text
 from pitch_sim_pkg.nodes.messages import actuation_from_command
-from pitch_sim_pkg.nodes.qos import control_qos, latched_qos, stream_qos
+from pitch_sim_pkg.nodes.qos import control_qos, latched_qos, profile
 from pitch_sim_pkg.nodes.pacing import RealtimePacing
 from pitch_sim_pkg.nodes.realtime import enter_realtime
 from pitch_sim_pkg.nodes.rejections import InputRejections
@@ -95,25 +96,12 @@ class VehicleNode(Node):
 
         self.has_brakes = self.model == "eq20"
 
-        # --- QoS: every writer keeps the same span of steps, the samples a reader's transport
-        # dropped are resent from there (NODES.md). Lockstep: the span exceeds the lead, and the
-        # step topics are transient local, so a consumer matched late still gets every sample
-        # the flow control let through. Realtime cannot wait for a slow reader: /sprung/pitch
-        # keeps 1 s, the others BATCH_HISTORY_S. /clock and /sprung/pitch are volatile, as ROS
-        # users expect of a clock and a 1 kHz stream (a late `ros2 topic echo` gets no history
-        # and prints no "message was lost"): the start waits for the declared consumers. ---
-        if self.mode == "lockstep":
-            pitch_depth = span_steps = self.max_lead + 2 * self.batch_size + 10
-        else:
-            pitch_depth = STREAM_DEPTH
-            span_steps = int(round(BATCH_HISTORY_S / STEP_S))
-        pubs = (self.create_publisher(SprungPitch, PITCH_TOPIC, stream_qos(pitch_depth)),
-                self.create_publisher(VehicleStateBatch, STATE_BATCH_TOPIC, latched_qos(
-                    span_depth(span_steps, self.batch_size))),
-                self.create_publisher(VehicleState, STATE_TOPIC, latched_qos(
-                    span_depth(span_steps, self.state_every or span_steps))),
-                self.create_publisher(Clock, CLOCK_TOPIC, stream_qos(
-                    span_depth(span_steps, self.clock_every))))
+        # the writers' depths and durability: the contract's (contract.qos.vehicle_writers)
+        qos = vehicle_writers(self.mode == "lockstep", self.max_lead, self.batch_size,
+                              self.state_every, self.clock_every)
+        pubs = tuple(self.create_publisher(kind, topic, profile(qos[topic])) for kind, topic in (
+            (SprungPitch, PITCH_TOPIC), (VehicleStateBatch, STATE_BATCH_TOPIC),
+            (VehicleState, STATE_TOPIC), (Clock, CLOCK_TOPIC)))
         self.out = VehicleOutputs(self, pubs, self.params, self.batch_size, self.clock_every,
                                   self.state_every)
         realtime = self.mode == "realtime"
