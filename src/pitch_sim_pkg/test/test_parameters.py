@@ -14,9 +14,7 @@ from pitch_sim_pkg.core import params as vp
 from pitch_sim_pkg.core import road as rd
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core.braking_model import BrakingOptions
-from pitch_sim_pkg.core.braking_sim import BrakingStepper
 from pitch_sim_pkg.core.params import ParameterError
-from pitch_sim_pkg.core.ride_sim import RideStepper
 
 
 def _specs(node, **kw):
@@ -110,7 +108,7 @@ def test_a_scenario_is_checked_value_by_value_and_node_by_node():
             cp.check_scenario(params)
 
 
-# --- the vehicle node's group check and its stepper ---------------------------------------------
+# --- the vehicle node's group check ----------------------------------------------------------
 def test_consumer_names():
     assert cp.consumer_names(" metrics_node, recorder ,,") == ("metrics_node", "recorder")
     assert cp.consumer_names("") == ()
@@ -130,20 +128,3 @@ def test_vehicle_node_check_fits_every_period_in_the_lead_in_lockstep_with_consu
     assert cp.vehicle_node_check(dict(values, consumers=" ")) == vp.vehicle("I", "S1")
     with pytest.raises(ParameterError, match="ms = -1 kg"):  # then the vehicle's own check
         cp.vehicle_node_check(dict(values, mode="realtime", ms=-1.0))
-
-
-def test_stepper_from_values_is_the_librarys():
-    p = vp.vehicle("II", "S3")
-    values = cp.defaults(cp.VEHICLE_NODE, {"initial_speed_kmh": 72.0, "stop_speed_mps": 0.5})
-    s = cp.stepper_from_values(values, p)
-    lib = BrakingStepper(p, BrakingOptions(stop_speed_mps=0.5), 20.0, 1e-3, rd.FlatRoad())
-    assert isinstance(s, BrakingStepper) and s.options == lib.options and s.dt == 1e-3
-    assert isinstance(s.road, rd.FlatRoad)
-    for _ in range(20):
-        s.step(1000.0, 2000.0)
-        lib.step(1000.0, 2000.0)
-    assert s.sample() == lib.sample()
-    road = rd.synthesize(rd.road_spec("B"), 50.0, 0.05, 3)
-    ride = cp.stepper_from_values(dict(values, model="eq1"), p, road)
-    assert isinstance(ride, RideStepper) and ride.road is road and ride.speed == pytest.approx(20.0)
-    assert ride.dt == 1e-3

@@ -10,7 +10,7 @@ the core; the nodes declare these specs, the launcher validates a scenario with 
 
 The ``*_from_values`` functions build the core object a node's values describe, validated by
 the core (one-line ParameterError); they are the nodes' group checks, and the launcher's
-(the vehicle node's own: :func:`vehicle_node_check`; its stepper: :func:`stepper_from_values`).
+(the vehicle node's own: :func:`vehicle_node_check`; its stepper: ``contract.steppers``).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from pitch_sim_pkg.contract.clock import STEP_S, every_steps
+from pitch_sim_pkg.contract.clock import every_steps
 from pitch_sim_pkg.contract.flow import check_lockstep_periods
 from pitch_sim_pkg.contract.schema import (Param, check_values, field_default, is_absent,
                                            params_from_dataclass, to_core)
@@ -31,10 +31,7 @@ from pitch_sim_pkg.core import road as rd
 from pitch_sim_pkg.core import sim_loop
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core.braking_model import BrakingOptions
-from pitch_sim_pkg.core.braking_sim import BrakingStepper
 from pitch_sim_pkg.core.params import ParameterError
-from pitch_sim_pkg.core.ride_sim import RideStepper
-from pitch_sim_pkg.core.stepper import Stepper
 
 VEHICLE_NODE = "vehicle_node"
 ROAD_NODE = "road_profile_node"
@@ -218,20 +215,6 @@ def vehicle_node_check(values: Mapping[str, Any]) -> vp.VehicleParams:
             ("state_rate_hz", every_steps(values["state_rate_hz"]))) if steps}
         check_lockstep_periods(values["max_lead_steps"], periods)
     return vehicle_from_values(values)
-
-
-def stepper_from_values(values: Mapping[str, Any], params: vp.VehicleParams,
-                        road: Any = None) -> Stepper:
-    """A new core stepper at t = 0 for vehicle node ``values`` (``model``: eq20 -> BrakingStepper,
-    eq1 -> RideStepper) on ``road`` (flat by default), exactly as the library builds it
-    (simulate_stop / RideStepper), at the graph's step (STEP_S)."""
-    speed_mps = values["initial_speed_kmh"] / 3.6
-    road = rd.FlatRoad() if road is None else road
-    if values["model"] == "eq20":
-        options = BrakingOptions(gravity_term=values["gravity_term"],
-                                 stop_speed_mps=values["stop_speed_mps"])
-        return BrakingStepper(params, options, speed_mps, STEP_S, road)
-    return RideStepper(params, dt_s=STEP_S, road=road, speed_mps=speed_mps)
 
 
 # --- brake_node -----------------------------------------------------------------------------

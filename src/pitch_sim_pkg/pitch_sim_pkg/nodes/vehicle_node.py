@@ -1,7 +1,7 @@
 """vehicle_node: the truck's pitch dynamics at a fixed 1 ms step, as a ROS 2 node.
 
 The adapter of :class:`pitch_sim_pkg.core.sim_loop.SimLoop`: parameters -> ``VehicleParams``, a
-core stepper (``BrakingStepper``, Eq. 20, or ``RideStepper``, Eq. 1: ``contract.parameters``) and
+core stepper (``BrakingStepper``, Eq. 20, or ``RideStepper``, Eq. 1: ``contract.steppers``) and
 the loop's configuration; subscriptions (road segments, brake program, consumer progress) ->
 pushed into the loop; the loop's samples -> preallocated messages (``vehicle_outputs``); pacing
 (``nodes.pacing``) and CPU/priority setup (``nodes.realtime``) in realtime. The loop itself
@@ -48,9 +48,8 @@ from pitch_msgs_pkg.msg import (BrakeCommand, ConsumerProgress, RoadProfile, Spr
                                 VehicleState, VehicleStateBatch)
 from rosgraph_msgs.msg import Clock
 
-from pitch_sim_pkg.contract.parameters import (consumer_names, stepper_from_values,
-                                               vehicle_label_specs, vehicle_node_check,
-                                               vehicle_specs_after_labels)
+from pitch_sim_pkg.contract.parameters import (consumer_names, vehicle_label_specs,
+                                               vehicle_node_check, vehicle_specs_after_labels)
 from pitch_sim_pkg.core import params as vp
 from pitch_sim_pkg.core.params import ParameterError
 from pitch_sim_pkg.core.sim_loop import LoopConfig, NoPacing, SimLoop, StartTimeout
@@ -59,6 +58,7 @@ from pitch_sim_pkg.contract.clock import STEP_NS, STEP_S, every_steps
 from pitch_sim_pkg.contract.flow import START_TIMEOUT_S
 from pitch_sim_pkg.contract.qos import vehicle_writers
 from pitch_sim_pkg.contract.road_segments import RoadSegments
+from pitch_sim_pkg.contract.steppers import stepper_from_values
 from pitch_sim_pkg.contract.topics import (
     BRAKE_TOPIC, CLOCK_TOPIC, PITCH_TOPIC, PROGRESS_TOPIC, ROAD_TOPIC, STATE_BATCH_TOPIC, STATE_TOPIC)
 from pitch_sim_pkg.contract.validate import inputs_text
