@@ -106,3 +106,25 @@ def test_a_scenario_is_checked_value_by_value_and_node_by_node():
             ({"road_profile_node": {"road": "file"}}, "profile_file")]:
         with pytest.raises(ParameterError, match=text):
             cp.check_scenario(params)
+
+
+# --- the vehicle node's group check ----------------------------------------------------------
+def test_consumer_names():
+    assert cp.consumer_names(" metrics_node, recorder ,,") == ("metrics_node", "recorder")
+    assert cp.consumer_names("") == ()
+
+
+def test_vehicle_node_check_fits_every_period_in_the_lead_in_lockstep_with_consumers():
+    values = cp.defaults(cp.VEHICLE_NODE, {"mode": "lockstep", "consumers": "metrics_node",
+                                           "max_lead_steps": 100, "batch_size": 200})
+    with pytest.raises(ParameterError, match="batch_size = 200 is a message every 200 steps, more "
+                       "than max_lead_steps = 100"):
+        cp.vehicle_node_check(values)
+    with pytest.raises(ParameterError, match="state_rate_hz = 5 is a message every 200 steps"):
+        cp.vehicle_node_check(dict(values, batch_size=10, state_rate_hz=5.0))
+    # state off (0 Hz) has no period; realtime, or no consumers: no lead to fit in
+    assert cp.vehicle_node_check(dict(values, batch_size=10, state_rate_hz=0.0)) == vp.vehicle("I", "S1")
+    assert cp.vehicle_node_check(dict(values, mode="realtime")) == vp.vehicle("I", "S1")
+    assert cp.vehicle_node_check(dict(values, consumers=" ")) == vp.vehicle("I", "S1")
+    with pytest.raises(ParameterError, match="ms = -1 kg"):  # then the vehicle's own check
+        cp.vehicle_node_check(dict(values, mode="realtime", ms=-1.0))

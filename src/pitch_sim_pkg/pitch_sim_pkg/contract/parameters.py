@@ -9,7 +9,8 @@ the core; the nodes declare these specs, the launcher validates a scenario with 
 (``contract.schema``).
 
 The ``*_from_values`` functions build the core object a node's values describe, validated by
-the core (one-line ParameterError); they are the nodes' group checks, and the launcher's.
+the core (one-line ParameterError); they are the nodes' group checks, and the launcher's
+(the vehicle node's own: :func:`vehicle_node_check`; its stepper: ``contract.steppers``).
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from pitch_sim_pkg.contract.clock import every_steps
+from pitch_sim_pkg.contract.flow import check_lockstep_periods
 from pitch_sim_pkg.contract.schema import (Param, check_values, field_default, is_absent,
                                            params_from_dataclass, to_core)
 from pitch_sim_pkg.contract.topics import GRAPH_TOPICS
@@ -194,6 +197,24 @@ def vehicle_from_values(values: Mapping[str, Any]) -> vp.VehicleParams:
     if not (isinstance(pm, float) and math.isnan(pm)):
         params = measures.with_pitch_margin(params, pm)
     return params
+
+
+def consumer_names(value: str) -> tuple[str, ...]:
+    """The ``consumers`` parameter ('metrics_node, recorder') as names."""
+    return tuple(c.strip() for c in value.split(",") if c.strip())
+
+
+def vehicle_node_check(values: Mapping[str, Any]) -> vp.VehicleParams:
+    """The vehicle node's group check: in lockstep with consumers, each topic's period fits in
+    the lead (``flow.check_lockstep_periods``); then the vehicle of ``values``
+    (:func:`vehicle_from_values`: the core validates, PM applied once)."""
+    if values["mode"] == "lockstep" and consumer_names(values["consumers"]):
+        periods = {f"{name} = {values[name]:g}": steps for name, steps in (
+            ("batch_size", values["batch_size"]),
+            ("clock_every_steps", values["clock_every_steps"]),
+            ("state_rate_hz", every_steps(values["state_rate_hz"]))) if steps}
+        check_lockstep_periods(values["max_lead_steps"], periods)
+    return vehicle_from_values(values)
 
 
 # --- brake_node -----------------------------------------------------------------------------

@@ -1,11 +1,12 @@
 """vehicle_node: the truck's pitch dynamics at a fixed 1 ms step, as a ROS 2 node.
 
 The adapter of :class:`pitch_sim_pkg.core.sim_loop.SimLoop`: parameters -> ``VehicleParams``, a
-core stepper (``BrakingStepper``, Eq. 20, or ``RideStepper``, Eq. 1) and the loop's
-configuration; subscriptions (road segments, brake program, consumer progress) -> pushed into the
-loop; the loop's samples -> preallocated messages (``vehicle_outputs``); pacing and CPU/priority
-setup in realtime. The loop itself (input gates, lockstep flow control, stale inputs, end of the
-run) is in the core; no physics here.
+core stepper (``BrakingStepper``, Eq. 20, or ``RideStepper``, Eq. 1: ``contract.steppers``) and
+the loop's configuration; subscriptions (road segments, brake program, consumer progress) ->
+pushed into the loop; the loop's samples -> preallocated messages (``vehicle_outputs``); pacing
+(``nodes.pacing``) and CPU/priority setup (``nodes.realtime``) in realtime. The loop itself
+(input gates, lockstep flow control, stale inputs, end of the run) is in the core, the road
+segments' checks and stitching in ``contract.road_segments``; no physics here.
 
 Every step k -> k+1 is computed exactly as the library does (``simulate_stop``): torques
 ``torques_nm(k·dt)`` of the brake program, one ``step``, then sample k+1 is published. Sample 0
@@ -33,9 +34,8 @@ node and the context go (runner.StopRequest).
 
 from __future__ import annotations
 
-import gc
+import functools
 import json
-import os
 import sys
 import threading
 from typing import Any
@@ -48,36 +48,27 @@ from pitch_msgs_pkg.msg import (BrakeCommand, ConsumerProgress, RoadProfile, Spr
                                 VehicleState, VehicleStateBatch)
 from rosgraph_msgs.msg import Clock
 
-from pitch_sim_pkg.contract.parameters import (vehicle_from_values, vehicle_label_specs,
-                                               vehicle_specs_after_labels)
+from pitch_sim_pkg.contract.parameters import (consumer_names, vehicle_label_specs,
+                                               vehicle_node_check, vehicle_specs_after_labels)
 from pitch_sim_pkg.core import params as vp
-from pitch_sim_pkg.core.braking_model import BrakingOptions
-from pitch_sim_pkg.core.braking_sim import BrakingStepper
 from pitch_sim_pkg.core.params import ParameterError
-from pitch_sim_pkg.core.ride_sim import RideStepper
-from pitch_sim_pkg.core.road import FlatRoad
 from pitch_sim_pkg.core.sim_loop import LoopConfig, NoPacing, SimLoop, StartTimeout
-from pitch_sim_pkg.core.stepper import Stepper
 from pitch_sim_pkg.nodes.runner import init_quietly, make_node
 from pitch_sim_pkg.contract.clock import STEP_NS, STEP_S, every_steps
-from pitch_sim_pkg.contract.flow import START_TIMEOUT_S, check_lockstep_periods, span_depth
-from pitch_sim_pkg.contract.qos import BATCH_HISTORY_S, STREAM_DEPTH
+from pitch_sim_pkg.contract.flow import START_TIMEOUT_S
+from pitch_sim_pkg.contract.qos import vehicle_writers
+from pitch_sim_pkg.contract.road_segments import RoadSegments
+from pitch_sim_pkg.contract.steppers import stepper_from_values
 from pitch_sim_pkg.contract.topics import (
     BRAKE_TOPIC, CLOCK_TOPIC, PITCH_TOPIC, PROGRESS_TOPIC, ROAD_TOPIC, STATE_BATCH_TOPIC, STATE_TOPIC)
-from pitch_sim_pkg.contract.validate import check_road_join, check_road_segment, inputs_text
-from pitch_sim_pkg.nodes.messages import actuation_from_command, road_from_segments
-from pitch_sim_pkg.nodes.qos import control_qos, latched_qos, stream_qos
-from pitch_sim_pkg.nodes.pacing import RealtimePacing, isolate_calling_thread, resolve_cpu
+from pitch_sim_pkg.contract.validate import inputs_text
+from pitch_sim_pkg.nodes.messages import actuation_from_command
+from pitch_sim_pkg.nodes.qos import control_qos, latched_qos, profile
+from pitch_sim_pkg.nodes.pacing import RealtimePacing
+from pitch_sim_pkg.nodes.realtime import enter_realtime
 from pitch_sim_pkg.nodes.rejections import InputRejections
 from pitch_sim_pkg.nodes.ros_params import NodeParameters
 from pitch_sim_pkg.nodes.vehicle_outputs import VehicleOutputs
-
-
-def _consumers(value: str) -> tuple[str, ...]:
-    """The `consumers` parameter ('metrics_node, recorder') as names."""
-    return tuple(c.strip() for c in value.split(",") if c.strip())
-
-
 
 
 class VehicleNode(Node):
@@ -86,7 +77,7 @@ class VehicleNode(Node):
     def __init__(self) -> None:
         super().__init__("vehicle_node")
         # config and tuning first: the other vehicle fields' defaults are those of that case
-        self.prm = NodeParameters(self, vehicle_label_specs(), group_check=self._group_check,
+        self.prm = NodeParameters(self, vehicle_label_specs(), group_check=vehicle_node_check,
                                   on_change=self._on_change, more=vehicle_specs_after_labels)
         self.prm.check_all()  # bad start-up values: ParameterError -> main() exits 2
         v = self.prm.values
@@ -98,44 +89,33 @@ class VehicleNode(Node):
         self.batch_size = v["batch_size"]
         self.clock_every = v["clock_every_steps"]
         self.state_every = every_steps(v["state_rate_hz"])
-        self.consumers = _consumers(v["consumers"])
+        self.consumers = consumer_names(v["consumers"])
         self.max_lead = v["max_lead_steps"]
         self.road_from_topic = v["road_input"] == "topic"
         self.brake_from_topic = v["brake_input"] == "topic"
 
         self.has_brakes = self.model == "eq20"
 
-        # --- QoS: every writer keeps the same span of steps, the samples a reader's transport
-        # dropped are resent from there (NODES.md). Lockstep: the span exceeds the lead, and the
-        # step topics are transient local, so a consumer matched late still gets every sample
-        # the flow control let through. Realtime cannot wait for a slow reader: /sprung/pitch
-        # keeps 1 s, the others BATCH_HISTORY_S. /clock and /sprung/pitch are volatile, as ROS
-        # users expect of a clock and a 1 kHz stream (a late `ros2 topic echo` gets no history
-        # and prints no "message was lost"): the start waits for the declared consumers. ---
-        if self.mode == "lockstep":
-            pitch_depth = span_steps = self.max_lead + 2 * self.batch_size + 10
-        else:
-            pitch_depth = STREAM_DEPTH
-            span_steps = int(round(BATCH_HISTORY_S / STEP_S))
-        pubs = (self.create_publisher(SprungPitch, PITCH_TOPIC, stream_qos(pitch_depth)),
-                self.create_publisher(VehicleStateBatch, STATE_BATCH_TOPIC, latched_qos(
-                    span_depth(span_steps, self.batch_size))),
-                self.create_publisher(VehicleState, STATE_TOPIC, latched_qos(
-                    span_depth(span_steps, self.state_every or span_steps))),
-                self.create_publisher(Clock, CLOCK_TOPIC, stream_qos(
-                    span_depth(span_steps, self.clock_every))))
+        # the writers' depths and durability: the contract's (contract.qos.vehicle_writers)
+        qos = vehicle_writers(self.mode == "lockstep", self.max_lead, self.batch_size,
+                              self.state_every, self.clock_every)
+        pubs = tuple(self.create_publisher(kind, topic, profile(qos[topic])) for kind, topic in (
+            (SprungPitch, PITCH_TOPIC), (VehicleStateBatch, STATE_BATCH_TOPIC),
+            (VehicleState, STATE_TOPIC), (Clock, CLOCK_TOPIC)))
         self.out = VehicleOutputs(self, pubs, self.params, self.batch_size, self.clock_every,
                                   self.state_every)
         realtime = self.mode == "realtime"
         pacing = RealtimePacing(STEP_NS, v["spin_us"] * 1000) if realtime else NoPacing()
-        self.loop = SimLoop(self._make_stepper, self.params, LoopConfig(
+        # the stepper from the start-up values (its parameters apply at the next start)
+        make_stepper = functools.partial(stepper_from_values, dict(v), self.params)
+        self.loop = SimLoop(make_stepper, self.params, LoopConfig(
             realtime=realtime, dt_s=STEP_S, brake_input=self.brake_from_topic and self.has_brakes,
             road_input=self.road_from_topic, consumers=self.consumers, max_lead_steps=self.max_lead,
             end=self.end, duration_steps=self.duration_steps, brake_source=BRAKE_TOPIC,
             road_source=ROAD_TOPIC, start_timeout_s=START_TIMEOUT_S), self.out, pacing,
             alive=self.context.ok, ready=self._outputs_matched)
         self._pubs = pubs
-        self._segments: dict[int, Any] = {}
+        self.road_segments = RoadSegments()  # kept, checked, stitched into the loop's road
         # rejected input messages per input and reason (the summary's "rejected")
         self.rejections = InputRejections(self.get_logger(), ("road", "brake", "progress"))
         if self.brake_from_topic:
@@ -161,34 +141,12 @@ class VehicleNode(Node):
         return ("subscribers of " + ", ".join(late)) if late else ""
 
     # --- parameters -------------------------------------------------------------------------
-    def _group_check(self, values: dict[str, Any]) -> vp.VehicleParams:
-        """The vehicle of ``values`` (the core validates; PM applied once), after the lockstep
-        periods check."""
-        if values["mode"] == "lockstep" and _consumers(values["consumers"]):
-            periods = {f"{name} = {values[name]:g}": steps for name, steps in (
-                ("batch_size", values["batch_size"]),
-                ("clock_every_steps", values["clock_every_steps"]),
-                ("state_rate_hz", every_steps(values["state_rate_hz"]))) if steps}
-            check_lockstep_periods(values["max_lead_steps"], periods)
-        return vehicle_from_values(values)
-
     def _on_change(self, names: list[str]) -> None:
         v = self.prm.values
         if "end" in names or "duration_s" in names:
             self.end = v["end"]
             self.duration_steps = int(round(v["duration_s"] / STEP_S))
             self.loop.set_end(self.end, self.duration_steps)
-
-    def _make_stepper(self, road: Any = None) -> Stepper:
-        """A new core stepper at t = 0 on ``road`` (flat by default), exactly as the library
-        builds it (simulate_stop / RideStepper)."""
-        v = self.prm.values
-        speed = v["initial_speed_kmh"] / 3.6
-        road = FlatRoad() if road is None else road
-        if self.model == "eq20":
-            options = BrakingOptions(gravity_term=v["gravity_term"], stop_speed_mps=v["stop_speed_mps"])
-            return BrakingStepper(self.params, options, speed, STEP_S, road)
-        return RideStepper(self.params, dt_s=STEP_S, road=road, speed_mps=speed)
 
     # --- input callbacks (executor thread): convert, check, push into the loop ----------------
     def _on_brake(self, msg: BrakeCommand) -> None:
@@ -200,34 +158,12 @@ class VehicleNode(Node):
         self.loop.push_brake(act, float(msg.valid_until))
 
     def _on_road(self, msg: RoadProfile) -> None:
-        segs = self._segments
-        try:  # a bad segment is rejected alone: it must not poison the road kept so far
-            check_road_segment(msg, next(iter(segs.values())).spacing if segs else None)
-            check_road_join(msg, segs)  # stored, it would replace a good segment of that index
-        except ValueError as exc:
-            self.rejections.reject("road", exc, f"ignoring a road segment: {exc}")
-            return
-        segs[msg.segment_index] = msg
-        # Forget segments wholly behind the rear axle (with a margin).
-        rear = self.loop.stepper.front_start + self.loop.distance - self.params.wheelbase - 5.0
-        for i in [i for i, s in segs.items()
-                  if s.start_distance + (len(s.elevation) - 1) * s.spacing < rear]:
-            del segs[i]
-        if not segs:
-            return
-        order = sorted(segs)
-        run = [segs[order[0]]]
-        for i in order[1:]:  # the contiguous run of segments from the first one
-            if i != run[-1].segment_index + 1:
-                break
-            run.append(segs[i])
-        try:
-            road = road_from_segments(run)
-        except (ValueError, ParameterError) as exc:
-            del segs[msg.segment_index]
-            self.rejections.reject("road", exc, f"ignoring road segment {msg.segment_index}: {exc}")
-            return
-        self.loop.push_road(road)
+        rear_axle_m = self.loop.stepper.front_start + self.loop.distance - self.params.wheelbase
+        verdict = self.road_segments.offer(msg, rear_axle_m)  # checked, kept, stitched: contract's
+        if verdict.rejected:
+            self.rejections.reject("road", verdict.error, verdict.text)
+        elif verdict.road is not None:
+            self.loop.push_road(verdict.road)
 
     def _on_progress(self, msg: ConsumerProgress) -> None:
         rejected = self.loop.push_progress(msg.consumer, msg.last_step)
@@ -238,18 +174,12 @@ class VehicleNode(Node):
     def run(self) -> int:
         """Step until the end condition or a stop request; returns the exit status."""
         log = self.get_logger()
-        if self.mode == "realtime":
-            self.isolated_cpu = self._isolate_cpu()
+        if self.mode == "realtime":  # CPU, priority, GC: nodes.realtime
+            v = self.prm.values
+            self.isolated_cpu = enter_realtime(v["cpu"], v["nice"], v["fifo_priority"],
+                                               self.executor_tid, log)
             if self.isolated_cpu is not None:
                 self.loop.pacing.pacer.spin_ns = STEP_NS  # the CPU is ours: never let it go idle
-            self._raise_priority()
-            # A cyclic-GC pass can stall a step by milliseconds; the loop allocates (almost)
-            # nothing, so collect now and freeze. A shorter GIL switch interval bounds how long
-            # the stepping thread waits for the executor thread after waking up.
-            gc.collect()
-            gc.freeze()
-            gc.disable()
-            sys.setswitchinterval(0.0002)
         try:
             summary = self.timing_summary = self.loop.run()
         except StartTimeout as exc:
@@ -272,56 +202,6 @@ class VehicleNode(Node):
             with open(path, "w", encoding="utf-8") as fh:
                 json.dump(summary, fh, indent=1)
         return 0
-
-    def _isolate_cpu(self) -> int | None:
-        """Realtime with ``cpu`` set: pin the stepping thread alone on its CPU (see pacing);
-        returns that CPU, or None (not pinned)."""
-        try:
-            cpu = resolve_cpu(self.prm.values["cpu"])
-            if cpu is None:
-                return None
-            others = isolate_calling_thread(cpu)
-        except (ValueError, OSError) as exc:
-            self.get_logger().warning(f"running unpinned: {exc}")
-            return None
-        self.get_logger().info(f"stepping thread alone on CPU {cpu} (busy-waiting between steps); "
-                               f"other threads on CPUs {sorted(others)}")
-        return cpu
-
-    def _raise_priority(self) -> None:
-        """Realtime: the best scheduling the OS permits (niceness, SCHED_FIFO), each said once."""
-        v = self.prm.values
-        log = self.get_logger()
-        if v["nice"] != 0:
-            try:  # Linux: the calling (stepping) thread's niceness
-                os.setpriority(os.PRIO_PROCESS, 0, v["nice"])
-            except OSError as exc:
-                log.warning(f"could not raise the scheduling priority: nice {v['nice']} not "
-                            f"permitted ({exc.strerror}; grant CAP_SYS_NICE, e.g. Docker "
-                            "--cap-add SYS_NICE): normal niceness")
-        prio = v["fifo_priority"]
-        if prio > 0 and self.isolated_cpu is not None:
-            # A thread that never sleeps would hit the kernel's realtime throttling
-            # (sched_rt_runtime_us: 950 ms per s) and stall 50 ms every second.
-            log.info("fifo_priority ignored on an isolated CPU (busy-waiting SCHED_FIFO would be "
-                     "throttled)")
-        elif prio > 0:
-            try:
-                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
-                if self.executor_tid:
-                    # The executor thread holds the GIL while a callback runs: preempted there by
-                    # an ordinary process, it would keep the stepping thread waiting (priority
-                    # inversion). Just below the stepping thread; it runs a few callbacks a second.
-                    os.sched_setscheduler(self.executor_tid, os.SCHED_FIFO,
-                                          os.sched_param(max(1, prio - 1)))
-            except OSError as exc:
-                log.warning(f"could not raise the scheduling priority: SCHED_FIFO {prio} not "
-                            f"permitted ({exc.strerror}; grant CAP_SYS_NICE or an rtprio limit, "
-                            f"e.g. `ulimit -r {prio}`, Docker --cap-add SYS_NICE --ulimit "
-                            "rtprio=99): normal scheduling")
-            else:
-                log.info(f"stepping thread at SCHED_FIFO {prio}, executor thread at "
-                         f"{max(1, prio - 1)}")
 
 
 def main(args: list[str] | None = None) -> None:
