@@ -12,7 +12,7 @@ import pytest
 from graph_helpers import InProcessNode, listener_cmd, load
 from procs import RosProcess, graph_children as _children, temp_dir
 from pitch_sim_pkg.contract.clock import stamp_to_s
-from pitch_sim_pkg.contract.topics import METRICS_TOPIC
+from pitch_sim_pkg.contract.topics import METRICS_TOPIC, STATE_TOPIC
 
 pytestmark = pytest.mark.ros
 
@@ -112,6 +112,11 @@ def test_realtime_12s_tracks_wall_time(ros_env):
     assert vt["steps"] == 12000
 
 
+#: A brake demand that never comes in the run, but finite: the vehicle's state shows it
+#: (brake_demand_time) once the brake command reached the vehicle (NaN before).
+NEVER_S = 1.0e6
+
+
 def _stale_graph(ros_env, d):
     """vehicle + road + brake + metrics, started one by one (no launcher: it would stop the
     graph when a node dies), realtime, 36 km/h on a class B road, no brake demand."""
@@ -123,25 +128,31 @@ vehicle_node:
 road_profile_node:
   ros__parameters: {road: B, look_ahead_m: 12.0, segment_length_m: 2.0, length_m: 2000.0}
 brake_node:
-  ros__parameters: {demand_time_s: .inf, lease_s: 0.5}
+  ros__parameters: {demand_time_s: %r, lease_s: 0.5}
 metrics_node:
   ros__parameters: {publish_rate_hz: 20.0}
-""")
+""" % NEVER_S)
     ros_args = ["--ros-args", "--params-file", params]
     return {name: RosProcess([name] + ros_args, env=ros_env)
             for name in ("road_profile_node", "brake_node", "metrics_node", "vehicle_node")}
 
 
 def test_killing_brake_or_road_node_is_flagged_and_reported(ros_env):
-    from pitch_msgs_pkg.msg import RideMetrics
+    from pitch_msgs_pkg.msg import RideMetrics, VehicleState
 
     d = temp_dir()
     procs = _stale_graph(ros_env, d)
     got: list = []
+    states: list = []
     try:
         with InProcessNode("stale_test") as t:
             t.node.create_subscription(RideMetrics, METRICS_TOPIC, got.append, 100)
+            t.node.create_subscription(VehicleState, STATE_TOPIC, lambda m: states.append(m), 100)
             t.wait_until(lambda: len(got) > 5, 60, "RideMetrics")
+            # Both inputs reached the vehicle before they are killed (discovery may take a few
+            # seconds under load; an input never received is not stale, it is absent).
+            t.wait_until(lambda: states and states[-1].brake_demand_time == NEVER_S
+                         and states[-1].road_front != 0.0, 60, "the brake command and the road at the vehicle")
             assert got[-1].stale_brake_steps == 0 and got[-1].stale_road_steps == 0
             procs["brake_node"].kill()
             t.wait_until(lambda: got[-1].stale_brake_steps > 0, 20, "stale brake steps reported")
