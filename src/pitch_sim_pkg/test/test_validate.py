@@ -217,12 +217,12 @@ def _feed(stream, steps):
 
 
 def test_step_stream_takes_a_clean_stream_and_drops_duplicates():
-    st = validate.StepStream(confirm_steps=5)
+    st = validate.StepStream(confirm_samples=5)
     assert _feed(st, [7, 8, 9, 8, 9, 10]) == (0, [7, 8, 9, 10], ["duplicate", "duplicate"])
 
 
 def test_step_stream_a_stray_step_zero_never_resets_the_run():
-    st = validate.StepStream(confirm_steps=5)
+    st = validate.StepStream(confirm_samples=5)
     _feed(st, range(1000))
     assert _feed(st, [0, 1000, 1001]) == (0, [1000, 1001], ["not continued"])
     # a far-future and a near-future stray: rejected, the stream goes on where it was
@@ -231,7 +231,7 @@ def test_step_stream_a_stray_step_zero_never_resets_the_run():
 
 
 def test_step_stream_a_real_restart_and_a_real_gap_are_taken_once_confirmed():
-    st = validate.StepStream(confirm_steps=5)
+    st = validate.StepStream(confirm_samples=5)
     _feed(st, range(1000))
     restarts, taken, kinds = _feed(st, range(0, 4))
     assert (restarts, taken, kinds) == (0, [], [])  # held: not confirmed yet
@@ -239,3 +239,95 @@ def test_step_stream_a_real_restart_and_a_real_gap_are_taken_once_confirmed():
     assert (restarts, taken, kinds) == (1, [0, 1, 2, 3, 4, 5, 6], [])
     # a gap (a lost batch): its samples count once 5 follow each other, nothing lost after it
     assert _feed(st, [7, 8, 20, 21, 22, 23, 24, 25]) == (0, [7, 8, 20, 21, 22, 23, 24, 25], [])
+
+
+def _state(step, distance=0.0):
+    sec, nsec = divmod(step * 1_000_000, 1_000_000_000)
+    stamp = types.SimpleNamespace(sec=sec, nanosec=nsec)
+    return types.SimpleNamespace(step=step, distance=distance,
+                                 header=types.SimpleNamespace(stamp=stamp))
+
+
+def _feed_states(stream, states):
+    """(restarts seen, steps taken, rejection kinds) after pushing the (step, distance) states."""
+    restarts, taken, kinds = 0, [], []
+    for step, x in states:
+        restart, items, rejected = stream.push(step, _state(step, x))
+        restarts += restart
+        taken += [s.step for s in items]
+        kinds += [kind for kind, _ in rejected]
+    return restarts, taken, kinds
+
+
+def _run(first, last, every=20, speed_mps=10.0):
+    """The states of a vehicle at ``speed_mps`` every ``every`` steps from ``first`` to ``last``."""
+    return [(k, speed_mps * k * 1e-3) for k in range(first, last + 1, every)]
+
+
+def test_state_stream_every_20_steps_a_stray_step_back_or_ahead_never_moves_it():
+    st = validate.state_stream()
+    assert _feed_states(st, _run(0, 60_000)) == (0, [k for k, _ in _run(0, 60_000)], [])
+    # 2 s back (once "the simulation restarted" for the brake node), a duplicate, 10^9 ahead
+    assert _feed_states(st, [(58_000, 580.0), (60_000, 600.0), (10**9, 0.0), (60_020, 600.2)]) == (
+        0, [60_020], ["out of order", "duplicate", "far ahead"])
+    # back to a low step (it could be a restart) or 5 s ahead: held, dropped as the stream goes on
+    assert _feed_states(st, [(40, 0.4), (60_040, 600.4), (65_040, 650.4), (60_060, 600.6)]) == (
+        0, [60_040, 60_060], ["not continued", "not continued"])
+    # a lost state: the stream goes on once 5 states follow the gap
+    assert _feed_states(st, _run(60_100, 60_160)) == (0, [], [])
+    assert _feed_states(st, _run(60_180, 60_200)) == (0, [60_100, 60_120, 60_140, 60_160, 60_180,
+                                                          60_200], [])
+
+
+def test_state_stream_a_restart_from_a_low_step_is_taken_once_5_states_follow():
+    st = validate.state_stream()
+    _feed_states(st, _run(0, 60_000))
+    # the new run seen from step 200 (its first states went by before the match)
+    assert _feed_states(st, _run(200, 260)) == (0, [], [])
+    # an old-run duplicate in between does not break the confirmation
+    assert _feed_states(st, [(59_980, 599.8)]) == (0, [], ["out of order"])
+    assert _feed_states(st, _run(280, 320)) == (1, [200, 220, 240, 260, 280, 300, 320], [])
+    # a stray low step, then the real restart from below it: the newer candidate wins
+    _feed_states(st, _run(340, 30_000))
+    assert _feed_states(st, [(5000, 50.0)] + _run(100, 180)) == (1, [100, 120, 140, 160, 180],
+                                                                ["not continued"])
+    _feed_states(st, _run(200, 30_000))
+    assert _feed_states(st, [(0, 0.0)] + _run(2000, 2080)) == (1, [2000, 2020, 2040, 2060, 2080],
+                                                              ["not continued"])
+
+
+def test_state_stream_follows_a_stream_slower_than_its_window():
+    st = validate.state_stream()  # window 20 steps: a 2 Hz stream is confirmed once, then taken
+    assert _feed_states(st, _run(0, 2000, every=500)) == (0, [0], [])
+    assert _feed_states(st, _run(2500, 3000, every=500)) == (
+        0, [500, 1000, 1500, 2000, 2500, 3000], [])
+    assert st.window_steps == 500
+    # and a restart of it (the restart's states within 5 of its windows of each other)
+    assert _feed_states(st, _run(0, 2000, every=500)) == (1, [0, 500, 1000, 1500, 2000], [])
+
+
+def test_state_stream_with_the_motion_check_rejects_a_position_jump_without_moving():
+    st = validate.state_stream(validate.check_state_motion)
+    _feed_states(st, _run(0, 10_000))  # at 100 m, step 10 000
+    # a finite position 5 km ahead at the next step; one 50 m back; neither moves the stream
+    assert _feed_states(st, [(10_020, 5100.0), (10_020, 50.0), (10_020, 100.2)]) == (
+        0, [10_020], ["far ahead", "out of order"])
+    # a gap of 1 s: 100 m at most (+ 1 m), also while held; a restart has no "before"
+    assert _feed_states(st, [(11_020, 250.0)]) == (0, [], ["far ahead"])
+    assert _feed_states(st, [(0, 0.0)] + _run(20, 80)) == (1, [0, 20, 40, 60, 80], [])
+
+
+def test_check_state_motion_and_stamp():
+    validate.check_state_motion(_state(1000, 10.0), _state(1020, 12.0))  # 100 m/s x 20 ms
+    validate.check_state_motion(_state(1000, 10.0), _state(1020, 12.99))  # + 1 m margin
+    with pytest.raises(validate.InputRejected, match=r"distance = 5010 m is \+5000 m from the "
+                       r"state 20 steps before \(10 m\): at most 3 m "
+                       r"\(100 m/s for 0.02 s \+ 1 m\)"):
+        validate.check_state_motion(_state(1000, 10.0), _state(1020, 5010.0))
+    validate.check_state_stamp(_state(123_456))
+    bad = _state(2000)
+    bad.header.stamp.sec = 5
+    with pytest.raises(validate.InputRejected, match=r"stamp = 5 s is not the time of step 2000 "
+                       r"\(2 s\)") as exc:
+        validate.check_state_stamp(bad)
+    assert exc.value.reason == validate.MALFORMED

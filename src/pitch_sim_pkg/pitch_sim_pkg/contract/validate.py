@@ -16,6 +16,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from pitch_sim_pkg.contract.clock import NS_PER_S, STEP_NS, STEP_S
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
 from pitch_sim_pkg.core.params import ParameterError, check_field
 
@@ -34,6 +35,22 @@ MAX_SPEED_MPS = 100.0  # |speed| of a vehicle sample (the parameters allow 300 k
 MAX_ROAD_AHEAD_M = 1e5
 MAX_TIRE_LOAD_N = 1e7  # a static tire load of a vehicle sample (the paper's truck: about 1e5 N)
 MAX_DISTANCE_M = 1e7  # |distance| of a vehicle sample (roads are at most 1000 km: length_m)
+
+# --- the /vehicle/state stream, as the brake and road nodes check its order (state_stream) ---
+#: A state at most this many steps after the last one is in order (the period at the default
+#: 50 Hz); after a gap, or in a slower stream, states are taken once STATE_CONFIRM_SAMPLES follow
+#: each other, and the window becomes their spacing.
+STATE_WINDOW_STEPS = 20
+#: A restart or a jump of the stream counts once this many states follow it in order (0.1 s at
+#: 50 Hz); one stray state never moves the stream.
+STATE_CONFIRM_SAMPLES = 5
+#: A step back below this (10 s) may be a restarted vehicle (held until confirmed); a step back
+#: to a later one is out of order. A restarted vehicle publishes from step 0.
+STATE_RESTART_BELOW_STEPS = 10_000
+#: A step more than this after the last one (1 h) is corrupt: rejected at once, not held.
+STATE_MAX_GAP_STEPS = 3_600_000
+#: Two states' distances may differ by MAX_SPEED_MPS x their time apart plus this margin.
+STATE_DISTANCE_MARGIN_M = 1.0
 
 # --- why an input message was rejected: the reasons a node counts (Rejections) and reports ---
 NONFINITE = "nonfinite"  # NaN or +-inf where a number is needed
@@ -263,6 +280,31 @@ def check_state_static_loads(msg: Any) -> None:
                                 f"(0, {MAX_TIRE_LOAD_N:g}] N")
 
 
+def check_state_stamp(msg: Any) -> None:
+    """A VehicleState's header stamp is its step's simulation time (step x 1 ms, exactly), so
+    the step the stream is checked by and the time a node uses agree (InputRejected, one line)."""
+    st, step = msg.header.stamp, msg.step
+    ns = st.sec * NS_PER_S + st.nanosec
+    if ns != step * STEP_NS:
+        raise InputRejected(MALFORMED, f"stamp = {ns / NS_PER_S:.9g} s is not the time of step "
+                            f"{step} ({step * STEP_S:.9g} s)")
+
+
+def check_state_motion(prev: Any, msg: Any) -> None:
+    """The road node's input: a VehicleState's distance reachable from the one before it in the
+    stream, |dx| <= MAX_SPEED_MPS x (steps apart x 1 ms) + STATE_DISTANCE_MARGIN_M
+    (InputRejected, one line: FAR_AHEAD forward, OUT_OF_ORDER back)."""
+    dt_s = (msg.step - prev.step) * STEP_S
+    dx = msg.distance - prev.distance
+    most = MAX_SPEED_MPS * dt_s + STATE_DISTANCE_MARGIN_M
+    if abs(dx) > most:
+        raise InputRejected(FAR_AHEAD if dx > 0 else OUT_OF_ORDER,
+                            f"distance = {msg.distance:.6g} m is {dx:+.6g} m from the state "
+                            f"{msg.step - prev.step} steps before ({prev.distance:.6g} m): at most "
+                            f"{most:.6g} m ({MAX_SPEED_MPS:g} m/s for {dt_s:g} s + "
+                            f"{STATE_DISTANCE_MARGIN_M:g} m)")
+
+
 def counts_text(counts: Mapping[str, int]) -> str:
     """Rejections per reason as 'nonfinite 2, out of range 1', or 'none'."""
     return ", ".join(f"{reason} {n}" for reason, n in counts.items()) or "none"
@@ -299,57 +341,136 @@ class Rejections:
 
 
 class StepStream:
-    """The order check of a step-indexed stream (VehicleState samples): what to take, what to
-    reject, when a new run starts.
+    """The order check of a step-indexed stream (VehicleState samples of every step, or every few
+    steps): what to take, what to reject, when a new run starts.
 
-    The next step is taken at once; an older one is a duplicate (dropped, counted). A stray
-    sample must not move the stream, so a discontinuity (a step 0 after the run, a jump ahead)
-    is only a candidate: its samples are held until ``confirm_steps`` of them follow each other
-    (then taken, after a restart if it began at step 0), and dropped when the old stream goes
-    on first. A jump of more than ``max_gap_steps`` is rejected outright.
-    ``push(step, item)`` returns (restart, items to take in order, rejections as (kind, text)).
+    A step at most ``window_steps`` after the last one taken is in order and taken at once (1:
+    every step is sampled). A step taken already or behind the stream is rejected: DUPLICATE where
+    every step is sampled (window 1: it was taken), else OUT_OF_ORDER (DUPLICATE for the last step
+    again). A stray sample must not move the stream, so a discontinuity is only a candidate: a
+    step back below ``restart_below_steps`` (a restart) or a jump beyond the window (lost
+    samples). Its samples are held until ``confirm_samples`` of them follow each other (a
+    restart's within ``confirm_samples`` windows of each other), then taken, after a restart if
+    it went back; the window becomes at least their spacing, so a stream slower than
+    ``window_steps`` is followed too. They are dropped (NOT_CONTINUED) when the old stream goes on
+    first or a new restart candidate comes. A jump of more than ``max_gap_steps`` is rejected
+    outright (FAR_AHEAD).
+
+    ``fits(prev, item)``, if given, checks a sample against the one before it in the stream
+    (never across a restart) and raises InputRejected: the sample is rejected with its reason,
+    the stream does not move. ``push(step, item)`` returns (restart, items to take in order,
+    rejections as (kind, text)).
     """
 
-    def __init__(self, confirm_steps: int = 100, max_gap_steps: int = 60_000) -> None:
-        self.confirm_steps = confirm_steps
+    def __init__(self, confirm_samples: int = 100, max_gap_steps: int = 60_000,
+                 window_steps: int = 1, restart_below_steps: int = 1,
+                 fits: Callable[[Any, Any], None] | None = None) -> None:
+        self.confirm_samples = confirm_samples
         self.max_gap_steps = max_gap_steps
-        self.next_step = -1  # -1: nothing taken yet (the first sample is taken as it comes)
+        self.min_window_steps = window_steps
+        self.window_steps = window_steps
+        self.restart_below_steps = restart_below_steps
+        self.fits = fits
+        self.last_step = -1  # -1: nothing taken yet (the first sample is taken as it comes)
+        self.last_item: Any = None
         self.held: list[tuple[int, Any]] = []
         self.held_restart = False
 
     def push(self, step: int, item: Any) -> tuple[bool, list[Any], list[tuple[str, str]]]:
         """Offer one sample; see the class docstring."""
-        held, out = self.held, []
-        if held:
-            last = held[-1][0]
-            if last < step <= last + self.confirm_steps:
-                held.append((step, item))
-                if len(held) < self.confirm_steps:
-                    return False, [], []
-                restart, items = self.held_restart, [it for _, it in held]
-                self.next_step = step + 1
-                held.clear()
-                return restart, items, []
-            if self.next_step <= step < held[0][0] or (self.held_restart and step >= self.next_step):
-                out.append((NOT_CONTINUED, f"ignoring {len(held)} sample(s) from step "
-                            f"{held[0][0]}: the stream went on at step {step}"))
-                held.clear()
-            elif held[0][0] <= step <= last:
-                return False, [], [(DUPLICATE, f"ignoring sample {step}: a duplicate")]
-        n = self.next_step
-        if n < 0 or step == n:
-            self.next_step = step + 1
+        out: list[tuple[str, str]] = []
+        if self.held:
+            done = self._push_held(step, item, out)
+            if done is not None:
+                return done
+        last = self.last_step
+        if last < 0 or last < step <= last + self.window_steps:
+            why = self._misfit(step, self.last_item, item)
+            if why is not None:
+                return False, [], out + [why]
+            self.last_step, self.last_item = step, item
             return False, [item], out
-        if step < n:
-            if step == 0 and not held:
-                self.held, self.held_restart = [(0, item)], True
+        if step <= last:
+            if step < self.restart_below_steps and not self.held:
+                self.held, self.held_restart = [(step, item)], True
                 return False, [], out
-            return False, [], out + [(DUPLICATE, f"ignoring sample {step}: a duplicate or out "
-                                      f"of order (expected step {n})")]
-        if step - n > self.max_gap_steps:
-            return False, [], out + [(FAR_AHEAD, f"ignoring sample {step}: {step - n + 1} steps "
-                                      f"after the last one (step {n - 1}); at most "
+            return False, [], out + [self._behind(step)]
+        if step - last - 1 > self.max_gap_steps:
+            return False, [], out + [(FAR_AHEAD, f"ignoring sample {step}: {step - last} steps "
+                                      f"after the last one (step {last}); at most "
                                       f"{self.max_gap_steps}")]
-        if not held:
-            self.held, self.held_restart = [(step, item)], False
+        why = self._misfit(step, self.last_item, item)  # a gap: still reachable from the last
+        if why is not None:
+            return False, [], out + [why]
+        self.held, self.held_restart = [(step, item)], False
         return False, [], out
+
+    def _push_held(self, step: int, item: Any, out: list[tuple[str, str]]) -> Any:
+        """The held candidate's part of push: its result, or None to go on (the candidate kept,
+        or dropped with a NOT_CONTINUED in ``out``)."""
+        held, last = self.held, self.last_step
+        first, newest = held[0][0], held[-1][0]
+        if step > last and (self.held_restart or step < first):  # the old stream went on
+            out.append((NOT_CONTINUED, f"ignoring {len(held)} sample(s) from step {first}: the "
+                        f"stream went on at step {step}"))
+            held.clear()
+            return None
+        # A jump goes on with any later step; a restart only within its own spacing, so an old
+        # run's stray state (behind the old stream, far beyond the new run) is not taken for it.
+        reach = (self.window_steps * self.confirm_samples if self.held_restart
+                 else self.max_gap_steps)
+        if newest < step <= newest + reach:  # the candidate goes on
+            why = self._misfit(step, held[-1][1], item)
+            if why is not None:
+                return False, [], out + [why]
+            held.append((step, item))
+            return self._confirm() if len(held) >= self.confirm_samples else (False, [], out)
+        if first <= step <= newest:
+            return False, [], out + [(DUPLICATE, f"ignoring sample {step}: a duplicate")]
+        if step < self.restart_below_steps and step <= last:  # a newer restart candidate
+            out.append((NOT_CONTINUED, f"ignoring {len(held)} sample(s) from step {first}: a new "
+                        f"run starts at step {step}"))
+            held.clear()
+        return None
+
+    def _confirm(self) -> tuple[bool, list[Any], list[tuple[str, str]]]:
+        """Take the held samples: confirmed (a restart, or the stream after a gap)."""
+        held, restart = self.held, self.held_restart
+        steps = [s for s, _ in held]
+        if len(steps) > 1:
+            spacing = min(b - a for a, b in zip(steps, steps[1:]))
+            self.window_steps = max(self.min_window_steps, spacing)
+        self.last_step, self.last_item = held[-1]
+        items = [it for _, it in held]
+        held.clear()
+        return restart, items, []
+
+    def _behind(self, step: int) -> tuple[str, str]:
+        """The rejection of a step behind the stream."""
+        last = self.last_step
+        if self.min_window_steps == 1:
+            return DUPLICATE, (f"ignoring sample {step}: a duplicate or out of order (expected "
+                               f"step {last + 1})")
+        if step == last:
+            return DUPLICATE, f"ignoring sample {step}: a duplicate of the last one"
+        return OUT_OF_ORDER, (f"ignoring sample {step}: out of order, {last - step} steps behind "
+                              f"the stream (at step {last})")
+
+    def _misfit(self, step: int, prev: Any, item: Any) -> tuple[str, str] | None:
+        """(reason, text) if ``item`` (at ``step``) does not fit after ``prev`` (the ``fits``
+        check), else None."""
+        if self.fits is None or prev is None:
+            return None
+        try:
+            self.fits(prev, item)
+        except InputRejected as exc:
+            return exc.reason, f"ignoring sample {step}: {exc}"
+        return None
+
+
+def state_stream(fits: Callable[[Any, Any], None] | None = None) -> StepStream:
+    """The order check of /vehicle/state (a state every ``state_rate_hz`` period: 20 steps by
+    default) for its consumers: a StepStream with the STATE_* bounds; ``fits`` as in StepStream
+    (the road node: check_state_motion)."""
+    return StepStream(STATE_CONFIRM_SAMPLES, STATE_MAX_GAP_STEPS, STATE_WINDOW_STEPS,
+                      STATE_RESTART_BELOW_STEPS, fits)
