@@ -8,11 +8,14 @@ of its own steps, exactly as the library does, as long as ``t <= valid_until``.
 ``valid_until`` is a lease: the latest simulation time seen on /vehicle/state plus
 ``lease_s``. The node renews it when half of the lease is used up, so a live brake node never
 makes the vehicle wait, and a dead one is noticed by the vehicle (stale brake input) within
-``lease_s`` of simulation time.
+``lease_s`` of simulation time. The states' order is checked (``contract.validate.state_stream``):
+a state going back or jumping ahead is rejected and counted, never moves the simulation time; a
+restarted vehicle (its states from a low step again, in order) gets a new lease once 5 states
+confirm it.
 
 A demand "now" (``std_srvs/Trigger`` service ``/brake/demand_now`` or any message on the
 ``std_msgs/Empty`` topic ``/brake/demand``) sets the demand time to the latest known simulation
-time (the newest /vehicle/state stamp; 0 before the first) and publishes the command at once,
+time (the newest /vehicle/state stamp taken; 0 before the first) and publishes the command at once,
 if braking was not demanded yet (no demand, or a ``demand_time_s`` still ahead: the demand moves
 to now). A demand while already braking changes nothing: the service answers
 ``success = false``, "already braking since t = ...", a message on the topic is logged.
@@ -35,7 +38,8 @@ from pitch_sim_pkg.contract.parameters import actuation_from_values, brake_node_
 from pitch_sim_pkg.contract.qos import EVENT_DEPTH
 from pitch_sim_pkg.contract.topics import (BRAKE_DEMAND_SERVICE, BRAKE_DEMAND_TOPIC, BRAKE_TOPIC,
                                            STATE_TOPIC)
-from pitch_sim_pkg.contract.validate import InputRejected, check_state_static_loads
+from pitch_sim_pkg.contract.validate import (InputRejected, check_state_stamp,
+                                             check_state_static_loads, state_stream)
 from pitch_sim_pkg.nodes.messages import fill_brake_command
 from pitch_sim_pkg.nodes.qos import latched_qos, stream_qos
 from pitch_sim_pkg.nodes.rejections import InputRejections
@@ -58,6 +62,7 @@ class BrakeNode(Node):
         self.valid_until = -math.inf
         self.msg = BrakeCommand()
         self.rejections = InputRejections(self.get_logger(), ("state",))
+        self.stream = state_stream()  # the states' order: one stray never moves sim_time
         # A late subscriber gets the history too; the vehicle's depth-1 reader keeps the newest.
         self.pub = self.create_publisher(BrakeCommand, BRAKE_TOPIC, latched_qos(EVENT_DEPTH))
         self.create_subscription(VehicleState, STATE_TOPIC, self._on_state, stream_qos(10))
@@ -82,13 +87,26 @@ class BrakeNode(Node):
     def _on_state(self, msg: VehicleState) -> None:
         try:
             check_state_static_loads(msg)
+            check_state_stamp(msg)
         except InputRejected as exc:  # dropped, counted; the last good state is kept
             self.rejections.reject("state", exc, f"ignoring a vehicle state with {exc}")
             return
+        # A state going back or jumping ahead is held until the stream confirms it (a restarted
+        # vehicle), else rejected: one stray state never resets the lease nor moves sim_time.
+        restart, taken, rejected = self.stream.push(msg.step, msg)
+        for reason, text in rejected:
+            self.rejections.reject("state", reason, f"/vehicle/state: {text}")
+        if restart:
+            self.get_logger().info(f"the vehicle restarted (step {taken[0].step} after "
+                                   f"t = {self.sim_time:.3f} s): a new lease")
+            self.valid_until = -math.inf
+        if taken:
+            self._follow(taken[-1])
+
+    def _follow(self, msg: VehicleState) -> None:
+        """Take the newest accepted state: simulation time, static split, the lease renewed."""
         f, r = msg.tire_load_static_front, msg.tire_load_static_rear
         t = stamp_to_s(msg.header.stamp)
-        if t < self.sim_time - 1.0:  # the simulation restarted
-            self.valid_until = -math.inf
         self.sim_time = t
         self.static_share = f / (f + r)
         if t > self.valid_until - 0.5 * self.prm.values["lease_s"]:

@@ -6,9 +6,12 @@ publishes it in fixed segments of ``segment_length_m``: always enough to cover t
 the rear axle to ``look_ahead_m`` ahead of it, so the vehicle never needs the whole road and never
 waits. The vehicle's position comes from /vehicle/state (distance ``x``; with the position
 convention of ``core.road`` the rear axle is at road distance ``x`` when ``front_start`` is the
-wheelbase). Segments are published reliable and transient local (the last few are kept for a
-vehicle that starts later). Consecutive segments share one sample (the last of one is the first
-of the next), so the vehicle joins them without a gap.
+wheelbase); the states' order is checked (``contract.validate.state_stream``) and each position
+must be reachable from the one before (``check_state_motion``), so one stray state never moves
+the window; a restarted vehicle (states from a low step again, in order) gets the road again
+from under its axles. Segments are published reliable and transient local (the last few are
+kept for a vehicle that starts later). Consecutive segments share one sample (the last of one is
+the first of the next), so the vehicle joins them without a gap.
 
 The same parameters give the same samples as ``synthesize(spec, length_m, spacing_m, seed)`` in
 the library, so a lockstep run on a random road equals the library run on that road.
@@ -24,7 +27,8 @@ from pitch_msgs_pkg.msg import RoadProfile, VehicleState
 
 from pitch_sim_pkg.contract.parameters import check_road_values, road_from_values, road_node_specs
 from pitch_sim_pkg.contract.topics import ROAD_TOPIC, STATE_TOPIC
-from pitch_sim_pkg.contract.validate import InputRejected, check_state_distance, road_implausible
+from pitch_sim_pkg.contract.validate import (InputRejected, check_state_distance,
+                                             check_state_motion, road_implausible, state_stream)
 from pitch_sim_pkg.core.params import ParameterError
 from pitch_sim_pkg.nodes.messages import fill_road_segment
 from pitch_sim_pkg.nodes.qos import latched_qos, stream_qos
@@ -32,8 +36,6 @@ from pitch_sim_pkg.nodes.rejections import InputRejections
 from pitch_sim_pkg.nodes.ros_params import NodeParameters
 from pitch_sim_pkg.nodes.runner import spin_node
 
-#: A vehicle position this far behind the last one means a new run (m).
-_REWIND_M = 1.0
 
 class RoadProfileNode(Node):
     """Publishes the road window around the vehicle; see the module docstring."""
@@ -58,6 +60,8 @@ class RoadProfileNode(Node):
         self.said_end = False
         self.msg = RoadProfile()
         self.rejections = InputRejections(self.get_logger(), ("state",))
+        # the states' order, and each position reachable from the one before at MAX_SPEED_MPS
+        self.stream = state_stream(check_state_motion)
         self.publish_ahead()
         self.get_logger().info(
             f"road {v['road']} ({self.label}), {self.road.length:.0f} m from "
@@ -70,16 +74,26 @@ class RoadProfileNode(Node):
         except InputRejected as exc:  # dropped, counted; the road window stays where it was
             self.rejections.reject("state", exc, f"ignoring a vehicle state with {exc}")
             return
-        x = msg.distance
-        # A vehicle that went back (a new run) gets its road again, from the segment under its
-        # rear axle (one before, for margin).
-        j = max(0, int((x - self.road.start_distance) // (self.seg_n * self.road.spacing)) - 1)
-        if x < self.rear - _REWIND_M and j < self.next_segment:
-            self.get_logger().info(f"the vehicle went back from {self.rear:.1f} m to {x:.1f} m "
-                                   f"(restarted?): publishing the road again from segment {j}")
-            self.next_segment = j
-        self.rear = x
+        # A stray state (a step going back or far ahead, a position it could not have reached)
+        # is rejected: it never moves the road window.
+        restart, taken, rejected = self.stream.push(msg.step, msg)
+        for reason, text in rejected:
+            self.rejections.reject("state", reason, f"/vehicle/state: {text}")
+        if not taken:
+            return
+        if restart:
+            self._rewind(taken[0].distance)
+        self.rear = taken[-1].distance
         self.publish_ahead()
+
+    def _rewind(self, x: float) -> None:
+        """A restarted vehicle (confirmed by its states) gets its road again, from the segment
+        under its rear axle at ``x`` (one before, for margin)."""
+        j = max(0, int((x - self.road.start_distance) // (self.seg_n * self.road.spacing)) - 1)
+        if j < self.next_segment:
+            self.get_logger().info(f"the vehicle restarted at {x:.1f} m (was at {self.rear:.1f} "
+                                   f"m): publishing the road again from segment {j}")
+            self.next_segment = j
 
     def log_summary(self) -> None:
         """At exit: the rejected inputs per reason (print: the context may be down already)."""
