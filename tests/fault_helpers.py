@@ -174,6 +174,8 @@ class Monitor(InProcessNode):
         n.create_subscription(RoadProfile, ROAD_TOPIC, self._on_road, latched_qos(100))
         n.create_subscription(BrakeCommand, BRAKE_TOPIC, self._on_brake, latched_qos(1))
         self.publishers: list[Any] = []
+        self.injecting: set[str] = set()  # topics this process publishes on now
+        self.road_max_index = -1  # the highest segment index the road node published
         return self
 
     def _spin(self) -> None:
@@ -221,6 +223,8 @@ class Monitor(InProcessNode):
         self.last_metrics = m
 
     def _on_road(self, m: Any) -> None:
+        if ROAD_TOPIC not in self.injecting:
+            self.road_max_index = max(self.road_max_index, m.segment_index)
         if self.publishers:
             return  # while this process injects, its own segments must not count as the road's
         if self.last_road is None or m.segment_index >= self.last_road.segment_index:
@@ -260,18 +264,24 @@ class Monitor(InProcessNode):
         return False
 
     # injection
-    def publish(self, msg_type: Any, topic: str, qos: Any, msgs: Sequence[Any],
+    def publish(self, msg_type: Any, topic: str, qos: Any,
+                msgs: Sequence[Any] | Callable[[], Sequence[Any]],
                 min_subscribers: int = 1, timeout_s: float = 15.0) -> Any:
         """Publish ``msgs`` on ``topic`` once matched with every subscriber the graph shows
         (at least ``min_subscribers`` besides this process's own); returns the publisher
-        (keep it until the effect was seen: a reliable writer destroyed at once may drop)."""
+        (keep it until the effect was seen: a reliable writer destroyed at once may drop).
+        ``msgs`` may be a function giving them, called once matched (messages made from the
+        graph's latest state)."""
         pub = self.node.create_publisher(msg_type, topic, qos)
         self.publishers.append(pub)
+        self.injecting.add(topic)
         own = 1 if topic in (PITCH_TOPIC, STATE_TOPIC, METRICS_TOPIC,
                              ROAD_TOPIC, BRAKE_TOPIC) else 0
         self.wait_until(lambda: pub.get_subscription_count() >= max(
             min_subscribers + own, self.node.count_subscribers(topic)), timeout_s,
             f"subscribers of {topic}")
+        if callable(msgs):
+            msgs = msgs()
         for m in msgs:
             pub.publish(m)
         self.last_sent = (pub, list(msgs))
@@ -287,6 +297,7 @@ class Monitor(InProcessNode):
         for pub in self.publishers:
             self.node.destroy_publisher(pub)
         self.publishers.clear()
+        self.injecting.clear()
 
 
 def copy_msg(msg: Any) -> Any:

@@ -43,6 +43,7 @@ from pitch_sim_pkg.contract.clock import stamp_from_step, stamp_to_s
 from pitch_sim_pkg.contract.fields import STALE_BRAKE, STALE_ROAD
 from pitch_sim_pkg.contract.topics import (BRAKE_TOPIC, PITCH_TOPIC, PROGRESS_TOPIC, ROAD_TOPIC,
                                            STATE_BATCH_TOPIC, STATE_TOPIC)
+from pitch_sim_pkg.contract.validate import STATE_RESTART_BELOW_STEPS
 from pitch_sim_pkg.domain_lock import claim_domain
 from pitch_sim_pkg.nodes.qos import control_qos, latched_qos, stream_qos
 from procs import graph_children
@@ -449,6 +450,30 @@ def _state_variant(**changes):
     return act
 
 
+def _stray_state(step_shift: int, distance_shift: float = 0.0, min_step: int = 0):
+    """One /vehicle/state made from the vehicle's latest once matched: ``step_shift`` steps
+    away (stamped with its step's time, as the vehicle's) and ``distance_shift`` m further,
+    after the run passed ``min_step``; notes the brake-stale count and the road node's front
+    (highest segment index) and the distance before it."""
+    def act(ctx: Ctx):
+        from pitch_msgs_pkg.msg import VehicleState
+
+        mon = ctx.mon
+        mon.wait_until(lambda: mon.last_state.step >= min_step, 20, f"the run past step {min_step}")
+        ctx.notes.append((mon.last_state.stale_brake_steps, mon.road_max_index,
+                          mon.last_state.distance))
+
+        def build():
+            m = fh.copy_msg(mon.last_state)
+            m.header.frame_id = fh.INJECTED_FRAME
+            m.step = m.step + step_shift
+            m.header.stamp.sec, m.header.stamp.nanosec = stamp_from_step(m.step)
+            m.distance = m.distance + distance_shift
+            return [m]
+        return mon.publish(VehicleState, STATE_TOPIC, latched_qos(1), build, min_subscribers=2)
+    return act
+
+
 def _batch_variant(step_ahead: int, **changes):
     """A VehicleStateBatch of one sample (the latest state, ``step_ahead`` steps ahead, changed) for
     the metrics node (/vehicle/state comes every 20 steps: ahead by 100 is ahead of the batches)."""
@@ -520,6 +545,33 @@ def recovers(ctx: Ctx, bit: int, attr: str, what: str) -> str:
     d = _stale_delta(ctx, attr, settle_s=0.2, window_s=1.0)
     assert d == 0, f"{what} input stale again ({d} steps) after it recovered"
     return f"{what} input fresh again {took:.1f} s after the restart"
+
+
+def brake_lease_kept(ctx: Ctx) -> str:
+    """After a stray state 2 s back: the brake node kept its lease (it once took the state for a
+    restart: valid_until = -inf, then a command whose lease had expired 1.5 s before, so the
+    vehicle ran on a stale brake input until the next state)."""
+    mon = ctx.mon
+    stale_before = ctx.notes.pop()[0]
+    assert mon.wait_sim(1.0, 10), "simulation time stopped advancing"
+    d = mon.last_state.stale_brake_steps - stale_before
+    assert d == 0, f"the brake input went stale for {d} steps after the stray state: the lease was reset"
+    return "lease kept: brake input never stale"
+
+
+def road_window_kept(ctx: Ctx) -> str:
+    """After a stray state 1000 km ahead: the road node still publishes only the window ahead of the
+    vehicle (it once published every remaining segment at once)."""
+    mon = ctx.mon
+    _, front_before, x_before = ctx.notes.pop()
+    assert mon.wait_sim(1.0, 10), "simulation time stopped advancing"
+    travelled_m = mon.last_state.distance - x_before
+    # 2 m segments (fault_helpers.GRAPH_PARAMS); 50 of slack (the monitor's view may lag)
+    most = front_before + int(travelled_m / 2.0) + 50
+    assert mon.road_max_index <= most, (
+        f"the road node published up to segment {mon.road_max_index} (was {front_before}, the vehicle "
+        f"moved {travelled_m:.1f} m): it followed the stray position")
+    return f"road window kept (front segment {front_before} -> {mon.road_max_index})"
 
 
 def metrics_finite(ctx: Ctx, missed_before: int | None = None) -> str:
@@ -685,6 +737,17 @@ FAULTS = [
     Fault("state_nan_static_load", "VehicleState with tire_load_static_front = NaN (input of the brake node)",
           r"ignoring a vehicle state with tire_load_static_front = nan N", "brake_node",
           _state_variant(tire_load_static_front=math.nan), brake_recovers),
+    Fault("state_stray_old_step", "one VehicleState 2000 steps (2 s) back in the middle of the run (input of "
+          "the brake node, which once took it for a restart: lease reset, an expired command)",
+          r"/vehicle/state: ignoring sample \d+: out of order, \d+ steps behind the stream .*rejected "
+          r"state inputs so far: .*out of order \d+", "brake_node",
+          _stray_state(-2000, min_step=STATE_RESTART_BELOW_STEPS + 2000), brake_lease_kept),
+    # 30 s on (the monitor's view of the run may lag a few seconds): 1000 km is 3 km at most
+    Fault("state_far_ahead_position", "one VehicleState 1000 km ahead of the vehicle (finite, passes the range "
+          "check) 30 s on (input of the road node, which once published the rest of the road at once)",
+          r"/vehicle/state: ignoring sample \d+: distance = .* m is \+[0-9.e+]+ m from the state \d+ steps "
+          r"before .*rejected state inputs so far: .*far ahead \d+", "road_profile_node",
+          _stray_state(30_000, 1e6), road_window_kept),
     # /brake/demand -> brake_node
     Fault("brake_demand_flood", "20 'brake now' demands on /brake/demand while already braking",
           "", "brake_node", _brake_demand_flood, brake_recovers),
@@ -780,9 +843,9 @@ def test_malformed_input(fault: Fault, live: Ctx):
 
 
 # --- kill -9 and restart -----------------------------------------------------------------------
-def _restart_check(name: str, old_step: int):
+def _restart_check(name: str, old_step: int, marks: dict[str, int]):
     """The check after `name` was killed and started again (old_step: the vehicle's last step
-    seen before the kill)."""
+    seen before the kill; marks: each process's output line count then)."""
     def check(ctx: Ctx) -> str:
         mon = ctx.mon
         if name == "road_profile_node":
@@ -806,8 +869,13 @@ def _restart_check(name: str, old_step: int):
                 raise TimeoutError(f"{exc} (old run's last step {old_step}, last seen {seen})") from None
             mon.wait_until(lambda: mon.last_state.road_front != 0.0, 10,
                            "the restarted vehicle on the class B road (road_front != 0), not a flat one")
+            # the road and brake nodes take the new run for a restart (once its states confirm it)
+            for node in ("road_profile_node", "brake_node"):
+                line = fh.wait_after(ctx.graph.procs[node], marks[node], r"the vehicle restarted", 10)
+                assert line is not None, f"{node} did not take the new run for a restart"
             metrics_finite(ctx)
-            return road_stays_fresh(ctx) + "; road under the new run; metrics follow"
+            return (road_stays_fresh(ctx) + "; road under the new run; road and brake nodes saw the "
+                    "restart; metrics follow")
         raise AssertionError(name)
     return check
 
@@ -827,7 +895,8 @@ def test_kill_and_restart(name: str, live: Ctx):
     _note(cid, "kill", f"kill -9 {name} during the realtime run, then start it again", expected, "")
     observed: list[str] = []
     try:
-        vmark = fh.mark(g.procs["vehicle_node"]) if name != "vehicle_node" else 0
+        marks = {n: fh.mark(p) for n, p in g.procs.items()}
+        vmark = marks["vehicle_node"] if name != "vehicle_node" else 0
         old_step = mon.last_state.step if mon.last_state is not None else 1 << 62
         g.kill(name)
         if name != "vehicle_node":
@@ -840,7 +909,7 @@ def test_kill_and_restart(name: str, live: Ctx):
                 assert line is not None, f"the vehicle did not flag the missing {name}"
                 observed.append("vehicle: " + line.split("]: ", 1)[-1][:120])
         g.start(name, 60)
-        observed.append(_restart_check(name, old_step)(live))
+        observed.append(_restart_check(name, old_step, marks)(live))
         observed += _common_checks(live, cid)
     except Exception as exc:  # noqa: BLE001 - recorded, then re-raised
         observed.append(f"FAILED: {type(exc).__name__}: {str(exc).splitlines()[0][:240]}")
