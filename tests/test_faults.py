@@ -843,9 +843,9 @@ def test_malformed_input(fault: Fault, live: Ctx):
 
 
 # --- kill -9 and restart -----------------------------------------------------------------------
-def _restart_check(name: str, old_step: int, marks: dict[str, int]):
+def _restart_check(name: str, old_step: int):
     """The check after `name` was killed and started again (old_step: the vehicle's last step
-    seen before the kill; marks: each process's output line count then)."""
+    seen before the kill)."""
     def check(ctx: Ctx) -> str:
         mon = ctx.mon
         if name == "road_profile_node":
@@ -869,13 +869,13 @@ def _restart_check(name: str, old_step: int, marks: dict[str, int]):
                 raise TimeoutError(f"{exc} (old run's last step {old_step}, last seen {seen})") from None
             mon.wait_until(lambda: mon.last_state.road_front != 0.0, 10,
                            "the restarted vehicle on the class B road (road_front != 0), not a flat one")
-            # the road and brake nodes take the new run for a restart (once its states confirm it)
-            for node in ("road_profile_node", "brake_node"):
-                line = fh.wait_after(ctx.graph.procs[node], marks[node], r"the vehicle restarted", 10)
-                assert line is not None, f"{node} did not take the new run for a restart"
+            # the brake node follows the new run: its commands at the new run's time (a node
+            # that took the new states for strays would stay at the old run's)
+            mon.wait_until(lambda: abs(stamp_to_s(mon.last_brake.header.stamp) - mon.sim_time()) < 1.0,
+                           10, "brake commands at the new run's time")
             metrics_finite(ctx)
-            return (road_stays_fresh(ctx) + "; road under the new run; road and brake nodes saw the "
-                    "restart; metrics follow")
+            return (road_stays_fresh(ctx) + "; road under the new run; brake commands follow it; "
+                    "metrics follow")
         raise AssertionError(name)
     return check
 
@@ -895,8 +895,7 @@ def test_kill_and_restart(name: str, live: Ctx):
     _note(cid, "kill", f"kill -9 {name} during the realtime run, then start it again", expected, "")
     observed: list[str] = []
     try:
-        marks = {n: fh.mark(p) for n, p in g.procs.items()}
-        vmark = marks["vehicle_node"] if name != "vehicle_node" else 0
+        vmark = fh.mark(g.procs["vehicle_node"]) if name != "vehicle_node" else 0
         old_step = mon.last_state.step if mon.last_state is not None else 1 << 62
         g.kill(name)
         if name != "vehicle_node":
@@ -909,7 +908,7 @@ def test_kill_and_restart(name: str, live: Ctx):
                 assert line is not None, f"the vehicle did not flag the missing {name}"
                 observed.append("vehicle: " + line.split("]: ", 1)[-1][:120])
         g.start(name, 60)
-        observed.append(_restart_check(name, old_step, marks)(live))
+        observed.append(_restart_check(name, old_step)(live))
         observed += _common_checks(live, cid)
     except Exception as exc:  # noqa: BLE001 - recorded, then re-raised
         observed.append(f"FAILED: {type(exc).__name__}: {str(exc).splitlines()[0][:240]}")

@@ -270,13 +270,15 @@ def test_state_stream_every_20_steps_a_stray_step_back_or_ahead_never_moves_it()
     # 2 s back (once "the simulation restarted" for the brake node), a duplicate, 10^9 ahead
     assert _feed_states(st, [(58_000, 580.0), (60_000, 600.0), (10**9, 0.0), (60_020, 600.2)]) == (
         0, [60_020], ["out of order", "duplicate", "far ahead"])
-    # back to a low step (it could be a restart) or 5 s ahead: held, dropped as the stream goes on
-    assert _feed_states(st, [(40, 0.4), (60_040, 600.4), (65_040, 650.4), (60_060, 600.6)]) == (
-        0, [60_040, 60_060], ["not continued", "not continued"])
+    # back to a low step or 30 s back (each could be a restart) or 5 s ahead: held, dropped as
+    # the stream goes on
+    assert _feed_states(st, [(40, 0.4), (60_040, 600.4), (30_040, 300.4), (60_060, 600.6),
+                             (65_060, 650.6), (60_080, 600.8)]) == (
+        0, [60_040, 60_060, 60_080], ["not continued"] * 3)
     # a lost state: the stream goes on once 5 states follow the gap
-    assert _feed_states(st, _run(60_100, 60_160)) == (0, [], [])
-    assert _feed_states(st, _run(60_180, 60_200)) == (0, [60_100, 60_120, 60_140, 60_160, 60_180,
-                                                          60_200], [])
+    assert _feed_states(st, _run(60_120, 60_180)) == (0, [], [])
+    assert _feed_states(st, _run(60_200, 60_220)) == (0, [60_120, 60_140, 60_160, 60_180, 60_200,
+                                                          60_220], [])
 
 
 def test_state_stream_a_restart_from_a_low_step_is_taken_once_5_states_follow():
@@ -294,6 +296,10 @@ def test_state_stream_a_restart_from_a_low_step_is_taken_once_5_states_follow():
     _feed_states(st, _run(200, 30_000))
     assert _feed_states(st, [(0, 0.0)] + _run(2000, 2080)) == (1, [2000, 2020, 2040, 2060, 2080],
                                                               ["not continued"])
+    # a restart first seen late (its first 15 s went by unseen): more than 10 s behind the stream
+    _feed_states(st, _run(2100, 60_000))
+    assert _feed_states(st, _run(15_000, 15_080)) == (
+        1, [15_000, 15_020, 15_040, 15_060, 15_080], [])
 
 
 def test_state_stream_follows_a_stream_slower_than_its_window():

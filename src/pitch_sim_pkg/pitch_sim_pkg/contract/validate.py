@@ -44,8 +44,9 @@ STATE_WINDOW_STEPS = 20
 #: A restart or a jump of the stream counts once this many states follow it in order (0.1 s at
 #: 50 Hz); one stray state never moves the stream.
 STATE_CONFIRM_SAMPLES = 5
-#: A step back below this (10 s) may be a restarted vehicle (held until confirmed); a step back
-#: to a later one is out of order. A restarted vehicle publishes from step 0.
+#: A step back below this (10 s), or more than this behind the stream, may be a restarted
+#: vehicle (held until confirmed): it publishes from step 0, and a node that discovers it late
+#: sees it from a later step. A step back by less, to a later one, is out of order.
 STATE_RESTART_BELOW_STEPS = 10_000
 #: A step more than this after the last one (1 h) is corrupt: rejected at once, not held.
 STATE_MAX_GAP_STEPS = 3_600_000
@@ -348,8 +349,9 @@ class StepStream:
     every step is sampled). A step taken already or behind the stream is rejected: DUPLICATE where
     every step is sampled (window 1: it was taken), else OUT_OF_ORDER (DUPLICATE for the last step
     again). A stray sample must not move the stream, so a discontinuity is only a candidate: a
-    step back below ``restart_below_steps`` (a restart) or a jump beyond the window (lost
-    samples). Its samples are held until ``confirm_samples`` of them follow each other (a
+    step back below ``restart_below_steps`` (a restart) or, with ``restart_behind_steps``, more
+    than that behind the stream (a restart first seen late: its start went by unseen), or a jump
+    beyond the window (lost samples). Its samples are held until ``confirm_samples`` of them follow each other (a
     restart's within ``confirm_samples`` windows of each other), then taken, after a restart if
     it went back; the window becomes at least their spacing, so a stream slower than
     ``window_steps`` is followed too. They are dropped (NOT_CONTINUED) when the old stream goes on
@@ -364,12 +366,14 @@ class StepStream:
 
     def __init__(self, confirm_samples: int = 100, max_gap_steps: int = 60_000,
                  window_steps: int = 1, restart_below_steps: int = 1,
+                 restart_behind_steps: int | None = None,
                  fits: Callable[[Any, Any], None] | None = None) -> None:
         self.confirm_samples = confirm_samples
         self.max_gap_steps = max_gap_steps
         self.min_window_steps = window_steps
         self.window_steps = window_steps
         self.restart_below_steps = restart_below_steps
+        self.restart_behind_steps = restart_behind_steps
         self.fits = fits
         self.last_step = -1  # -1: nothing taken yet (the first sample is taken as it comes)
         self.last_item: Any = None
@@ -391,7 +395,7 @@ class StepStream:
             self.last_step, self.last_item = step, item
             return False, [item], out
         if step <= last:
-            if step < self.restart_below_steps and not self.held:
+            if self._may_restart(step) and not self.held:
                 self.held, self.held_restart = [(step, item)], True
                 return False, [], out
             return False, [], out + [self._behind(step)]
@@ -427,11 +431,17 @@ class StepStream:
             return self._confirm() if len(held) >= self.confirm_samples else (False, [], out)
         if first <= step <= newest:
             return False, [], out + [(DUPLICATE, f"ignoring sample {step}: a duplicate")]
-        if step < self.restart_below_steps and step <= last:  # a newer restart candidate
+        if step <= last and self._may_restart(step):  # a newer restart candidate
             out.append((NOT_CONTINUED, f"ignoring {len(held)} sample(s) from step {first}: a new "
                         f"run starts at step {step}"))
             held.clear()
         return None
+
+    def _may_restart(self, step: int) -> bool:
+        """Whether ``step``, behind the stream, may be the start of a new run."""
+        behind = self.restart_behind_steps
+        return (step < self.restart_below_steps
+                or (behind is not None and self.last_step - step > behind))
 
     def _confirm(self) -> tuple[bool, list[Any], list[tuple[str, str]]]:
         """Take the held samples: confirmed (a restart, or the stream after a gap)."""
@@ -473,4 +483,4 @@ def state_stream(fits: Callable[[Any, Any], None] | None = None) -> StepStream:
     default) for its consumers: a StepStream with the STATE_* bounds; ``fits`` as in StepStream
     (the road node: check_state_motion)."""
     return StepStream(STATE_CONFIRM_SAMPLES, STATE_MAX_GAP_STEPS, STATE_WINDOW_STEPS,
-                      STATE_RESTART_BELOW_STEPS, fits)
+                      STATE_RESTART_BELOW_STEPS, STATE_RESTART_BELOW_STEPS, fits)
