@@ -75,7 +75,10 @@ class MetricsNode(Node):
         self.pitch_missed = 0
         self.rejections = Rejections()
         self.stream = StepStream(RESTART_CONFIRM_STEPS, MAX_STEP_GAP)
-        self.pitch_stream = StepStream(RESTART_CONFIRM_STEPS, MAX_STEP_GAP)
+        # /sprung/pitch is volatile: a restarted vehicle's first steps go by before its writer
+        # matched, so a new run may first be seen from a later step, far behind the old one.
+        self.pitch_stream = StepStream(RESTART_CONFIRM_STEPS, MAX_STEP_GAP,
+                                       restart_behind_steps=PITCH_RESTART_BEHIND_STEPS)
         self.batch_run = self.pitch_run = 0
         self.last_pitch_step = -1
         self.next_publish_step = 0
@@ -325,6 +328,10 @@ MAX_STEP_GAP = 60_000
 #: A step 0 after the run, or a jump ahead, is a restart (or a gap) only once this many samples
 #: follow it in order (0.1 s); a single stray sample is rejected, never resets the statistics.
 RESTART_CONFIRM_STEPS = 100
+
+#: /sprung/pitch: a step this many steps behind the stream (10 s) may start a new run (once
+#: RESTART_CONFIRM_STEPS follow it); closer behind, it is a duplicate or a stray.
+PITCH_RESTART_BEHIND_STEPS = 10_000
 
 #: pitch_source = topic: a batch sample waits for its /sprung/pitch sample while fewer than this
 #: many samples wait (10 s of simulation; a lockstep lead is max_lead_steps, 2000 by default).
