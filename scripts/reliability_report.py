@@ -48,7 +48,14 @@ def fault_section(report: dict, returncode: int | None) -> str:
          f"- result: **{passed} of {len(cases)} cases pass**"
          + (f", {len(failed)} fail" if failed else "")
          + (f" (pytest exit status {returncode})" if returncode is not None else "")
-         + f"; wall time of the suite {report.get('wall_s', '?')} s", ""]
+         + f"; wall time of the suite {report.get('wall_s', '?')} s", "",
+         "| class | cases | pass | not passing |", "|---|---|---|---|"]
+    for key, title in groups:  # the case count by class and result
+        rows = [c for c in cases if c.get("group") == key]
+        ok = sum(1 for c in rows if c.get("outcome") == "passed")
+        if rows:
+            L.append(f"| {title.split(':')[0]} | {len(rows)} | {ok} | {len(rows) - ok} |")
+    L.append("")
     for key, title in groups:
         rows = [c for c in cases if c.get("group") == key]
         if not rows:
