@@ -29,6 +29,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 
@@ -38,6 +39,7 @@ from pitch_sim_pkg.contract.topics import CLOCK_TOPIC
 from pitch_sim_pkg.nodes.messages import message_class
 from pitch_sim_pkg.nodes.qos import profile
 from pitch_sim_pkg.nodes.ros_params import refuse_undeclared
+from pitch_sim_pkg.nodes.runner import StopRequest
 from pitch_sim_pkg.output import OneLineArgumentParser
 
 
@@ -83,11 +85,11 @@ class Replay(Node):
             info.topics[t], ([], []))[1]) for t in topics}
         self.published = 0
 
-    def wait_subscribers(self, timeout_s: float) -> None:
+    def wait_subscribers(self, timeout_s: float, stop: StopRequest) -> None:
         """Spin until every replayed data topic has a subscriber, at most ``timeout_s``."""
         deadline = time.monotonic() + timeout_s
         data_pubs = [p for t, p in self.pubs.items() if t != CLOCK_TOPIC]
-        while any(p.get_subscription_count() == 0 for p in data_pubs):
+        while any(p.get_subscription_count() == 0 for p in data_pubs) and not stop.requested:
             if time.monotonic() > deadline:
                 missing = [t for t, p in self.pubs.items() if p.get_subscription_count() == 0]
                 self.get_logger().warning(f"no subscriber on {', '.join(missing)} after "
@@ -95,17 +97,19 @@ class Replay(Node):
                 return
             rclpy.spin_once(self, timeout_sec=0.05)
 
-    def play(self, start_ns: int, rate: float) -> None:
-        """One pass over the bag from log time ``start_ns``, ``rate`` times as fast as recorded."""
+    def play(self, start_ns: int, rate: float, stop: StopRequest) -> None:
+        """One pass over the bag from log time ``start_ns``, ``rate`` times as fast as recorded,
+        until ``stop`` is requested (looked at every 0.1 s at the latest)."""
         t0_wall = time.monotonic()
         last_clock = None
         for topic, msgtype, log_ns, data in bags.iter_raw(self.info.path, self.topics):
             if log_ns < start_ns:
                 continue
             due = t0_wall + (log_ns - start_ns) * 1e-9 / rate
-            wait = due - time.monotonic()
-            if wait > 0.002:
-                time.sleep(wait - 0.001)
+            while (wait := due - time.monotonic()) > 0.002 and not stop.requested:
+                time.sleep(min(wait - 0.001, 0.1))
+            if stop.requested:
+                return
             while time.monotonic() < due:
                 pass  # the last millisecond: spin for timing
             if self.clock_pub is not None and self.has_stamp[topic]:
@@ -137,26 +141,32 @@ def replay(args: argparse.Namespace) -> int:
     duration = info.duration_s
     if args.start >= duration and duration > 0:
         raise bags.BagError(f"--start {args.start} s is past the end of the bag ({duration:.3f} s)")
+    # Our own handlers (runner.StopRequest): Ctrl-C stops the loop, then the node and the
+    # context go; rclpy's would shut the context down under a publishing loop.
+    stop = StopRequest().install()
+    rclpy.init(args=args.ros_args, signal_handler_options=SignalHandlerOptions.NO)
     try:
-        with rclpy.init(args=args.ros_args):
-            node = Replay(info, topics, own_clock=not args.no_clock and CLOCK_TOPIC not in topics)
-            if args.wait_subscribers:
-                node.wait_subscribers(args.wait_timeout_s)
-            print(f"pitch-replay: {info.path}: {sum(info.counts[t] for t in topics)} messages on "
-                  f"{len(topics)} topics, {duration:.3f} s at rate {args.rate:g}", flush=True)
-            start_ns = info.start_ns + int(args.start * 1e9)
-            passes = 0
-            while True:
-                node.play(start_ns, args.rate)
-                passes += 1
-                if not args.loop:
-                    break
+        node = Replay(info, topics, own_clock=not args.no_clock and CLOCK_TOPIC not in topics)
+        if args.wait_subscribers:
+            node.wait_subscribers(args.wait_timeout_s, stop)
+        print(f"pitch-replay: {info.path}: {sum(info.counts[t] for t in topics)} messages on "
+              f"{len(topics)} topics, {duration:.3f} s at rate {args.rate:g}", flush=True)
+        start_ns = info.start_ns + int(args.start * 1e9)
+        passes = 0
+        while not stop.requested:
+            node.play(start_ns, args.rate, stop)
+            passes += 1
+            if not args.loop:
+                break
+        if not stop.requested:
             node.linger()
-            print(f"pitch-replay: published {node.published} messages ({passes} pass"
-                  f"{'es' if passes != 1 else ''})", flush=True)
-            node.destroy_node()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
+        print(f"pitch-replay: published {node.published} messages ({passes} pass"
+              f"{'es' if passes != 1 else ''})", flush=True)
+        node.destroy_node()
+    except ExternalShutdownException:
+        pass
+    finally:
+        rclpy.try_shutdown()
     return 0
 
 
