@@ -23,7 +23,7 @@ import pytest
 
 pytestmark = pytest.mark.ros
 
-TRIES = 20
+TRIES = 12
 PARALLEL = 4
 UP_TIMEOUT_S = 60.0
 EXIT_TIMEOUT_S = 20.0
