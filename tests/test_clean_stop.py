@@ -23,7 +23,7 @@ import pytest
 
 pytestmark = pytest.mark.ros
 
-TRIES = 12
+TRIES = 20
 PARALLEL = 4
 UP_TIMEOUT_S = 60.0
 EXIT_TIMEOUT_S = 20.0

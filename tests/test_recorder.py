@@ -165,10 +165,10 @@ def test_lockstep_recorder_paused_loses_nothing_on_any_topic(ros_env, tmp_path):
         assert s["lost"] == 0, (topic, s)
 
 
-def test_sigkill_six_times_repair_loses_at_most_last_second(ros_env, tmp_path):
+def test_sigkill_ten_times_repair_loses_at_most_last_second(ros_env, tmp_path):
     rng = random.Random(12345)
     transport_gaps = 0  # steps DDS did not deliver (not the recorder's doing): reported only
-    for i in range(6):
+    for i in range(10):
         bag = tmp_path / f"killed{i}"
         # A fresh publisher per kill: a SIGKILLed reader stays matched (and its shared-memory
         # port stays open) until its lease expires, which would stall a long-lived writer.
