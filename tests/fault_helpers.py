@@ -105,6 +105,7 @@ class LiveGraph:
         self.dead: list[RosProcess] = []  # killed or stopped processes, for the final checks
         self.bags: list[Path] = []
         self.crashed_bags: list[Path] = []
+        self.silent_bags: list[Path] = []  # of a recorder stopped because it received nothing
 
     def cmd(self, name: str) -> list[str]:
         if name == "recorder":
@@ -113,8 +114,8 @@ class LiveGraph:
             return ["pitch-record", "-o", str(bag)]
         return [name, "--ros-args", "--params-file", str(self.params)]
 
-    def start(self, name: str, timeout_s: float = 60.0) -> RosProcess:
-        proc = RosProcess(self.cmd(name), env=self.env, stop_timeout_s=20.0)
+    def start(self, name: str, timeout_s: float = 60.0, extra_env: dict[str, str] | None = None) -> RosProcess:
+        proc = RosProcess(self.cmd(name), env={**self.env, **(extra_env or {})}, stop_timeout_s=20.0)
         self.procs[name] = proc
         if READY.get(name):
             proc.wait_for(READY[name], timeout_s)
@@ -126,6 +127,12 @@ class LiveGraph:
         self.dead.append(proc)
         if name == "recorder":
             self.crashed_bags.append(self.bags[-1])
+
+    def stop(self, name: str) -> int:
+        """SIGINT one process; its exit code."""
+        proc = self.procs.pop(name)
+        self.dead.append(proc)
+        return proc.stop()
 
     def alive(self) -> dict[str, bool]:
         return {n: p.proc.poll() is None for n, p in self.procs.items()}

@@ -843,6 +843,30 @@ def test_malformed_input(fault: Fault, live: Ctx):
 
 
 # --- kill -9 and restart -----------------------------------------------------------------------
+#: A process started after a kill -9 may reuse the dead one's Fast DDS shared-memory port and then
+#: receive nothing although every topic is matched (eProsima/Fast-DDS#5053, #5469; seen once in
+#: CI, 20 s without one message; not reproduced in 6 local restarts). The fallback that docs/
+#: RELIABILITY.md gives users: start it again on UDP only.
+SHM_FALLBACK_ENV = {"FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
+
+
+def _restarted_recorder_writes(ctx: Ctx) -> str:
+    """The restarted recorder's first /sprung/pitch; if none comes within 20 s, it is stopped
+    (its empty bag must still open) and started once more on UDP only, and the report says so."""
+    g = ctx.graph
+    try:
+        g.procs["recorder"].wait_for(r"first message on /sprung/pitch", 20)
+        return "new recorder writing"
+    except TimeoutError:
+        pass
+    g.silent_bags.append(g.bags[-1])
+    code = g.stop("recorder")
+    g.start("recorder", 60, extra_env=SHM_FALLBACK_ENV)
+    g.procs["recorder"].wait_for(r"first message on /sprung/pitch", 20)
+    return (f"the restarted recorder received nothing in 20 s (stopped: exit {code}); started again "
+            "with FASTDDS_BUILTIN_TRANSPORTS=UDPv4: writing (Fast-DDS shared-memory port after kill -9)")
+
+
 def _restart_check(name: str, old_step: int):
     """The check after `name` was killed and started again (old_step: the vehicle's last step
     seen before the kill)."""
@@ -855,9 +879,7 @@ def _restart_check(name: str, old_step: int):
         if name == "metrics_node":
             return metrics_finite(ctx)
         if name == "recorder":
-            rec = ctx.graph.procs["recorder"]
-            rec.wait_for(r"first message on /sprung/pitch", 20)
-            return "new recorder writing"
+            return _restarted_recorder_writes(ctx)
         if name == "vehicle_node":
             # a new run from t = 0: its consumers must follow it (the road from its start). Any
             # step below the old run's is the new run's (the monitor may match it some time late)
@@ -994,7 +1016,9 @@ def test_clean_stop_and_no_bag_lost(live: Ctx):
     assert all(rc == 0 for _, rc, _ in repaired), repaired
     assert not errors, errors
     assert len(counts) == len(g.bags) >= 2
-    assert all(c.get("/sprung/pitch", 0) > 0 for c in counts.values()), counts
+    # every bag holds pitch but that of a recorder stopped for receiving nothing (reported above)
+    silent = {b.name for b in g.silent_bags}
+    assert all(c.get("/sprung/pitch", 0) > 0 for b, c in counts.items() if b not in silent), counts
 
 
 # ================================================================================================
@@ -1152,7 +1176,10 @@ def test_lockstep_hostile_clock_and_pitch(tmp_path, lockstep_env, lockstep_clean
     assert dropped, "metrics_node did not say it dropped the non-finite /sprung/pitch samples"
     # the step going back (3) is rejected and counted, not applied: it once cleared the pitch
     # queue, and a sample waiting for its pitch then took the batch's copy (1 missed, clean 0)
-    assert got["pitch_samples_missed"] == want["pitch_samples_missed"], got["pitch_samples_missed"]
+    missed = [ln.split("]: ", 1)[-1] for ln in graph.output.splitlines()
+              if "[metrics_node]" in ln and "no /sprung/pitch sample for step" in ln]
+    assert got["pitch_samples_missed"] == want["pitch_samples_missed"], (
+        got["pitch_samples_missed"], "held: " + str(re.findall(fh.HELD_LINE, graph.output)[:1]), missed[:5])
     assert got["rejected"].get("pitch duplicate", 0) >= 1, got["rejected"]
 
 

@@ -7,6 +7,7 @@ import rclpy
 import pytest
 
 from pitch_sim_pkg.contract.clock import stamp_from_step
+from pitch_sim_pkg.contract.flow import READY_HOLD_TICKS
 from pitch_sim_pkg.nodes.flow_client import FlowClient
 
 
@@ -57,3 +58,15 @@ def test_threshold_can_change_at_run_time(client):
     client.update(14)
     client.update(15)
     assert [m[1] for m in client._pub.msgs] == [10, 15]
+
+
+def test_ready_once_matched_on_consecutive_ticks(client):
+    """Step 0 ("ready") only after the inputs were matched READY_HOLD_TICKS resend ticks in a
+    row; a tick unmatched starts the count again."""
+    matched = iter([True, False] + [True] * READY_HOLD_TICKS)
+    client.ready = lambda: next(matched)
+    for _ in range(1 + READY_HOLD_TICKS):
+        client.resend()
+    assert client._pub.msgs == []
+    client.resend()
+    assert [m[1] for m in client._pub.msgs] == [0]

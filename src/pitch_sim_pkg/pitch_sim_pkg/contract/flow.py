@@ -23,6 +23,12 @@ from pitch_sim_pkg.core.params import ParameterError
 PROGRESS_EVERY_STEPS = 100
 #: ... and again every this much wall time (s), news or not.
 PROGRESS_RESEND_S = 0.1
+#: A consumer says "ready" once its inputs have been matched on this many resend ticks in a row.
+#: Why wait: the vehicle starts when its writers have matched every reader it knows of, but it
+#: learns of a consumer's readers on a discovery channel of their own (DDS sends readers and
+#: writers apart), which may lag the consumer's ready report; a reader it did not know of at
+#: the start would miss the first samples of a volatile topic (/sprung/pitch).
+READY_HOLD_TICKS = 3
 
 
 def report_due(step: int, reported_step: int, every_steps: int = PROGRESS_EVERY_STEPS) -> bool:

@@ -17,8 +17,8 @@ from rclpy.node import Node
 from pitch_msgs_pkg.msg import ConsumerProgress
 
 from pitch_sim_pkg.contract.clock import stamp_from_step
-from pitch_sim_pkg.contract.flow import (PROGRESS_EVERY_STEPS, PROGRESS_RESEND_S, report_due,
-                                         resend_step)
+from pitch_sim_pkg.contract.flow import (PROGRESS_EVERY_STEPS, PROGRESS_RESEND_S, READY_HOLD_TICKS,
+                                         report_due, resend_step)
 from pitch_sim_pkg.contract.topics import PROGRESS_TOPIC, VEHICLE_TOPIC_NAMES
 from pitch_sim_pkg.nodes.qos import control_qos
 
@@ -41,9 +41,11 @@ class FlowClient:
                  resend_s: float = PROGRESS_RESEND_S,
                  ready: Callable[[], bool] | None = None) -> None:
         self.every_steps = int(every_steps)
-        # Before its first sample: "ready" (step 0, flow.py) once ready() says its inputs are
-        # matched; by default, once every subscription of the node on a vehicle topic is.
+        # Before its first sample: "ready" (step 0, flow.py) once ready() has said its inputs
+        # are matched on READY_HOLD_TICKS resend ticks in a row; by default, once every
+        # subscription of the node on a vehicle topic is.
         self.ready = ready if ready is not None else lambda: inputs_matched(node)
+        self.ready_ticks = 0
         self.step = -1  # last step processed (-1: none yet)
         self.reported = -1  # last step reported (-1: none yet)
         self._msg = ConsumerProgress()
@@ -63,7 +65,9 @@ class FlowClient:
 
     def resend(self) -> None:
         """The wall-time timer: the latest step again, news or not."""
-        step = resend_step(self.step, self.step < 0 and self.ready())
+        if self.step < 0:
+            self.ready_ticks = self.ready_ticks + 1 if self.ready() else 0
+        step = resend_step(self.step, self.ready_ticks >= READY_HOLD_TICKS)
         if step is not None:
             self._publish(step)
 
