@@ -337,3 +337,25 @@ def test_check_state_motion_and_stamp():
                        r"\(2 s\)") as exc:
         validate.check_state_stamp(bad)
     assert exc.value.reason == validate.MALFORMED
+
+
+def _ride_sample(**kw):
+    base = {f: 0.0 for f in validate.RIDE_SAMPLE_FIELDS}
+    base.update(cg_to_front=1.4, cg_to_rear=2.3, tire_load_static_front=5e4,
+                tire_load_static_rear=9e4, pitch=0.01, speed=20.0)
+    base.update(kw)
+    return types.SimpleNamespace(**base)
+
+
+@pytest.mark.parametrize("kw, words", [
+    (dict(pitch_accel=math.nan), "pitch_accel = nan (must be finite)"),
+    (dict(distance=math.inf), "distance = inf (must be finite)"),
+    (dict(cg_to_rear=0.0), "cg_to_rear = 0 (must be finite and > 0)"),
+    (dict(tire_load_static_front=-1.0), "tire_load_static_front = -1 (must be finite and > 0)"),
+    (dict(pitch=1.5), "|pitch| must be <= 1 rad"),
+    (dict(speed=-101.0), "|speed| must be <= 100 m/s"),
+])
+def test_ride_sample_problem_names_the_value_and_its_range(kw, words):
+    assert validate.ride_sample_problem(_ride_sample()) is None
+    why = validate.ride_sample_problem(_ride_sample(**kw))
+    assert why is not None and words in why, why

@@ -281,6 +281,29 @@ def check_state_static_loads(msg: Any) -> None:
                                 f"(0, {MAX_TIRE_LOAD_N:g}] N")
 
 
+#: The VehicleState fields the ride and braking measures read (metrics_node).
+RIDE_SAMPLE_FIELDS = ("bounce_accel", "pitch_accel", "tire_load_front", "tire_load_rear",
+                      "deflection_front", "deflection_rear", "pitch", "speed", "distance", "accel_x")
+
+
+def ride_sample_problem(s: Any) -> str | None:
+    """The metrics node's input: why a VehicleState sample cannot enter the measures (one phrase
+    naming the value and the allowed range), else None: finite measures, positive geometry and
+    static loads, |pitch| and |speed| within MAX_PITCH_RAD and MAX_SPEED_MPS."""
+    bad = first_nonfinite(s, RIDE_SAMPLE_FIELDS)
+    if bad is not None:
+        return f"{bad[0]} = {bad[1]:g} (must be finite)"
+    for f in ("cg_to_front", "cg_to_rear", "tire_load_static_front", "tire_load_static_rear"):
+        v = getattr(s, f)
+        if not (math.isfinite(v) and v > 0):
+            return f"{f} = {v:g} (must be finite and > 0)"
+    if abs(s.pitch) > MAX_PITCH_RAD:
+        return f"pitch = {s.pitch:g} rad is out of range: |pitch| must be <= {MAX_PITCH_RAD:g} rad"
+    if abs(s.speed) > MAX_SPEED_MPS:
+        return f"speed = {s.speed:g} m/s is out of range: |speed| must be <= {MAX_SPEED_MPS:g} m/s"
+    return None
+
+
 def check_state_stamp(msg: Any) -> None:
     """A VehicleState's header stamp is its step's simulation time (step x 1 ms, exactly), so
     the step the stream is checked by and the time a node uses agree (InputRejected, one line)."""

@@ -34,8 +34,7 @@ from pitch_msgs_pkg.msg import RideMetrics, SprungPitch, VehicleStateBatch
 from pitch_sim_pkg.contract.clock import STEP_S
 from pitch_sim_pkg.contract.qos import EVENT_DEPTH
 from pitch_sim_pkg.contract.topics import METRICS_TOPIC, PITCH_TOPIC, STATE_BATCH_TOPIC
-from pitch_sim_pkg.contract.validate import (MAX_PITCH_RAD, MAX_SPEED_MPS, NONFINITE, Rejections,
-                                             StepStream, first_nonfinite)
+from pitch_sim_pkg.contract.validate import NONFINITE, Rejections, StepStream, ride_sample_problem
 from pitch_sim_pkg.contract.parameters import metrics_node_specs
 from pitch_sim_pkg.core.online_stats import OnlineBrakingStats, OnlineRideStats
 from pitch_sim_pkg.nodes.flow_client import FlowClient
@@ -120,7 +119,7 @@ class MetricsNode(Node):
         # a stray step must neither reset the run nor drain the pitch queue up to its step.
         accepted = []
         for sample in msg.samples:
-            why = _sample_problem(sample)
+            why = ride_sample_problem(sample)
             if why is not None:
                 self._reject("implausible", f"ignoring sample {sample.step}: {why}")
                 continue
@@ -318,10 +317,6 @@ class MetricsNode(Node):
                 json.dump(json_safe(s), fh, indent=1)
 
 
-_SAMPLE_FIELDS = ("bounce_accel", "pitch_accel", "tire_load_front", "tire_load_rear",
-                  "deflection_front", "deflection_rear", "pitch", "speed", "distance", "accel_x")
-
-
 #: A sample more steps than this after the last one is taken as corrupt, not as a gap (60 s).
 MAX_STEP_GAP = 60_000
 
@@ -336,23 +331,6 @@ PITCH_RESTART_BEHIND_STEPS = 10_000
 #: pitch_source = topic: a batch sample waits for its /sprung/pitch sample while fewer than this
 #: many samples wait (10 s of simulation; a lockstep lead is max_lead_steps, 2000 by default).
 PITCH_WAIT_STEPS = 10_000
-
-
-def _sample_problem(s: Any) -> str | None:
-    """Why a VehicleState sample is unusable (one phrase naming the value), else None: finite
-    measures, positive geometry and static loads."""
-    bad = first_nonfinite(s, _SAMPLE_FIELDS)
-    if bad is not None:
-        return f"{bad[0]} = {bad[1]:g} (must be finite)"
-    for f in ("cg_to_front", "cg_to_rear", "tire_load_static_front", "tire_load_static_rear"):
-        v = getattr(s, f)
-        if not (math.isfinite(v) and v > 0):
-            return f"{f} = {v:g} (must be finite and > 0)"
-    if abs(s.pitch) > MAX_PITCH_RAD:
-        return f"pitch = {s.pitch:g} rad is out of range: |pitch| must be <= {MAX_PITCH_RAD:g} rad"
-    if abs(s.speed) > MAX_SPEED_MPS:
-        return f"speed = {s.speed:g} m/s is out of range: |speed| must be <= {MAX_SPEED_MPS:g} m/s"
-    return None
 
 
 def main(args: list[str] | None = None) -> None:
