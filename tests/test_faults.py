@@ -255,11 +255,11 @@ CLI_CASES = [
     Cli("replay_foreign", "pitch-replay on a valid MCAP bag of std_msgs/String only",
         ("pitch-replay", "{foreign}"), r"not a pitch_sim bag \(no pitch_msgs_pkg topics"),
     Cli("replay_bad_rate", "pitch-replay --rate -1", ("pitch-replay", "--rate", "-1", "{good}"),
-        r"--rate -1(\.0)? must be > 0"),
+        r"--rate: rate = -1 is out of range: must be in \(0, 1e\+06\]"),
     Cli("replay_nan_rate", "pitch-replay --rate nan", ("pitch-replay", "--rate", "nan", "{good}"),
-        r"--rate nan must be > 0"),
+        r"--rate: rate = nan is not a number; must be in \(0, 1e\+06\]"),
     Cli("replay_bad_start", "pitch-replay --start -1", ("pitch-replay", "--start", "-1", "{good}"),
-        r"--start -1(\.0)? must be >= 0 s"),
+        r"--start: start = -1 s is out of range: must be in \[0, 1e\+09\]"),
 ]
 
 

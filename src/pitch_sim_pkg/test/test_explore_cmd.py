@@ -168,7 +168,7 @@ def test_refine_serial_equals_embedded_cluster_and_improves(capsys, tmp_path):
 
 @pytest.mark.parametrize("extra,match", [
     (["--refine", "-1"], r"argument --refine: refine = -1 is out of range: must be in \[0, 10000\]"),
-    (["--refine", "nan"], "argument --refine: refine = 'nan' is not an integer"),
+    (["--refine", "nan"], "argument --refine: refine = 'nan' is not an integer; must be in \\[0, 10000\\]"),
     (["--refine", "1e300"], "argument --refine: refine = '1e300' is not an integer"),
     (["--refine", "99999999999"], "refine = 99999999999 is out of range"),
     (["--refine", "2", "--refine-popsize", "4"], r"refine_popsize = 4 is out of range: must be in \[5, 100000\]"),

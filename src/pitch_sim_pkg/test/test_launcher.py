@@ -273,7 +273,7 @@ def test_the_launcher_section_is_checked_like_a_node(tmp_path, settings, words):
     ("brake_node.reaction_lag_s=abc", "reaction_lag_s = 'abc' is not a number (s)"),
     ("brake_node.reaction_lag_s=true", "reaction_lag_s = True is not a number (s)"),
     ("brake_node.reaction_lag_s=[1, 2]", "reaction_lag_s = [1, 2] is not a number (s)"),
-    ("vehicle_node.cpu=1.5", "cpu = 1.5 is not an integer"),
+    ("vehicle_node.cpu=1.5", "cpu = 1.5 is not an integer; must be in [-2, 4095]"),
     ("vehicle_node.tuning=3", "tuning = 3 is not a string"),
 ])
 def test_set_of_the_wrong_type_is_one_clear_line(item, words):

@@ -19,12 +19,19 @@ def test_durability_follows_the_recorded_qos():
 
 
 @pytest.mark.parametrize("argv, words", [
-    (["x", "--rate", "0"], "--rate 0"),
-    (["x", "--start", "-1"], "--start -1"),
+    (["x", "--rate", "0"], "--rate: rate = 0 is out of range: must be in (0, 1e+06]"),
+    (["x", "--rate", "nan"], "--rate: rate = nan is not a number; must be in (0, 1e+06]"),
+    (["x", "--start", "-1"], "--start: start = -1 s is out of range: must be in [0, 1e+09]"),
+    (["x", "--start", "nan"], "--start: start = nan is not a number (s); must be in [0, 1e+09]"),
+    (["x", "--wait-timeout-s", "0"], "wait_timeout_s = 0 s is out of range: must be in (0, 3600]"),
     (["/nonexistent/bag"], "no such file"),
 ])
 def test_bad_arguments(argv, words, capsys):
-    assert rp.main(argv) == 2
+    try:
+        code = rp.main(argv)
+    except SystemExit as stop:  # an option argparse rejects (one line, OneLineArgumentParser)
+        code = stop.code
+    assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0], err
 

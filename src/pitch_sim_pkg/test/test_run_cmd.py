@@ -78,11 +78,23 @@ def test_bad_study_options_are_rejected(argv, error):
     (("--road", "flat"), UsageError),
     (("--road", "bumpy"), ParameterError),
     (("--speed-kmh", "-5"), ParameterError),
-    (("--duration-s", "0"), UsageError),
 ])
 def test_bad_selection_is_rejected(argv, error):
     with pytest.raises(error):
         run_cmd.cases(parse("--through-graph", "ride", *argv))
+
+
+@pytest.mark.parametrize("value, words", [
+    ("0", "duration_s = 0 s is out of range: must be in (0, 100000]"),
+    ("nan", "duration_s = nan is not a number (s); must be in (0, 100000]"),
+    ("1e9", "duration_s = 1e+09 s is out of range: must be in (0, 100000]"),
+])
+def test_bad_duration_is_one_line_exit_2(value, words, capsys):
+    with pytest.raises(SystemExit) as stop:
+        run_cmd.main(["run", "--through-graph", "ride", "--duration-s", value])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
 
 
 def test_bad_jobs_exit_2(capsys):

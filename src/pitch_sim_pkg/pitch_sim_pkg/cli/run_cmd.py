@@ -44,11 +44,13 @@ from tqdm import tqdm
 from pitch_sim_pkg import bags
 from pitch_sim_pkg import engine as eng
 from pitch_sim_pkg.cli import tables
+from pitch_sim_pkg.contract.parameters import RUN_DURATION_S
+from pitch_sim_pkg.contract.schema import option_type
 from pitch_sim_pkg.core import study
 from pitch_sim_pkg.core.params import CONFIG_NAMES, TUNING_NAMES, ParameterError
 from pitch_sim_pkg.core.road import PAPER_ROADS, road_spec
 from pitch_sim_pkg.core.study import SPEEDS_KMH, check_speed_kmh
-from pitch_sim_pkg.output import FORMATS, UsageError, emit
+from pitch_sim_pkg.output import FORMATS, OneLineArgumentParser, UsageError, emit
 from pitch_sim_pkg.domain_lock import claim_domain
 from pitch_sim_pkg.procutil import die_with_parent
 
@@ -73,9 +75,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    "braking default: flat)")
     p.add_argument("--speed-kmh", nargs="+", type=float,
                    help="speeds in km/h (ride default: 30 50 70 90 110; braking: 100)")
-    p.add_argument("--duration-s", type=float,
-                   help="ride: the measured seconds after the warm-up (= --record-s); "
-                        "braking: the longest stop, s")
+    p.add_argument("--duration-s", type=option_type(RUN_DURATION_S),
+                   help=RUN_DURATION_S.describe() + " (ride: = --record-s)")
     p.add_argument("--record-s", type=float,
                    help="ride: measured seconds per case after the warm-up (default 120, as "
                         "pitch-study ride --method time)")
@@ -112,8 +113,6 @@ def cases(args: argparse.Namespace) -> list[dict[str, Any]]:
             raise UsageError("--road flat: a ride on a flat road has no input; choose a road "
                              "class (smooth, medium, rough or A..H)")
     speeds = [check_speed_kmh(v) for v in (args.speed_kmh or (SPEEDS_KMH if ride else [100.0]))]
-    if args.duration_s is not None and not (args.duration_s > 0 and args.duration_s < 1e5):
-        raise UsageError(f"--duration-s {args.duration_s:g} is out of range: must be > 0")
     return [{"config": c, "tuning": t, "road": r, "speed_kmh": v}
             for c in configs for t in tunings for r in roads for v in speeds]
 
@@ -233,7 +232,7 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Standalone entry (``python -m pitch_sim_pkg.cli.run_cmd ...``), same as pitch-study run."""
-    parser = argparse.ArgumentParser(prog="pitch-study")
+    parser = OneLineArgumentParser(prog="pitch-study")
     sub = parser.add_subparsers(dest="command", required=True)
     add_parser(sub)
     args = parser.parse_args(argv)

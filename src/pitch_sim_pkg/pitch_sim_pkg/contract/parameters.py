@@ -399,6 +399,22 @@ RECORD_DURATION_S = Param("duration_s", 0.0, "stop by itself after this wall tim
                           lo=0.0, lo_open=True, hi=1e6)
 
 
+# --- pitch-replay's options -------------------------------------------------------------------
+REPLAY_RATE = Param("rate", 1.0, "speed factor (1: as recorded)", lo=0.0, lo_open=True, hi=1e6)
+REPLAY_START_S = Param("start", 0.0, "skip this many seconds of the bag", unit="s", lo=0.0, hi=1e9)
+REPLAY_WAIT_TIMEOUT_S = Param("wait_timeout_s", 10.0, "longest wait for --wait-subscribers",
+                              unit="s", lo=0.0, lo_open=True, hi=3600.0)
+
+
+# --- pitch-graph's and pitch-study run's options --------------------------------------------------
+#: pitch-graph --foxglove-port: the port it waits on, so 0 (any free port) is the node's only.
+GRAPH_FOXGLOVE_PORT = Param("foxglove_port", FOXGLOVE_DEFAULT_PORT, "TCP port of the live view",
+                            kind="int", lo=1, hi=65535)
+#: pitch-study run --duration-s (ride: = --record-s; braking: the longest stop).
+RUN_DURATION_S = Param("duration_s", None, "ride: the measured seconds after the warm-up; "
+                       "braking: the longest stop", unit="s", lo=0.0, lo_open=True, hi=1e5)
+
+
 # --- pitch-study explore's refinement options -------------------------------------------------
 #: pitch-study explore --refine: generations of differential evolution after the sample (0: none).
 EXPLORE_REFINE = Param("refine", 0, "generations of differential evolution after the sample "

@@ -137,13 +137,17 @@ def check_param(p: Param, value: Any) -> Any:
     if p.kind == "float":
         v = as_number(p.name, value, p.unit)
         if math.isnan(v):
-            raise ParameterError(f"{p.name} = nan is not a number ({p.unit or '-'})"
+            raise ParameterError(f"{p.name} = nan is not a number" + (f" ({p.unit})" if p.unit else "")
                                  + (f"; must be {allowed}" if allowed else ""))
         if not _in_range(p, v):
-            raise ParameterError(f"{p.name} = {v:g} {p.unit} is out of range: must be {allowed}")
+            unit = f" {p.unit}" if p.unit else ""
+            raise ParameterError(f"{p.name} = {v:g}{unit} is out of range: must be {allowed}")
         value = v
     elif p.kind == "int":
-        value = as_integer(p.name, value)
+        try:
+            value = as_integer(p.name, value)
+        except ParameterError as exc:  # "= 'nan' is not an integer": say what is allowed too
+            raise ParameterError(f"{exc}; must be {allowed}" if allowed else str(exc)) from None
         if not _in_range(p, value):
             unit = f" {p.unit}" if p.unit else ""
             raise ParameterError(f"{p.name} = {value}{unit} is out of range: must be {allowed}")

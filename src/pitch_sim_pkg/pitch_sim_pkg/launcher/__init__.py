@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import re
 import shutil
@@ -44,7 +43,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from pitch_sim_pkg.contract.parameters import FOXGLOVE_DEFAULT_PORT, vehicle_node_own_specs
+from pitch_sim_pkg.contract.parameters import (FOXGLOVE_DEFAULT_PORT, GRAPH_FOXGLOVE_PORT,
+                                               foxglove_node_specs, vehicle_node_own_specs)
 from pitch_sim_pkg.contract.schema import option_type
 from pitch_sim_pkg.core.params import ParameterError
 from pitch_sim_pkg.launcher.config import (LAUNCHER_SECTION, MODES, NODE_ORDER, RECORDER_CONSUMER,
@@ -58,6 +58,7 @@ from pitch_sim_pkg.output import OneLineArgumentParser, UsageError
 
 #: --duration-s is vehicle_node's duration_s: checked once, by its spec, as the option is parsed.
 DURATION_S = next(p for p in vehicle_node_own_specs() if p.name == "duration_s")
+FOXGLOVE_MAX_RATE_HZ = next(p for p in foxglove_node_specs() if p.name == "max_rate_hz")
 FOXGLOVE_HOST = "127.0.0.1"  # pitch-foxglove's default host: the live view stays on this machine
 FOXGLOVE_START_S = 20.0  # bounded wait for its server to listen (imports + DDS start-up)
 
@@ -231,26 +232,6 @@ def run_graph(args: argparse.Namespace, scenario: str, params: dict[str, dict[st
     return report(scenario, mode, status, run_dir, bag_path, children, args.summary_json)
 
 
-def _port(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a TCP port: an integer in [1, 65535]") from None
-    if not 1 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"{value} is out of range: a TCP port is in [1, 65535]")
-    return value
-
-
-def _rate(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number (Hz, >= 0)") from None
-    if not (math.isfinite(value) and value >= 0.0):
-        raise argparse.ArgumentTypeError(f"{text} Hz is out of range: must be finite and >= 0")
-    return value
-
-
 def make_parser() -> argparse.ArgumentParser:
     p = OneLineArgumentParser(prog="pitch-graph", description=__doc__.split("\n\n")[0])
     p.add_argument("scenario", nargs="?", default="braking",
@@ -277,9 +258,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, help="with --study-road: road seed base (default 2008)")
     p.add_argument("--foxglove", action="store_true",
                    help="also start pitch-foxglove: the live view for Foxglove on ws://127.0.0.1:PORT")
-    p.add_argument("--foxglove-port", type=_port, default=FOXGLOVE_DEFAULT_PORT,
+    p.add_argument("--foxglove-port", type=option_type(GRAPH_FOXGLOVE_PORT), default=FOXGLOVE_DEFAULT_PORT,
                    help=f"with --foxglove: its TCP port (default {FOXGLOVE_DEFAULT_PORT})")
-    p.add_argument("--foxglove-max-rate-hz", type=_rate, default=0.0,
+    p.add_argument("--foxglove-max-rate-hz", type=option_type(FOXGLOVE_MAX_RATE_HZ), default=0.0,
                    help="with --foxglove: most messages a second per 1 kHz topic (default 0: all)")
     p.add_argument("--summary-json", help="write the run's summary (metrics, timing, CPU) here")
     p.add_argument("--run-dir", help="directory for the merged params file and summaries")

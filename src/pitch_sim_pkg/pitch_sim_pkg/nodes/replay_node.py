@@ -35,6 +35,8 @@ from rosgraph_msgs.msg import Clock
 
 from pitch_sim_pkg import bags
 from pitch_sim_pkg.contract import qos as qos_intents
+from pitch_sim_pkg.contract.parameters import REPLAY_RATE, REPLAY_START_S, REPLAY_WAIT_TIMEOUT_S
+from pitch_sim_pkg.contract.schema import option_type
 from pitch_sim_pkg.contract.topics import CLOCK_TOPIC
 from pitch_sim_pkg.nodes.messages import message_class
 from pitch_sim_pkg.nodes.qos import profile
@@ -173,15 +175,18 @@ def replay(args: argparse.Namespace) -> int:
 def make_parser() -> argparse.ArgumentParser:
     p = OneLineArgumentParser(prog="pitch-replay", description=__doc__.split("\n\n")[0])
     p.add_argument("bag", help="bag directory or .mcap file")
-    p.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1: as recorded)")
+    p.add_argument("--rate", type=option_type(REPLAY_RATE), default=REPLAY_RATE.default,
+                   help=REPLAY_RATE.describe())
     p.add_argument("--loop", action="store_true", help="start again at the end, until Ctrl-C")
-    p.add_argument("--start", type=float, default=0.0, help="skip this many seconds of the bag")
+    p.add_argument("--start", type=option_type(REPLAY_START_S), default=REPLAY_START_S.default,
+                   help=REPLAY_START_S.describe())
     p.add_argument("--topics", nargs="+", help="replay only these topics")
     p.add_argument("--no-clock", action="store_true",
                    help="do not publish /clock from the message stamps")
     p.add_argument("--wait-subscribers", action="store_true",
                    help="wait until every replayed topic has a subscriber before starting")
-    p.add_argument("--wait-timeout-s", type=float, default=10.0,
+    p.add_argument("--wait-timeout-s", type=option_type(REPLAY_WAIT_TIMEOUT_S),
+                   default=REPLAY_WAIT_TIMEOUT_S.default,
                    help="longest wait for --wait-subscribers (default %(default)s s)")
     return p
 
@@ -191,12 +196,6 @@ def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(remove_ros_args(raw)[1:])
     args.ros_args = raw
     try:
-        if not args.rate > 0:
-            raise bags.BagError(f"--rate {args.rate} must be > 0")
-        if args.start < 0:
-            raise bags.BagError(f"--start {args.start} must be >= 0 s")
-        if not args.wait_timeout_s > 0:
-            raise bags.BagError(f"--wait-timeout-s {args.wait_timeout_s} must be > 0")
         return replay(args)
     except bags.BagError as exc:
         print(f"pitch-replay: {exc}", file=sys.stderr)
