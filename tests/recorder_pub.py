@@ -1,12 +1,12 @@
 """Test publisher for the recorder tests: pitch_sim topics at 1 kHz with step numbers.
 
-    python recorder_pub.py --steps N [--batch 10] [--wait-subs 1]
+    python recorder_pub.py --steps N [--batch 10] [--wait-subs 1] [--linger-s 1.0]
 
 Publishes, every 1 ms of wall time (absolute deadlines), a SprungPitch on /sprung/pitch, a
 VehicleState on /vehicle/state and a rosgraph Clock on /clock, and every `--batch` steps a
 VehicleStateBatch on /vehicle/state_batch. It first waits until every publisher has `--wait-subs`
-subscribers, then prints "published TOPIC COUNT" lines and "done" when finished. `--steps 0` runs
-until SIGINT.
+subscribers, then prints "published TOPIC COUNT" lines and "done" when finished (after keeping
+its writers `--linger-s` for reliable readers to catch up). `--steps 0` runs until SIGINT.
 """
 
 from __future__ import annotations
@@ -30,6 +30,8 @@ def main() -> int:
     p.add_argument("--batch", type=int, default=10)
     p.add_argument("--wait-subs", type=int, default=1)
     p.add_argument("--rate-hz", type=float, default=1000.0, help="steps per second")
+    p.add_argument("--linger-s", type=float, default=1.0,
+                   help="how long the writers stay after the last step (0: no reader to wait for)")
     args = p.parse_args()
     stop = {"flag": False}
     with rclpy.init():
@@ -98,7 +100,7 @@ def main() -> int:
         for topic, n in counts.items():
             print(f"published {topic} {n}", flush=True)
         # Keep the writers alive while reliable readers catch up.
-        end = time.monotonic() + 1.0
+        end = time.monotonic() + args.linger_s
         while time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)
         print("done", flush=True)

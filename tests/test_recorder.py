@@ -173,7 +173,8 @@ def test_sigkill_ten_times_repair_loses_at_most_last_second(ros_env, tmp_path):
         # A fresh publisher per kill: a SIGKILLed reader stays matched (and its shared-memory
         # port stays open) until its lease expires, which would stall a long-lived writer.
         rec = RosProcess(["pitch-record", "-o", str(bag), "--topics", *TOPICS], env=ros_env)
-        pub = RosProcess(PUB + ["--steps", "0"], env=ros_env)
+        # --linger-s 0: its one reader is SIGKILLed, no reader is left to catch up
+        pub = RosProcess(PUB + ["--steps", "0", "--linger-s", "0"], env=ros_env)
         try:
             t0_ns = int(pub.wait_for(r"matched t0_ns=(\d+)", 30).group(1))
             rec.wait_for(r"first message on /sprung/pitch", 20)
@@ -186,9 +187,14 @@ def test_sigkill_ten_times_repair_loses_at_most_last_second(ros_env, tmp_path):
             rec.kill()
             pub.stop()
         assert not (bag / "metadata.yaml").exists()
-        done = subprocess.run(["pitch-record", "--repair", str(bag)], env=ros_env,
-                              capture_output=True, text=True, timeout=60)
-        assert done.returncode == 0, f"kill {i}: {done.stderr}"
+        if i == 0:  # the command once (its exit status and output) ...
+            done = subprocess.run(["pitch-record", "--repair", str(bag)], env=ros_env,
+                                  capture_output=True, text=True, timeout=60)
+            assert done.returncode == 0, f"kill {i}: {done.stderr}"
+            assert "pitch-record: repaired " in done.stdout, f"kill {i}: {done.stdout}"
+        else:  # ... then the library call it makes (no ~1 s rclpy import per kill)
+            report = bags.repair(bag)
+            assert not report.was_valid and report.messages > 0, f"kill {i}: {report}"
         info = bags.validate(bag)
         assert (bag / "metadata.yaml").exists()
         table = bags.read_topics(bag, ["/sprung/pitch"]).get("/sprung/pitch")
