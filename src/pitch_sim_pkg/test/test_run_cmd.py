@@ -91,13 +91,15 @@ def test_bad_jobs_exit_2(capsys):
     assert len(err) == 1 and "--jobs 0" in err[0]
 
 
-def test_unreachable_scheduler_exit_2_in_bounded_time(capsys, tmp_path):
+def test_unreachable_scheduler_exit_2_in_bounded_time(capsys, tmp_path, monkeypatch):
+    # 2 s, not the product's 10: the same path (Dask's connect timeout), 8 s less test time
+    monkeypatch.setattr(run_cmd, "SCHEDULER_TIMEOUT_S", 2.0)
     t0 = time.monotonic()
     assert run_cmd.main(["run", "--through-graph", "braking", "--config", "I", "--tuning", "S1",
                          "--bag-dir", str(tmp_path), "--scheduler", "tcp://127.0.0.1:9"]) == 2
     assert time.monotonic() - t0 < 30
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "unreachable" in err[0], err
+    assert len(err) == 1 and "unreachable within 2 s" in err[0], err
 
 
 @pytest.mark.parametrize("graph_end", ["exit 0", "exit 1", "Ctrl-C"])

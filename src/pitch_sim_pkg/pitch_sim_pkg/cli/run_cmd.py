@@ -58,6 +58,8 @@ DOMAIN_RANGE = range(101, 201)
 MAX_JOBS = 16
 #: A graph case is one task (it runs for seconds to minutes: scheduling costs nothing next to it).
 CASES_PER_TASK = 1
+#: How long a --scheduler address is tried before the run stops, exit 2 (engine.engine's default).
+SCHEDULER_TIMEOUT_S = 10.0
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -210,7 +212,8 @@ def run(args: argparse.Namespace) -> int:
 
     task = functools.partial(run_graph_cases, scenario, str(bag_dir.resolve()), options)
     try:
-        with eng.engine(args.scheduler, n_workers=min(args.jobs, len(selected))) as engine:
+        with eng.engine(args.scheduler, n_workers=min(args.jobs, len(selected)),
+                        timeout_s=SCHEDULER_TIMEOUT_S) as engine:
             results = engine.map_batches(task, selected, CASES_PER_TASK, progress)
     except eng.EngineError as exc:
         raise UsageError(str(exc)) from None
