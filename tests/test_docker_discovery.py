@@ -32,6 +32,13 @@ PREFIX_LEN = 30
 # loopback) are dropped, and the image's put in their place.
 DISCOVERY_PREFIXES = ("ROS_", "FASTDDS_", "FASTRTPS_", "CYCLONEDDS_", "RMW_")
 LISTEN_COUNT = 20
+# How long "no data" is watched, from the moment that proves the data would have come by then:
+# both nodes up (the LOCALHOST case) or the talker publishing (the shared-memory case). Measured
+# on this machine, a matching pair (the image's settings, the README's host-network line) has
+# the talker matched and the first message in within 0.2 s of both nodes being up, and Fast DDS
+# re-announces every participant every 3 s (leaseDuration_announcementperiod) should the first
+# announcements be missed: 4 s is 20 times the first and more than the second.
+ABSENCE_S = 4.0
 
 
 def ip(*args: str) -> subprocess.CompletedProcess:
@@ -116,6 +123,12 @@ def listener_and_talker(names: tuple[str, str], env: dict[str, str], count: int,
     return listener, talker
 
 
+def both_up(listener: RosProcess, talker: RosProcess) -> None:
+    """Both nodes created (their start-up lines): the absence window starts here, not at spawn."""
+    listener.wait_for(r"subscribed to /sprung/pitch", timeout_s=30)
+    talker.wait_for(r"waiting for a subscriber", timeout_s=30)
+
+
 def readme_host_network_env() -> dict[str, str]:
     """The -e variables of the README's `docker run --network host` line."""
     lines = [options for options, _ in docker_runs() if option_values(options, "--network") == ["host"]]
@@ -138,10 +151,12 @@ def test_localhost_discovery_range_hides_the_graph_across_hosts(two_hosts):
     # The talker publishes only once a subscriber matched, so none arrives if they never meet.
     listener, talker = listener_and_talker(two_hosts, image_env(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"), 1)
     with listener, talker:
+        both_up(listener, talker)
         with pytest.raises(TimeoutError):
-            listener.wait_for(r"received 1 SprungPitch messages", timeout_s=10)
+            listener.wait_for(r"received 1 SprungPitch messages", timeout_s=ABSENCE_S)
         assert listener.proc.poll() is None and talker.proc.poll() is None, \
             f"both should still be waiting:\n{listener.output}\n{talker.output}"
+        assert "subscriber matched" not in talker.output, f"they met:\n{talker.output}"
 
 
 def test_readme_host_network_line_reaches_the_host(one_host):
@@ -157,5 +172,8 @@ def test_host_network_without_the_transport_setting_loses_the_data(one_host):
     # segments the other side's /dev/shm does not have: no data arrives.
     listener, talker = listener_and_talker((one_host, one_host), image_env(), 1)
     with listener, talker:
+        both_up(listener, talker)
+        # discovery works (UDP): the talker matches and publishes; only the data is lost
+        talker.wait_for(r"subscriber matched: publishing", timeout_s=30)
         with pytest.raises(TimeoutError):
-            listener.wait_for(r"received 1 SprungPitch messages", timeout_s=10)
+            listener.wait_for(r"received 1 SprungPitch messages", timeout_s=ABSENCE_S)

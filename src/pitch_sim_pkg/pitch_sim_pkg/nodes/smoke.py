@@ -27,10 +27,14 @@ class SmokeTalker(Node):
         self.pub = self.create_publisher(SprungPitch, "/sprung/pitch", 10)
         self.sent = 0
         self.timer = self.create_timer(0.01, self.on_timer)
+        # start-up and first match logged: a test can time a window from them, not from a spawn
+        self.get_logger().info("waiting for a subscriber")
 
     def on_timer(self) -> None:
         if self.pub.get_subscription_count() == 0:
             return  # wait for discovery, never publish into the void
+        if self.sent == 0:
+            self.get_logger().info("subscriber matched: publishing")
         msg = SprungPitch()
         msg.step = self.sent
         msg.pitch = 0.01 * math.sin(0.1 * self.sent)
@@ -51,6 +55,7 @@ class SmokeListener(Node):
         self.count = self.declare_parameter("count", 100).value
         self.received = 0
         self.create_subscription(SprungPitch, "/sprung/pitch", self.on_msg, 10)
+        self.get_logger().info("subscribed to /sprung/pitch")
 
     def on_msg(self, msg: SprungPitch) -> None:
         self.received += 1
