@@ -13,6 +13,7 @@ import os
 import re
 import shutil
 import subprocess
+import sys
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -457,6 +458,32 @@ def run_clis(argvs: dict[str, Sequence[str]], env: dict[str, str], workers: int 
     with ThreadPoolExecutor(max_workers=workers) as pool:
         futures = {k: pool.submit(run_cli, v, env, 90.0, started) for k, v in argvs.items()}
         return {k: f.result() for k, f in futures.items()}
+
+
+def run_main(main: Callable[[list[str]], int | None], argv: Sequence[str]) -> CliResult:
+    """A tool's ``main(argv[1:])`` in this process, seen as run_cli sees a process: the exit
+    status (returned or SystemExit), stdout, stderr, and an uncaught exception's traceback on
+    stderr with status 1. For argument checks that return at once: no Python start and imports
+    per case (seconds each for pitch-study)."""
+    import contextlib
+    import io
+    import traceback
+
+    out, err = io.StringIO(), io.StringIO()
+    t0 = time.monotonic()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code: object = main(list(argv[1:]))
+        except SystemExit as exc:
+            code = exc.code
+        except Exception:  # noqa: BLE001 - what the interpreter would print, then exit 1
+            traceback.print_exc()
+            code = 1
+        if isinstance(code, str):  # sys.exit("message"): printed, status 1
+            print(code, file=sys.stderr)
+            code = 1
+    rc = 0 if code is None else int(code)  # type: ignore[call-overload]
+    return CliResult(list(argv), rc, out.getvalue(), err.getvalue(), time.monotonic() - t0)
 
 
 def nonempty_lines(text: str) -> list[str]:

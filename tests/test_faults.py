@@ -4,7 +4,8 @@ the checks (docs/RELIABILITY.md).
 Four groups, all with real processes:
 - CLI faults (bad arguments of every tool, bad parameter sets given to pitch-graph, truncated and
   foreign bags): exit status 2, exactly one line on stderr naming the value (and the allowed
-  range), no traceback, nothing started.
+  range), no traceback, nothing started. The cheap argument checks of pitch-study and pitch-tables
+  call their main() in this process (``Cli.in_process``); every tool keeps real-process cases.
 - Malformed messages on every input topic of every node, published from this process into ONE
   shared realtime graph (road, brake, metrics, vehicle, recorder as separate processes): the node
   says what it rejected in one line, keeps its last good input, and the graph keeps running; every
@@ -23,6 +24,7 @@ outcome and pass/fail are written there (scripts/reliability_report.py makes the
 
 from __future__ import annotations
 
+import importlib
 import json
 import math
 import os
@@ -107,6 +109,9 @@ class Cli:
     argv: tuple[str, ...]
     expected: str  # regex the single stderr line must match
     nothing_started: bool = False  # pitch-graph: no banner, no bag, no run directory
+    # through the tool's main() in this process (fault_helpers.run_main): argument checks that
+    # return at once, of a tool that keeps at least one case as a real process
+    in_process: bool = False
 
 
 YAML_FILES = {
@@ -129,15 +134,18 @@ CLI_CASES = [
     Cli("study_unknown_command", "pitch-study with an unknown command", ("pitch-study", "nosuch"),
         r"invalid choice: 'nosuch'"),
     Cli("study_bad_config", "pitch-study ride --config IV", ("pitch-study", "ride", "--config", "IV"),
-        r"--config: invalid choice: 'IV'"),
+        r"--config: invalid choice: 'IV'", in_process=True),
     Cli("study_speed_out_of_range", "pitch-study ride --speed-kmh -5",
-        ("pitch-study", "ride", "--speed-kmh", "-5"), r"speed = -5 km/h is out of range: must be in \(0, 300\]"),
+        ("pitch-study", "ride", "--speed-kmh", "-5"), r"speed = -5 km/h is out of range: must be in \(0, 300\]",
+        in_process=True),
     Cli("study_bad_format", "pitch-study tables --format xml", ("pitch-study", "tables", "--format", "xml"),
-        r"--format: invalid choice: 'xml'"),
+        r"--format: invalid choice: 'xml'", in_process=True),
     Cli("study_bad_vehicle_yaml", "pitch-study ride --vehicle FILE with ms = -1",
-        ("pitch-study", "ride", "--vehicle", "{d}/vehicle_bad.yaml"), r"ms = -1 kg is out of range: must be > 0"),
+        ("pitch-study", "ride", "--vehicle", "{d}/vehicle_bad.yaml"), r"ms = -1 kg is out of range: must be > 0",
+        in_process=True),
     Cli("study_vehicle_yaml_bool", "pitch-study ride --vehicle FILE with ms: true (once taken as 1 kg)",
-        ("pitch-study", "ride", "--vehicle", "{d}/vehicle_bool.yaml"), r"ms = True is not a number \(kg\)"),
+        ("pitch-study", "ride", "--vehicle", "{d}/vehicle_bool.yaml"), r"ms = True is not a number \(kg\)",
+        in_process=True),
     # pitch-graph: bad parameter sets (nothing may start)
     Cli("graph_unknown_scenario", "pitch-graph nosuch (unknown scenario)", ("pitch-graph", "nosuch"),
         r"scenario 'nosuch': no such scenario or YAML file \(scenarios: braking, ride\)", True),
@@ -199,7 +207,8 @@ CLI_CASES = [
     Cli("study_braking_huge_speed", "pitch-study braking --speed-kmh 1e9 (once a NaN stop time, exit 0)",
         ("pitch-study", "braking", "--speed-kmh", "1e9"), r"speed = 1e\+09 km/h is out of range: must be in \(0, 300\]"),
     Cli("study_record_inf", "pitch-study ride --method time --record-s inf (once a traceback)",
-        ("pitch-study", "ride", "--method", "time", "--record-s", "inf"), r"--record-s inf s is out of range"),
+        ("pitch-study", "ride", "--method", "time", "--record-s", "inf"), r"--record-s inf s is out of range",
+        in_process=True),
     Cli("study_record_too_big", "pitch-study ride --method time --record-s 1e9 (TiB of memory)",
         ("pitch-study", "ride", "--method", "time", "--record-s", "1e9"),
         r"GiB; this machine has .* GiB available \(at most \d+ s per case\)"),
@@ -228,21 +237,21 @@ CLI_CASES = [
         ("pitch-record", "--repair", "{d}/garbage.mcap"), r"not an MCAP file"),
     # pitch-tables
     Cli("tables_no_bag", "pitch-tables without a BAG argument", ("pitch-tables",),
-        r"the following arguments are required: BAG_OR_DIR"),
+        r"the following arguments are required: BAG_OR_DIR", in_process=True),
     Cli("tables_missing", "pitch-tables on a missing path", ("pitch-tables", "{d}/nosuch"),
-        r"nosuch: no such file or directory"),
+        r"nosuch: no such file or directory", in_process=True),
     Cli("tables_garbage", "pitch-tables on a file that is not MCAP", ("pitch-tables", "{d}/garbage.mcap"),
-        r"not an MCAP file \(bad magic bytes\)"),
+        r"not an MCAP file \(bad magic bytes\)", in_process=True),
     Cli("tables_truncated", "pitch-tables on a bag cut in half (no metadata.yaml)", ("pitch-tables", "{trunc}"),
         r"truncated MCAP file .*pitch-record --repair"),
     Cli("tables_truncated_with_metadata", "pitch-tables on a bag cut in half (metadata.yaml kept)",
-        ("pitch-tables", "{truncm}"), r"truncated MCAP file .*pitch-record --repair"),
+        ("pitch-tables", "{truncm}"), r"truncated MCAP file .*pitch-record --repair", in_process=True),
     Cli("tables_foreign", "pitch-tables on a valid MCAP bag of std_msgs/String only",
-        ("pitch-tables", "{foreign}"), r"not a pitch_sim bag \(no pitch_msgs_pkg topics"),
+        ("pitch-tables", "{foreign}"), r"not a pitch_sim bag \(no pitch_msgs_pkg topics", in_process=True),
     Cli("tables_empty_dir", "pitch-tables on an empty directory", ("pitch-tables", "{d}/empty"),
-        r"no bag in this directory"),
+        r"no bag in this directory", in_process=True),
     Cli("tables_bad_format", "pitch-tables --format xml", ("pitch-tables", "--format", "xml", "{good}"),
-        r"--format: invalid choice: 'xml'"),
+        r"--format: invalid choice: 'xml'", in_process=True),
     # pitch-replay
     Cli("replay_no_bag", "pitch-replay without its BAG argument", ("pitch-replay",),
         r"the following arguments are required: bag"),
@@ -261,6 +270,12 @@ CLI_CASES = [
     Cli("replay_bad_start", "pitch-replay --start -1", ("pitch-replay", "--start", "-1", "{good}"),
         r"--start -1(\.0)? must be >= 0 s"),
 ]
+
+
+#: The tools whose cheap cases run in_process (their main()'s module); each keeps real-process
+#: cases: the installed command's exit status, stderr and no traceback, and the cases that could
+#: allocate much or run long.
+IN_PROCESS_MAINS = {"pitch-study": "pitch_sim_pkg.cli.study", "pitch-tables": "pitch_sim_pkg.cli.tables"}
 
 
 @pytest.fixture(scope="module")
@@ -285,7 +300,7 @@ def cli_results(tmp_path_factory, cli_domain):
             "truncm": str(fh.truncate_bag(good, d / "truncm", keep_metadata=True)),
             "foreign": str(fh.foreign_bag(d / "foreign"))}
     env = fh.env_for_cli(dict(os.environ, ROS_DOMAIN_ID=str(cli_domain), PYTHONUNBUFFERED="1"))
-    argvs = {}
+    argvs, in_process = {}, {}
     for c in CLI_CASES:
         argv = [a.format(**subs) for a in c.argv]
         if argv[0] == "pitch-graph":
@@ -294,8 +309,10 @@ def cli_results(tmp_path_factory, cli_domain):
             for opt, sub in (("--bag-dir", f"bags_{c.id}"), ("--run-dir", f"run_{c.id}")):
                 if opt not in argv:
                     argv += [opt, str(d / sub)]
-        argvs[c.id] = argv
-    return d, fh.run_clis(argvs, env, started=r"^pitch-graph: scenario ")
+        (in_process if c.in_process else argvs)[c.id] = argv
+    results = {cid: fh.run_main(importlib.import_module(IN_PROCESS_MAINS[argv[0]]).main, argv)
+               for cid, argv in in_process.items()}
+    return d, {**results, **fh.run_clis(argvs, env, started=r"^pitch-graph: scenario ")}
 
 
 @pytest.mark.parametrize("case", CLI_CASES, ids=[c.id for c in CLI_CASES])
