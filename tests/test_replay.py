@@ -11,7 +11,8 @@ import pytest
 
 from pitch_sim_pkg import bags
 from procs import RosProcess
-from pitch_sim_pkg.contract.topics import BRAKE_TOPIC, CLOCK_TOPIC, METRICS_TOPIC, STATE_BATCH_TOPIC
+from pitch_sim_pkg.contract.qos import REPLAY_DEPTH
+from pitch_sim_pkg.contract.topics import CLOCK_TOPIC, METRICS_TOPIC, STATE_BATCH_TOPIC
 
 pytestmark = pytest.mark.ros
 
@@ -46,8 +47,15 @@ def test_replay_into_metrics_node_reproduces_live_metrics(ros_env, tmp_path):
         if name in mparams:
             cmd += ["-p", f"{name}:={mparams[name]}"]
     with RosProcess(cmd, env=ros_env, stop_timeout_s=20) as metrics:
+        # metrics_node's inputs only: the batches (the brake demand time is on every sample)
+        # and /clock; --wait-subscribers then waits for metrics_node, not its 10 s for a
+        # /brake/command reader that never comes. 4x as recorded: the metrics follow the sample
+        # stamps, not /clock or the wall clock, and no batch can be dropped however late
+        # metrics_node reads: fewer than the reliable writer's history (REPLAY_DEPTH) and its
+        # reader's (2000).
+        assert bags.validate(bag).counts[STATE_BATCH_TOPIC] < REPLAY_DEPTH
         play = subprocess.run(["pitch-replay", str(bag), "--topics", STATE_BATCH_TOPIC,
-                               CLOCK_TOPIC, BRAKE_TOPIC, "--wait-subscribers"],
+                               CLOCK_TOPIC, "--wait-subscribers", "--rate", "4"],
                               env=ros_env, capture_output=True, text=True, timeout=180)
         assert play.returncode == 0, play.stderr
         assert metrics.stop() == 0, metrics.output
