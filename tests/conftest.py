@@ -6,7 +6,10 @@ machine never share a domain) and keeps discovery on the loopback interface.
 
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+from pathlib import Path
 
 import pytest
 
@@ -26,14 +29,33 @@ def ros_domain() -> int:
     lock.close()
 
 
-@pytest.fixture
-def ros_env(ros_domain: int) -> dict[str, str]:
+def child_env(ros_domain: int) -> dict[str, str]:
     """Environment for a child ROS process: this run's domain, unbuffered Python output."""
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(ros_domain)
     env["PYTHONUNBUFFERED"] = "1"
     env["RCUTILS_COLORIZED_OUTPUT"] = "0"
     return env
+
+
+@pytest.fixture
+def ros_env(ros_domain: int) -> dict[str, str]:
+    return child_env(ros_domain)
+
+
+@pytest.fixture(scope="session")
+def braking_lockstep_run(tmp_path_factory, ros_domain: int) -> tuple[Path, dict]:
+    """One ``pitch-graph braking --mode lockstep`` run (recorded, --summary-json) for the tests
+    that only read its bag and summary (test_replay, test_tables_from_bags): (bag, summary).
+    The bag directory holds that one bag."""
+    d = tmp_path_factory.mktemp("braking_lockstep")
+    summary = d / "live.json"
+    done = subprocess.run(["pitch-graph", "braking", "--mode", "lockstep", "--bag-dir", str(d / "bags"),
+                           "--summary-json", str(summary), "--quiet"],
+                          env=child_env(ros_domain), capture_output=True, text=True, timeout=240)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    live = json.loads(summary.read_text())
+    return Path(live["bag"]), live
 
 
 @pytest.hookimpl(hookwrapper=True)

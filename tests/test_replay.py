@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import subprocess
-from pathlib import Path
 
 import pytest
 
@@ -29,14 +28,8 @@ def _flat(d: dict, prefix: str = "") -> dict:
     return out
 
 
-def test_replay_into_metrics_node_reproduces_live_metrics(ros_env, tmp_path):
-    live_json = tmp_path / "live.json"
-    done = subprocess.run(["pitch-graph", "braking", "--mode", "lockstep", "--bag-dir",
-                           str(tmp_path / "bags"), "--summary-json", str(live_json), "--quiet"],
-                          env=ros_env, capture_output=True, text=True, timeout=240)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    live = json.loads(live_json.read_text())
-    bag = Path(live["bag"])
+def test_replay_into_metrics_node_reproduces_live_metrics(ros_env, tmp_path, braking_lockstep_run):
+    bag, live = braking_lockstep_run  # pitch-graph braking --mode lockstep, recorded
     info = bags.validate(bag)
     mparams = info.params["params"]["metrics_node"]
 

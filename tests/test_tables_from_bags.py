@@ -26,15 +26,6 @@ pytestmark = pytest.mark.ros
 REL = 1e-9
 
 
-def _graph(ros_env, bag_dir: Path, *args: str) -> Path:
-    done = subprocess.run(["pitch-graph", *args, "--mode", "lockstep", "--bag-dir", str(bag_dir),
-                           "--quiet"], env=ros_env, capture_output=True, text=True, timeout=240)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    found = [p for p in bag_dir.iterdir() if p.is_dir()]
-    assert len(found) == 1, found
-    return found[0]
-
-
 def _tables(bag: Path, section: str) -> list[dict]:
     done = subprocess.run(["pitch-tables", str(bag), "--section", section, "--format", "json"],
                           capture_output=True, text=True, timeout=120)
@@ -60,8 +51,9 @@ def _assert_rows_equal(got: dict, expected: dict, keys) -> None:
             assert g == e, k
 
 
-def test_braking_bag_gives_pitch_study_braking(ros_env, tmp_path):
-    bag = _graph(ros_env, tmp_path, "braking")
+def test_braking_bag_gives_pitch_study_braking(braking_lockstep_run):
+    bag, _ = braking_lockstep_run  # pitch-graph braking --mode lockstep (shared with test_replay)
+    assert [p for p in bag.parent.iterdir() if p.is_dir()] == [bag]
     assert bag.name.startswith("braking_I_S1_flat_100kmh_")
     info = bags.validate(bag)
     assert info.params["scenario"] == "braking"  # the bag says what produced it
