@@ -103,6 +103,29 @@ def _get(t, node, name):
     return parameter_value_to_python(res.values[0])
 
 
+def _set_each(t, node, pairs):
+    """One SetParameters request for every (name, value): the service sets each on its own
+    (rclpy's set_parameters_atomically([param]) per entry) and answers one result per entry."""
+    from rcl_interfaces.srv import SetParameters
+
+    req = SetParameters.Request()
+    req.parameters = [_to_msg(name, value) for name, value in pairs]
+    res = t.call(SetParameters, f"/{node}/set_parameters", req, timeout_s=30)
+    assert len(res.results) == len(pairs), res
+    return res.results
+
+
+def _get_all(t, node, names):
+    from rcl_interfaces.srv import GetParameters
+    from rclpy.parameter import parameter_value_to_python
+
+    req = GetParameters.Request()
+    req.names = list(names)
+    res = t.call(GetParameters, f"/{node}/get_parameters", req, timeout_s=30)
+    assert len(res.values) == len(names), res
+    return dict(zip(names, (parameter_value_to_python(v) for v in res.values)))
+
+
 def _same(a, b):
     return (a == b) or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
 
@@ -111,17 +134,22 @@ def _same(a, b):
 def test_every_parameter_rejects_bad_values(graph, node):
     t, procs = graph
     specs = _specs()[node]
-    checked = 0
+    before = _get_all(t, node, list(specs))
+    cases = []
     for name, p in specs.items():
-        before = _get(t, node, name)
         values = bad_values(p)
         assert values, name
-        for bad in values:
-            r = _set(t, node, name, bad)
-            assert not r.successful, f"{node}.{name} = {bad!r} was accepted"
-            assert r.reason, f"{node}.{name} = {bad!r}: rejected without a reason"
-            assert _same(_get(t, node, name), before), f"{node}.{name} changed"
-            checked += 1
+        cases += [(name, bad) for bad in values]
+    # All bad values in one request (each set on its own, against the old value: none is
+    # accepted, asserted per value), then every value read back at once: a rejected set
+    # never changes a parameter, so one read after them says what one after each would.
+    for (name, bad), r in zip(cases, _set_each(t, node, cases)):
+        assert not r.successful, f"{node}.{name} = {bad!r} was accepted"
+        assert r.reason, f"{node}.{name} = {bad!r}: rejected without a reason"
+    after = _get_all(t, node, list(specs))
+    for name in specs:
+        assert _same(after[name], before[name]), f"{node}.{name} changed"
+    checked = len(cases)
     assert procs[node].proc.poll() is None, f"{node} died:\n{procs[node].output[-2000:]}"
     print(f"{node}: {len(specs)} parameters, {checked} bad values rejected")
 
