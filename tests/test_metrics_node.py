@@ -168,11 +168,15 @@ def _graph_metrics(ros_env, *sets: str) -> dict:
     return json.load(open(summary))["metrics"]
 
 
-def test_pitch_source_topic_through_the_graph_equals_batch(ros_env):
+def test_pitch_source_topic_through_the_graph_equals_batch(ros_env, braking_lockstep_run):
     """Lockstep braking: the vehicle's flow control covers /sprung/pitch through the metrics
     node's progress (the last step received on BOTH topics), so no recording is needed and
     every sample gets its /sprung/pitch value: the same summary as pitch_source = batch."""
-    batch = _graph_metrics(ros_env)
+    # pitch_source = batch (the default): the shared lockstep braking run's summary (recorded;
+    # lockstep makes the metrics the same with or without the recorder, test_replay uses them)
+    _, live = braking_lockstep_run
+    batch = live["metrics"]
+    assert "pitch_samples_missed" not in batch  # it is the batch source's summary
     topic = _graph_metrics(ros_env, "metrics_node.pitch_source=topic")
     assert topic.pop("pitch_samples_missed") == 0
     assert topic["samples_missed"] == 0 and batch["samples_missed"] == 0
