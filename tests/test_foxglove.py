@@ -175,7 +175,11 @@ def test_pitch_graph_foxglove_serves_the_running_graph(ros_env):
                         "--foxglove-port", str(port)], env=ros_env)
     with graph:
         graph.wait_for(rf"live view on ws://127\.0\.0\.1:{port}", 60)
-        with connect(f"ws://127.0.0.1:{port}", subprotocols=SUBPROTOCOLS, open_timeout=10) as ws:
+        # max_queue=None: the client keeps reading the socket after the test stops calling
+        # recv() (with the default 16 queued frames of a 1 kHz stream it stops, never sees the
+        # server's close frame, and the close waits out close_timeout: 10 s per run)
+        with connect(f"ws://127.0.0.1:{port}", subprotocols=SUBPROTOCOLS, open_timeout=10,
+                     max_queue=None) as ws:
             channels = {}
             deadline = time.monotonic() + 30
             while PITCH_TOPIC not in channels and time.monotonic() < deadline:
