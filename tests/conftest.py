@@ -45,13 +45,14 @@ def ros_env(ros_domain: int) -> dict[str, str]:
 
 @pytest.fixture(scope="session")
 def braking_lockstep_run(tmp_path_factory, ros_domain: int) -> tuple[Path, dict]:
-    """One ``pitch-graph braking --mode lockstep`` run (recorded, --summary-json) for the tests
-    that only read its bag and summary (test_replay, test_tables_from_bags): (bag, summary).
-    The bag directory holds that one bag."""
+    """One ``pitch-graph braking --mode lockstep`` run (the default recording, --summary-json)
+    for the tests that only read its bag and summary (test_bag_arrays, test_bag_contents,
+    test_metrics_node, test_replay, test_tables_from_bags): (bag, summary). The bag directory
+    holds that one bag."""
     d = tmp_path_factory.mktemp("braking_lockstep")
     summary = d / "live.json"
     done = subprocess.run(["pitch-graph", "braking", "--mode", "lockstep", "--bag-dir", str(d / "bags"),
-                           "--summary-json", str(summary), "--quiet"],
+                           "--summary-json", str(summary), "--run-dir", str(d / "run"), "--quiet"],
                           env=child_env(ros_domain), capture_output=True, text=True, timeout=240)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     live = json.loads(summary.read_text())

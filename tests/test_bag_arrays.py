@@ -32,11 +32,14 @@ def _record(ros_env, *args: str) -> Path:
 
 
 @pytest.mark.parametrize("args", [
-    ("braking", "--mode", "lockstep"),  # the default: every topic, /sprung/pitch included
+    None,  # pitch-graph braking --mode lockstep, the default: every topic, /sprung/pitch included
     ("ride", "--mode", "realtime", "--duration-s", "2"),
 ], ids=["lockstep-braking-every-topic", "realtime-ride"])
-def test_recorded_bag_reads_the_same_as_rosbags(ros_env, args, monkeypatch):
-    bag = _record(ros_env, *args)
+def test_recorded_bag_reads_the_same_as_rosbags(ros_env, args, monkeypatch, request):
+    if args is None:  # that run is shared with other tests (conftest.braking_lockstep_run)
+        bag, _ = request.getfixturevalue("braking_lockstep_run")
+    else:
+        bag = _record(ros_env, *args)
     info = bags.inspect(bag)
     decoded = []
     for topic in sorted(info.topics):

@@ -26,6 +26,7 @@ MSG_DIR = Path(__file__).resolve().parents[1] / "src" / "pitch_msgs_pkg" / "msg"
 def _graph_bag(ros_env: dict, tmp_path: Path, mode: str) -> tuple[Path, dict]:
     summary_json = tmp_path / f"{mode}.json"
     # realtime runs in wall time: its first 6 s (the brakes applied at 0.75 s) are enough
+    # (lockstep: the shared braking_lockstep_run)
     short = ["--duration-s", "6"] if mode == "realtime" else []
     done = subprocess.run(["pitch-graph", "braking", "--mode", mode, "--bag-dir", str(tmp_path),
                            "--summary-json", str(summary_json), "--run-dir", str(tmp_path / mode),
@@ -48,9 +49,9 @@ def _channels(bag: Path) -> dict[str, tuple]:
 
 
 @pytest.fixture(scope="module")
-def lockstep_bag(tmp_path_factory, ros_domain):
-    env = _env(ros_domain)
-    return _graph_bag(env, tmp_path_factory.mktemp("lockstep"), "lockstep")
+def lockstep_bag(braking_lockstep_run):
+    """pitch-graph braking --mode lockstep's default bag: the shared run (conftest)."""
+    return braking_lockstep_run
 
 
 @pytest.fixture(scope="module")
