@@ -14,6 +14,7 @@ import pytest
 
 from pitch_sim_pkg import bags
 from pitch_sim_pkg.cli import run_cmd
+from pitch_sim_pkg.cli import study as study_cli
 from pitch_sim_pkg.domain_lock import lock_path
 from pitch_sim_pkg.core import study
 from pitch_sim_pkg.core.params import vehicle
@@ -33,12 +34,20 @@ def _tables(bag: Path, section: str) -> list[dict]:
     return json.loads(done.stdout)
 
 
-def _study_braking(config: str, tuning: str) -> dict:
+def _study_rows(capsys, *argv: str) -> list[dict]:
+    """pitch-study's JSON rows, the expected values: its main() in this process (no Python start
+    and scipy/Dask imports per call; the installed command is run by test_cli_study and the
+    fault suite)."""
+    capsys.readouterr()
+    rc = study_cli.main([*argv, "--format", "json"])
+    out = capsys.readouterr()
+    assert rc == 0, out.err
+    return json.loads(out.out)
+
+
+def _study_braking(capsys, config: str, tuning: str) -> dict:
     """pitch-study braking's row for one pair."""
-    done = subprocess.run(["pitch-study", "braking", "--config", config, "--tuning", tuning,
-                           "--format", "json"], capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr
-    (row,) = json.loads(done.stdout)
+    (row,) = _study_rows(capsys, "braking", "--config", config, "--tuning", tuning)
     return row
 
 
@@ -51,14 +60,14 @@ def _assert_rows_equal(got: dict, expected: dict, keys) -> None:
             assert g == e, k
 
 
-def test_braking_bag_gives_pitch_study_braking(braking_lockstep_run):
+def test_braking_bag_gives_pitch_study_braking(braking_lockstep_run, capsys):
     bag, _ = braking_lockstep_run  # pitch-graph braking --mode lockstep (shared with test_replay)
     assert [p for p in bag.parent.iterdir() if p.is_dir()] == [bag]
     assert bag.name.startswith("braking_I_S1_flat_100kmh_")
     info = bags.validate(bag)
     assert info.params["scenario"] == "braking"  # the bag says what produced it
     (got,) = _tables(bag, "braking")
-    expected = _study_braking("I", "S1")
+    expected = _study_braking(capsys, "I", "S1")
     _assert_rows_equal(got, expected, expected.keys())
     # nothing lost on the way: counts received = published on every topic
     summary = json.loads(bags.read_metadata_yaml(bag)["custom_data"]["pitch_sim.record_summary"])
@@ -68,7 +77,7 @@ def test_braking_bag_gives_pitch_study_braking(braking_lockstep_run):
         assert s["lost"] == 0, (topic, s)
 
 
-def test_short_ride_bag_gives_the_pitch_study_ride_row(ros_env, tmp_path):
+def test_short_ride_bag_gives_the_pitch_study_ride_row(ros_env, tmp_path, capsys):
     # One ride case through the graph, as a user regenerates Tables 4-6 from bags: the study's
     # road (seed, period V * record_s) and warm-up for (medium, 70 km/h): neither the first road
     # nor the first speed, so the case's own seed (2008 + 100 * 1 + 2) is what is tested. A 2 s
@@ -81,10 +90,7 @@ def test_short_ride_bag_gives_the_pitch_study_ride_row(ros_env, tmp_path):
     (bag,) = [p for p in tmp_path.iterdir() if p.is_dir()]
     assert bag.name.startswith("ride_I_S1_medium_70kmh_lockstep_")
     (got,) = _tables(bag, "ride")
-    done = subprocess.run(["pitch-study", "ride", "--method", "time", *case, "--format", "json"],
-                          capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr
-    (expected,) = json.loads(done.stdout)
+    (expected,) = _study_rows(capsys, "ride", "--method", "time", *case)
     assert expected["config"] == "I" and expected["road"] == "medium"
     _assert_rows_equal(got, expected, expected.keys())
     # the road node published the library's samples of that case (bit for bit)
