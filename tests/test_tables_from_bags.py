@@ -131,8 +131,8 @@ def test_through_graph_rows_do_not_depend_on_the_engine(ros_env, tmp_path):
     existing = {lock_path(d) for d in run_cmd.DOMAIN_RANGE if os.path.exists(lock_path(d))}
     def rows(scheduler_args: list[str], sub: str) -> list[dict]:
         cmd = ["pitch-study", "run", "--through-graph", "braking", "--config", "I", "--tuning",
-               "S1", "S3", "--speed-kmh", "50", "--bag-dir", str(tmp_path / sub), "--format", "json",
-               *scheduler_args]  # 50 km/h: stops half as long as the default 100
+               "S1", "S3", "--speed-kmh", "30", "--bag-dir", str(tmp_path / sub), "--format", "json",
+               *scheduler_args]  # 30 km/h: stops shorter than the default 100
         done = subprocess.run(cmd, env=ros_env, capture_output=True, text=True, timeout=300)
         assert done.returncode == 0, done.stderr[-3000:]
         return json.loads(done.stdout)
