@@ -207,8 +207,7 @@ CLI_CASES = [
     Cli("study_braking_huge_speed", "pitch-study braking --speed-kmh 1e9 (once a NaN stop time, exit 0)",
         ("pitch-study", "braking", "--speed-kmh", "1e9"), r"speed = 1e\+09 km/h is out of range: must be in \(0, 300\]"),
     Cli("study_record_inf", "pitch-study ride --method time --record-s inf (once a traceback)",
-        ("pitch-study", "ride", "--method", "time", "--record-s", "inf"), r"--record-s inf s is out of range",
-        in_process=True),
+        ("pitch-study", "ride", "--method", "time", "--record-s", "inf"), r"--record-s inf s is out of range"),
     Cli("study_record_too_big", "pitch-study ride --method time --record-s 1e9 (TiB of memory)",
         ("pitch-study", "ride", "--method", "time", "--record-s", "1e9"),
         r"GiB; this machine has .* GiB available \(at most \d+ s per case\)"),
@@ -273,8 +272,9 @@ CLI_CASES = [
 
 
 #: The tools whose cheap cases run in_process (their main()'s module); each keeps real-process
-#: cases: the installed command's exit status, stderr and no traceback, and the cases that could
-#: allocate much or run long.
+#: cases: the installed command's exit status, stderr and no traceback, and every case that, were
+#: its check lost, could allocate much or run long (here that would have no bound). Not the
+#: nodes' CLIs (pitch-record, pitch-replay): a lost check there starts a node in this process.
 IN_PROCESS_MAINS = {"pitch-study": "pitch_sim_pkg.cli.study", "pitch-tables": "pitch_sim_pkg.cli.tables"}
 
 
