@@ -66,3 +66,27 @@ def pytest_runtest_makereport(item, call):
     outcome = yield
     rep = outcome.get_result()
     setattr(item, f"rep_{rep.when}", rep)
+
+
+@pytest.fixture(scope="session")
+def braking_lockstep_listened(tmp_path_factory, ros_domain: int) -> tuple[dict, dict]:
+    """One ``pitch-graph braking --mode lockstep --no-record`` run with metrics_node's pitch from
+    /sprung/pitch (pitch_source = topic) and a declared lockstep consumer (test_listener, its own
+    process) listening to /sprung/pitch: (summary, the listener's samples), for test_graph (every
+    sample and the metrics equal the library's) and test_metrics_node (the topic source gives the
+    batch source's summary)."""
+    from graph_helpers import listener_cmd, load
+
+    d = tmp_path_factory.mktemp("braking_listened")
+    out, summary = d / "pitch.json", d / "summary.json"
+    env = child_env(ros_domain)
+    cmd = ["pitch-graph", "braking", "--mode", "lockstep", "--no-record", "--quiet",
+           "--set", "vehicle_node.consumers=metrics_node,test_listener",
+           "--set", "metrics_node.pitch_source=topic",
+           "--summary-json", str(summary), "--run-dir", str(d / "run")]
+    with RosProcess(listener_cmd(str(out), "--qos", "consumer", "--consumer", "test_listener"),
+                    env=env) as listener:
+        with RosProcess(cmd, env=env) as graph:
+            assert graph.wait(timeout_s=120) == 0, graph.output[-3000:]
+        listener.stop()
+    return json.loads(summary.read_text()), load(str(out))

@@ -17,34 +17,26 @@ from pitch_sim_pkg.contract.topics import METRICS_TOPIC, STATE_TOPIC
 pytestmark = pytest.mark.ros
 
 
-def test_lockstep_braking_equals_the_library(ros_env):
+def test_lockstep_braking_equals_the_library(braking_lockstep_listened):
     from pitch_sim_pkg.core.brake_actuation import BrakeActuation
     from pitch_sim_pkg.core.braking_sim import simulate_stop
     from pitch_sim_pkg.core.params import vehicle
 
-    d = temp_dir()
-    out, summary = os.path.join(d, "pitch.json"), os.path.join(d, "summary.json")
-    cmd = ["pitch-graph", "braking", "--mode", "lockstep", "--no-record", "--quiet",
-           "--set", "vehicle_node.consumers=metrics_node,test_listener",
-           "--summary-json", summary, "--run-dir", d]
-    with RosProcess(listener_cmd(out, "--qos", "consumer", "--consumer", "test_listener"),
-                    env=ros_env) as listener:
-        with RosProcess(cmd, env=ros_env) as graph:
-            assert graph.wait(timeout_s=120) == 0, graph.output[-3000:]
-        listener.stop()
+    # pitch-graph braking --mode lockstep --no-record with a declared consumer listening (its own
+    # process) and metrics_node's pitch from /sprung/pitch: shared with test_metrics_node
+    run, r = braking_lockstep_listened
     lib = simulate_stop(vehicle("I", "S1"), BrakeActuation(), initial_speed_mps=100 / 3.6)
     want = lib.metrics()
-    got = json.load(open(summary))["metrics"]["braking"]
+    got = run["metrics"]["braking"]
     for key in ("peak_pitch", "peak_travel", "travel_front", "travel_rear", "stop_time",
                 "stop_distance", "max_decel"):
         assert got[key] == pytest.approx(want[key], rel=1e-9), key
-    r = load(out)
     steps = np.array(r["step"])
     n = len(lib)
     assert steps.tolist() == list(range(n)), "every sample 0..stop, once, in order"
     for key in ("pitch", "pitch_rate", "pitch_accel"):
         np.testing.assert_allclose(r[key], lib.columns[key], rtol=1e-9, atol=1e-15, err_msg=key)
-    vt = json.load(open(summary))["vehicle_timing"]
+    vt = run["vehicle_timing"]
     print(f"lockstep braking: {n} steps, {vt['rtf']:.2f}x real time")
 
 

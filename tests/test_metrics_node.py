@@ -155,20 +155,7 @@ def test_pitch_source_topic_takes_the_pitch_from_sprung_pitch(ros_env):
     _check_against_core(res, used, p)
 
 
-def _graph_metrics(ros_env, *sets: str) -> dict:
-    """The metrics summary of a lockstep braking run through the real graph (no recorder)."""
-    d = temp_dir()
-    summary = os.path.join(d, "summary.json")
-    cmd = ["pitch-graph", "braking", "--mode", "lockstep", "--no-record", "--quiet",
-           "--summary-json", summary, "--run-dir", d]
-    for s in sets:
-        cmd += ["--set", s]
-    with RosProcess(cmd, env=ros_env) as graph:
-        assert graph.wait(timeout_s=120) == 0, graph.output[-3000:]
-    return json.load(open(summary))["metrics"]
-
-
-def test_pitch_source_topic_through_the_graph_equals_batch(ros_env, braking_lockstep_run):
+def test_pitch_source_topic_through_the_graph_equals_batch(braking_lockstep_run, braking_lockstep_listened):
     """Lockstep braking: the vehicle's flow control covers /sprung/pitch through the metrics
     node's progress (the last step received on BOTH topics), so no recording is needed and
     every sample gets its /sprung/pitch value: the same summary as pitch_source = batch."""
@@ -177,7 +164,8 @@ def test_pitch_source_topic_through_the_graph_equals_batch(ros_env, braking_lock
     _, live = braking_lockstep_run
     batch = live["metrics"]
     assert "pitch_samples_missed" not in batch  # it is the batch source's summary
-    topic = _graph_metrics(ros_env, "metrics_node.pitch_source=topic")
+    # pitch_source = topic, no recorder: the run shared with test_graph (a listening consumer too)
+    topic = dict(braking_lockstep_listened[0]["metrics"])
     assert topic.pop("pitch_samples_missed") == 0
     assert topic["samples_missed"] == 0 and batch["samples_missed"] == 0
     assert batch["samples"] > 10_000  # the whole stop (about 15 s)
