@@ -6,7 +6,10 @@ machine never share a domain) and keeps discovery on the loopback interface.
 
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+from pathlib import Path
 
 import pytest
 
@@ -26,14 +29,34 @@ def ros_domain() -> int:
     lock.close()
 
 
-@pytest.fixture
-def ros_env(ros_domain: int) -> dict[str, str]:
+def child_env(ros_domain: int) -> dict[str, str]:
     """Environment for a child ROS process: this run's domain, unbuffered Python output."""
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(ros_domain)
     env["PYTHONUNBUFFERED"] = "1"
     env["RCUTILS_COLORIZED_OUTPUT"] = "0"
     return env
+
+
+@pytest.fixture
+def ros_env(ros_domain: int) -> dict[str, str]:
+    return child_env(ros_domain)
+
+
+@pytest.fixture(scope="session")
+def braking_lockstep_run(tmp_path_factory, ros_domain: int) -> tuple[Path, dict]:
+    """One ``pitch-graph braking --mode lockstep`` run (the default recording, --summary-json)
+    for the tests that only read its bag and summary (test_bag_arrays, test_bag_contents,
+    test_metrics_node, test_replay, test_tables_from_bags): (bag, summary). The bag directory
+    holds that one bag."""
+    d = tmp_path_factory.mktemp("braking_lockstep")
+    summary = d / "live.json"
+    done = subprocess.run(["pitch-graph", "braking", "--mode", "lockstep", "--bag-dir", str(d / "bags"),
+                           "--summary-json", str(summary), "--run-dir", str(d / "run"), "--quiet"],
+                          env=child_env(ros_domain), capture_output=True, text=True, timeout=240)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    live = json.loads(summary.read_text())
+    return Path(live["bag"]), live
 
 
 @pytest.hookimpl(hookwrapper=True)
@@ -43,3 +66,27 @@ def pytest_runtest_makereport(item, call):
     outcome = yield
     rep = outcome.get_result()
     setattr(item, f"rep_{rep.when}", rep)
+
+
+@pytest.fixture(scope="session")
+def braking_lockstep_listened(tmp_path_factory, ros_domain: int) -> tuple[dict, dict]:
+    """One ``pitch-graph braking --mode lockstep --no-record`` run with metrics_node's pitch from
+    /sprung/pitch (pitch_source = topic) and a declared lockstep consumer (test_listener, its own
+    process) listening to /sprung/pitch: (summary, the listener's samples), for test_graph (every
+    sample and the metrics equal the library's) and test_metrics_node (the topic source gives the
+    batch source's summary)."""
+    from graph_helpers import listener_cmd, load
+
+    d = tmp_path_factory.mktemp("braking_listened")
+    out, summary = d / "pitch.json", d / "summary.json"
+    env = child_env(ros_domain)
+    cmd = ["pitch-graph", "braking", "--mode", "lockstep", "--no-record", "--quiet",
+           "--set", "vehicle_node.consumers=metrics_node,test_listener",
+           "--set", "metrics_node.pitch_source=topic",
+           "--summary-json", str(summary), "--run-dir", str(d / "run")]
+    with RosProcess(listener_cmd(str(out), "--qos", "consumer", "--consumer", "test_listener"),
+                    env=env) as listener:
+        with RosProcess(cmd, env=env) as graph:
+            assert graph.wait(timeout_s=120) == 0, graph.output[-3000:]
+        listener.stop()
+    return json.loads(summary.read_text()), load(str(out))
