@@ -52,16 +52,17 @@ def _timed_run(e: eng.Engine, st: ex.Study, n_designs: int, size: int | None = N
 
 
 def _row(label, unit, per_case, results):
-    cells = [f"{n * per_case / w:.1f}" for w, n, _ in results]
-    ratio = results[0][0] / results[2][0] * (results[2][1] / results[0][1])
-    return f"| {label} | {unit} | " + " | ".join(cells) + f" | {ratio:.2f}× | {results[2][2]} |"
+    rates = [n * per_case / w for w, n, _ in results]  # serial, 1 worker, 2 workers
+    cells = [f"{r:.1f}" for r in rates]
+    return (f"| {label} | {unit} | " + " | ".join(cells)
+            + f" | {rates[2] / rates[1]:.2f}× | {rates[2] / rates[0]:.2f}× | {results[2][2]} |")
 
 
 def main() -> None:
     lines = ["## Design-space exploration on Dask (bench/bench_explore.py)", "",
              f"Load average at the start: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores.", ""]
     runs = {"freq": (FREQ, 200, RIDE_PER_DESIGN, "ride cases/s (freq)"),
-            "time": (TIME, 7, RIDE_PER_DESIGN, "ride cases/s (time, 11 s at 1 ms)"),
+            "time": (TIME, 39, RIDE_PER_DESIGN, "ride cases/s (time, 11 s at 1 ms)"),  # ~4 s a run
             "braking": (BRAKE, 999, 1, "stops/s (batch RK4)")}
     res: dict[str, list] = {k: [] for k in runs}
     with eng.engine("none") as e:
@@ -117,8 +118,11 @@ def main() -> None:
         simulate_stop(p).metrics()
     t_scalar = (time.process_time() - t0) / 4
 
-    lines += ["| scenario | unit | serial | 1 worker | 2 workers | 2 workers / serial | explore cases a task |",
-              "|---|---|---|---|---|---|---|"]
+    lines += ["Scaling is 2 workers over 1 worker (the goal: ≥ 1.7×); serial runs in this process, "
+              "where numpy's BLAS may use both cores, while a Dask worker's is limited to one thread.", "",
+              "| scenario | unit | serial | 1 worker | 2 workers | 2 workers / 1 worker | 2 workers / serial "
+              "| explore cases a task |",
+              "|---|---|---|---|---|---|---|---|"]
     for k, (_, _, per, unit) in runs.items():
         lines.append(_row(k, unit, per, res[k]))
     lines += ["", f"- Cluster start-up (LocalCluster, spawn, imports): 1 worker {starts[1]:.1f} s, "
