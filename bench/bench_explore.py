@@ -14,6 +14,9 @@ from __future__ import annotations
 import functools
 import os
 import pickle
+import statistics
+import subprocess
+import sys
 import time
 
 
@@ -36,6 +39,32 @@ FREQ = _study(objectives=("nca_pitch", "ncd"))
 TIME = _study(objectives=("nca_pitch", "ncd"),
               ride=ex.ride_scenario({"method": "time", "record_s": 10.0, "warmup_s": 1.0}))
 BRAKE = _study(objectives=("peak_pitch", "stop_distance"))
+
+
+#: A fixed single-threaded CPU load (numpy elementwise work, as the frequency-domain ride is):
+#: the platform's own 2-process scaling, measured beside the engine's.
+_BURN = ("import numpy as np\n"
+         "a = np.random.default_rng(0).random((200, 200))\n"
+         "for _ in range(1500):\n"
+         "    b = np.sin(a) * np.cos(a) + a\n")
+
+
+def platform_scaling(rounds: int = 3) -> list[float]:
+    """Per round, two copies of _BURN at once against one alone: 2 x t_alone / t_both (2.0: two
+    real cores; a VM's vCPUs that share a core, or a busy host, give less)."""
+    cmd = [sys.executable, "-c", _BURN]
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    out = []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        subprocess.run(cmd, env=env, check=True)
+        alone = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        procs = [subprocess.Popen(cmd, env=env) for _ in range(2)]
+        for p in procs:
+            p.wait()
+        out.append(2 * alone / (time.perf_counter() - t0))
+    return out
 
 
 def _noop(batch):
@@ -65,6 +94,7 @@ def main() -> None:
             "time": (TIME, 39, RIDE_PER_DESIGN, "ride cases/s (time, 11 s at 1 ms)"),  # ~4 s a run
             "braking": (BRAKE, 999, 1, "stops/s (batch RK4)")}
     res: dict[str, list] = {k: [] for k in runs}
+    platform = platform_scaling()
     with eng.engine("none") as e:
         for k, (st, n, _, _) in runs.items():
             res[k].append(_timed_run(e, st, n))
@@ -125,7 +155,13 @@ def main() -> None:
               "|---|---|---|---|---|---|---|---|"]
     for k, (_, _, per, unit) in runs.items():
         lines.append(_row(k, unit, per, res[k]))
-    lines += ["", f"- Cluster start-up (LocalCluster, spawn, imports): 1 worker {starts[1]:.1f} s, "
+    platform += platform_scaling()  # after the engine runs too: the machine may have changed
+    lines += ["", "- The platform's own scaling, measured before and after the engine runs: two "
+                  "single-threaded numpy processes at once against one alone, "
+                  + ", ".join(f"{x:.2f}×" for x in platform)
+                  + f" (median {statistics.median(platform):.2f}×; 2.0× would be two free cores); the engine's "
+                  "2-worker scaling cannot exceed it.",
+              f"- Cluster start-up (LocalCluster, spawn, imports): 1 worker {starts[1]:.1f} s, "
                   f"2 workers {starts[2]:.1f} s (once per command).",
               f"- Per-task overhead on 2 workers: {overhead['noop'] * 1e3:.1f} ms a task "
               f"(400 no-op tasks); a frequency-domain task of the default size runs "
