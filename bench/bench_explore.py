@@ -159,8 +159,8 @@ def main() -> None:
     lines += ["", "- The platform's own scaling, measured before and after the engine runs: two "
                   "single-threaded numpy processes at once against one alone, "
                   + ", ".join(f"{x:.2f}×" for x in platform)
-                  + f" (median {statistics.median(platform):.2f}×; 2.0× would be two free cores); the engine's "
-                  "2-worker scaling cannot exceed it.",
+                  + f" (median {statistics.median(platform):.2f}×; 2.0×: two free cores), the "
+                  "bound the engine's 2-worker scaling is measured against (runs vary this much).",
               f"- Cluster start-up (LocalCluster, spawn, imports): 1 worker {starts[1]:.1f} s, "
                   f"2 workers {starts[2]:.1f} s (once per command).",
               f"- Per-task overhead on 2 workers: {overhead['noop'] * 1e3:.1f} ms a task "
