@@ -36,7 +36,7 @@ setup(
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
     ],
-    package_data={"pitch_sim_pkg": ["data/*.yaml"]},
+    package_data={"pitch_sim_pkg": ["data/*.yaml", "nodes/*.xml"]},
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="pitch_sim developers",

@@ -1,5 +1,5 @@
-"""nodes/messages.py: the fillers copy every field the contract names; round trips through
-messages give back the core objects."""
+"""nodes/messages.py: round trips through messages give back the core objects (the vehicle's
+packed topics: test_vehicle_wire.py)."""
 
 from __future__ import annotations
 
@@ -9,51 +9,12 @@ import numpy as np
 import pytest
 from pitch_msgs_pkg import msg
 
-from pitch_sim_pkg.contract import clock, fields
 from pitch_sim_pkg.contract.road_segments import road_from_segments
 from pitch_sim_pkg.core.brake_actuation import BrakeActuation
-from pitch_sim_pkg.core.braking_sim import BrakingStepper
 from pitch_sim_pkg.core.online_stats import OnlineRideStats
 from pitch_sim_pkg.core.params import ParameterError, vehicle
-from pitch_sim_pkg.core.ride_sim import RideStepper
 from pitch_sim_pkg.core.road import road_spec, synthesize
 from pitch_sim_pkg.nodes import messages as mm
-
-
-def test_state_filler_copies_every_stepper_field():
-    p = vehicle("I", "S1")
-    s = BrakingStepper(p, initial_speed_mps=20.0)
-    for _ in range(50):
-        s.step(1000.0, 2000.0)
-    m = mm.prepare_state_msg(msg.VehicleState(), s, p)
-    mm.make_state_filler(s, p)(m, 1234, fields.STALE_ROAD, 7, 0, 12.5, 0.0)
-    for f in fields.STEPPER_FIELDS:
-        assert getattr(m, f) == getattr(s, f), f
-    assert m.step == 1234 and (m.header.stamp.sec, m.header.stamp.nanosec) == (1, 234_000_000)
-    assert clock.stamp_to_s(m.header.stamp) == pytest.approx(1.234)
-    assert m.tire_load_static_front == p.static_tire_front and m.cg_to_front == p.Lf
-    assert m.stale_inputs == fields.STALE_ROAD and m.stale_road_steps == 7 and m.brake_pressure == 12.5
-
-
-def test_prepare_zeroes_the_fields_a_model_does_not_have():
-    p = vehicle("I", "S1")
-    s = RideStepper(p, road=synthesize(road_spec("C"), 20.0, 0.05, seed=1), speed_mps=10.0)
-    absent = [f for f in fields.STEPPER_FIELDS if not hasattr(s, f)]
-    assert absent  # the linear ride model has no brakes
-    m = msg.VehicleState()
-    for f in absent:
-        setattr(m, f, 7.0)
-    mm.prepare_state_msg(m, s, p)
-    assert all(getattr(m, f) == 0.0 for f in absent) and m.header.frame_id == "sprung_cg"
-
-
-def test_pitch_filler():
-    s = BrakingStepper(vehicle(), initial_speed_mps=20.0)
-    s.step(5e3, 5e3)
-    m = msg.SprungPitch()
-    mm.make_pitch_filler(s)(m, 1)
-    assert (m.step, m.pitch, m.pitch_rate, m.pitch_accel) == (1, s.pitch, s.pitch_rate, s.pitch_accel)
-    assert m.header.stamp.nanosec == 1_000_000
 
 
 @pytest.mark.parametrize("act", [BrakeActuation(), BrakeActuation(demand_time_s=None),

@@ -136,8 +136,8 @@ def vehicle_node_own_specs() -> list[Param]:
               "consumers to report the last step", unit="s", lo=0.0, hi=600.0),
         Param("spin_us", 200, "realtime: spin-wait this long before each deadline instead of "
               "sleeping", unit="us", kind="int", lo=0, hi=1000, runtime=False),
-        Param("nice", -10, "realtime: scheduling niceness of the stepping thread (lower = more CPU "
-              "share; needs privileges below 0, else left unchanged with a warning)", kind="int",
+        Param("nice", -10, "scheduling niceness of the stepping thread, in both modes (lower = "
+              "more CPU share; needs privileges below 0, else left unchanged with a warning)", kind="int",
               lo=-20, hi=19, runtime=False),
         Param("fifo_priority", 10, "realtime: SCHED_FIFO priority of the stepping thread when the "
               "OS permits it (CAP_SYS_NICE or an rtprio limit; else normal scheduling, said once); "

@@ -9,10 +9,9 @@ from __future__ import annotations
 
 import importlib
 import math
-from typing import Any, Callable, Mapping
+from typing import Any, Mapping
 
-from pitch_sim_pkg.contract.clock import NS_PER_S, STEP_NS
-from pitch_sim_pkg.contract.fields import PARAM_FIELDS, STEPPER_FIELDS
+from pitch_sim_pkg.contract.clock import NS_PER_S
 from pitch_sim_pkg.contract.topics import normalize_type
 from pitch_sim_pkg.contract.validate import check_brake_command
 from pitch_sim_pkg.core import brake_actuation as ba
@@ -23,61 +22,6 @@ def message_class(msgtype: str) -> type:
     """The generated (rclpy) message class of 'pkg/msg/Name' or 'pkg/Name'."""
     pkg, kind, name = normalize_type(msgtype).split("/")
     return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
-
-
-# --- VehicleState ---------------------------------------------------------------------------------
-def make_state_filler(stepper: Any, params: Any) -> Callable[..., None]:
-    """A function ``fill(msg, step, stale_mask, stale_road, stale_brake, pressure, demand_time)``
-    copying the stepper's current state into a VehicleState ``msg`` (header stamp included).
-
-    The stepper fields are copied by explicit attribute reads of the bound stepper (no per-step
-    dictionary or getattr loop: this runs every 1 ms). Fields a stepper does not have (the linear
-    ride model has no wheels or brakes) are filled once by :func:`prepare_state_msg`.
-    """
-    present = tuple(f for f in STEPPER_FIELDS if hasattr(stepper, f))
-    lines = ["def fill(m, step, stale_mask, stale_road, stale_brake, pressure, demand_time):",
-             "    s = stepper",
-             "    ns = step * STEP_NS",
-             "    st = m.header.stamp",
-             "    st.sec = ns // NS_PER_S",
-             "    st.nanosec = ns % NS_PER_S",
-             "    m.step = step"]
-    lines += [f"    m.{f} = s.{f}" for f in present]
-    lines += ["    m.brake_pressure = pressure",
-              "    m.brake_demand_time = demand_time",
-              "    m.stale_inputs = stale_mask",
-              "    m.stale_road_steps = stale_road",
-              "    m.stale_brake_steps = stale_brake"]
-    scope: dict[str, Any] = {"stepper": stepper, "STEP_NS": STEP_NS, "NS_PER_S": NS_PER_S}
-    exec("\n".join(lines), scope)  # noqa: S102 - generated from the fixed field tuple
-    return scope["fill"]
-
-
-def prepare_state_msg(msg: Any, stepper: Any, params: Any) -> Any:
-    """Set the constant fields of a VehicleState ``msg`` once: frame, geometry, static loads, and
-    0.0 for any stepper field the model does not have (e.g. brake forces in the ride model)."""
-    msg.header.frame_id = "sprung_cg"
-    for f, attr in PARAM_FIELDS.items():
-        setattr(msg, f, float(getattr(params, attr)))
-    for f in STEPPER_FIELDS:
-        if not hasattr(stepper, f):
-            setattr(msg, f, 0.0)
-    return msg
-
-
-# --- SprungPitch ----------------------------------------------------------------------------------
-def make_pitch_filler(stepper: Any) -> Callable[[Any, int], None]:
-    """A function ``fill(msg, step)`` copying pitch, its rate and acceleration into SprungPitch."""
-    def fill(m, step, s=stepper, step_ns=STEP_NS):
-        ns = step * step_ns
-        st = m.header.stamp
-        st.sec = ns // NS_PER_S
-        st.nanosec = ns % NS_PER_S
-        m.step = step
-        m.pitch = s.pitch
-        m.pitch_rate = s.pitch_rate
-        m.pitch_accel = s.pitch_accel
-    return fill
 
 
 # --- BrakeCommand <-> core.brake_actuation --------------------------------------------------------

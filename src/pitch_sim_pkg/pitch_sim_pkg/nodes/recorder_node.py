@@ -46,7 +46,8 @@ from pitch_sim_pkg.nodes.flow_client import FlowClient
 from pitch_sim_pkg.nodes.messages import message_class
 from pitch_sim_pkg.nodes.qos import is_durable, profile
 from pitch_sim_pkg.nodes.ros_params import refuse_undeclared
-from pitch_sim_pkg.nodes.runner import StopRequest, WithMessageInfo, make_executor
+from pitch_sim_pkg.nodes.runner import (
+    StopRequest, WithMessageInfo, make_executor, use_project_dds_profile)
 from pitch_sim_pkg.output import OneLineArgumentParser
 
 # Never recorded by default: ROS infrastructure (the flow-control chatter is left out by type).
@@ -288,6 +289,7 @@ def record(args: argparse.Namespace) -> int:
                             flush_interval_s=args.flush_interval_s, params=params)
     # Our own handlers: on Ctrl-C/SIGTERM the context must stay up to drain the queues.
     stop = StopRequest().install()
+    use_project_dds_profile()
     rclpy.init(args=args.ros_args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:

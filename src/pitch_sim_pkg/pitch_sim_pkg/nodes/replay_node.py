@@ -41,7 +41,7 @@ from pitch_sim_pkg.contract.topics import CLOCK_TOPIC
 from pitch_sim_pkg.nodes.messages import message_class
 from pitch_sim_pkg.nodes.qos import profile
 from pitch_sim_pkg.nodes.ros_params import refuse_undeclared
-from pitch_sim_pkg.nodes.runner import StopRequest
+from pitch_sim_pkg.nodes.runner import StopRequest, use_project_dds_profile
 from pitch_sim_pkg.output import OneLineArgumentParser
 
 
@@ -146,6 +146,7 @@ def replay(args: argparse.Namespace) -> int:
     # Our own handlers (runner.StopRequest): Ctrl-C stops the loop, then the node and the
     # context go; rclpy's would shut the context down under a publishing loop.
     stop = StopRequest().install()
+    use_project_dds_profile()
     rclpy.init(args=args.ros_args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = Replay(info, topics, own_clock=not args.no_clock and CLOCK_TOPIC not in topics)

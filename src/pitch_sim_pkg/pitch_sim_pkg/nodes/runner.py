@@ -18,6 +18,7 @@ import os
 import signal
 import sys
 import threading
+from pathlib import Path
 from typing import Any, Callable, TypeVar
 
 import rclpy
@@ -153,11 +154,25 @@ def exit_on_help(args: list[str] | None, name: str | None = None) -> None:
     sys.exit(0)
 
 
+#: The Fast DDS profile of every pitch_sim process: a 50 ms writer heartbeat (why: in the file).
+FASTDDS_PROFILES = Path(__file__).with_name("fastdds_profiles.xml")
+#: Either names the user's own Fast DDS profile file, which then wins.
+FASTDDS_PROFILE_VARS = ("FASTDDS_DEFAULT_PROFILES_FILE", "FASTRTPS_DEFAULT_PROFILES_FILE")
+
+
+def use_project_dds_profile() -> None:
+    """Point Fast DDS at FASTDDS_PROFILES unless the user set a profile file; before rclpy.init
+    (Fast DDS reads the variable when the process's first participant is created)."""
+    if not any(os.environ.get(v) for v in FASTDDS_PROFILE_VARS):
+        os.environ[FASTDDS_PROFILE_VARS[0]] = str(FASTDDS_PROFILES)
+
+
 def init_quietly(args: list[str] | None = None, name: str | None = None) -> StopRequest:
     """``rclpy.init`` without rclpy's signal handlers, ours installed instead (``--help``: see
-    :func:`exit_on_help`)."""
+    :func:`exit_on_help`), with the project's DDS profile (:func:`use_project_dds_profile`)."""
     exit_on_help(args, name)
     stop = StopRequest().install()
+    use_project_dds_profile()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     return stop
 

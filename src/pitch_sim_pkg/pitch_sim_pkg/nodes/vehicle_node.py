@@ -34,6 +34,7 @@ node and the context go (runner.StopRequest).
 
 from __future__ import annotations
 
+
 import functools
 import json
 import sys
@@ -65,7 +66,7 @@ from pitch_sim_pkg.contract.validate import inputs_text
 from pitch_sim_pkg.nodes.messages import actuation_from_command
 from pitch_sim_pkg.nodes.qos import control_qos, latched_qos, profile
 from pitch_sim_pkg.nodes.pacing import RealtimePacing
-from pitch_sim_pkg.nodes.realtime import enter_realtime
+from pitch_sim_pkg.nodes.realtime import enter_realtime, raise_priority
 from pitch_sim_pkg.nodes.rejections import InputRejections
 from pitch_sim_pkg.nodes.ros_params import NodeParameters
 from pitch_sim_pkg.nodes.vehicle_outputs import VehicleOutputs
@@ -180,6 +181,8 @@ class VehicleNode(Node):
                                                self.executor_tid, log)
             if self.isolated_cpu is not None:
                 self.loop.pacing.pacer.spin_ns = STEP_NS  # the CPU is ours: never let it go idle
+        else:  # lockstep: the niceness only (SCHED_FIFO on a thread that never sleeps: throttled)
+            raise_priority(self.prm.values["nice"], 0, False, 0, log)
         try:
             summary = self.timing_summary = self.loop.run()
         except StartTimeout as exc:
