@@ -75,6 +75,22 @@ def test_bag_name_and_recorded_topics(tmp_path):
     assert cmd[cmd.index("--topics") + 1:] == ["/clock"]
 
 
+def test_the_recorder_waits_for_the_writers_the_run_starts(tmp_path):
+    """A short lockstep run could end before the recorder discovered /road/profile: it is ready
+    only once the topics of the nodes the run starts are matched too (those it records)."""
+    _, params, _ = launcher.build_run(_args("braking", "--no-record"))
+    nodes = list(launcher.NODE_ORDER)
+    _, cmd = recorder_command(_args("braking", "--bag-dir", str(tmp_path)), "braking", params,
+                              "lockstep", tmp_path, nodes)
+    assert cmd[cmd.index("--wait-for") + 1:] == ["/road/profile", "/brake/command", "/metrics/ride"]
+    args = _args("braking", "--bag-dir", str(tmp_path), "--record-topics", "/clock", "/road/profile")
+    _, cmd = recorder_command(args, "braking", params, "lockstep", tmp_path, ["brake_node", *nodes])
+    assert cmd[cmd.index("--wait-for") + 1:] == ["/road/profile"]
+    args = _args("braking", "--bag-dir", str(tmp_path))
+    assert "--wait-for" not in recorder_command(args, "braking", params, "lockstep", tmp_path,
+                                                ["vehicle_node"])[1]
+
+
 def test_study_road_is_the_study_case_and_the_road_node_publishes_its_samples(tmp_path):
     _, params, settings = launcher.build_run(_args(
         "ride", "--study-road", "--record-s", "2", "--warmup-s", "1.5", "--mode", "lockstep",

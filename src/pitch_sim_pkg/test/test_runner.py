@@ -1,10 +1,12 @@
-"""runner: SIGINT/SIGTERM become a stop request (a flag and callbacks), nothing shut down; --help."""
+"""runner: SIGINT/SIGTERM become a stop request (a flag and callbacks), nothing shut down; --help;
+the project's Fast DDS profile."""
 
 import os
 import signal
 import subprocess
 import sys
 import time
+import xml.etree.ElementTree as ET
 
 import pytest
 
@@ -87,3 +89,47 @@ def test_help_prints_the_parameters_and_exits_0(argv, capsys):
 def test_help_after_ros_args_is_not_ours():
     runner.exit_on_help(["vehicle_node", "--ros-args", "-p", "x:=1", "--help"])  # returns
     runner.exit_on_help(["vehicle_node"])
+
+
+# --- the project's Fast DDS profile ------------------------------------------------------------
+_DDS = "{http://www.eprosima.com}"
+_NODE = ("import rclpy; from std_msgs.msg import String; rclpy.init(); "
+         "n = rclpy.create_node('profile_probe'); n.create_publisher(String, '/probe', 1); print('up')")
+
+
+def test_the_profile_sets_only_the_writer_heartbeat():
+    root = ET.parse(runner.FASTDDS_PROFILES).getroot()
+    (writer,) = root.iter(_DDS + "data_writer")
+    assert writer.get("is_default_profile") == "true"
+    hb = writer.find(f"{_DDS}times/{_DDS}heartbeat_period")
+    assert (int(hb.find(_DDS + "sec").text), int(hb.find(_DDS + "nanosec").text)) == (0, 50_000_000)
+    assert [e.tag for e in writer] == [_DDS + "times"]  # no QoS of its own: the node's wins
+    assert not list(root.iter(_DDS + "participant")) and not list(root.iter(_DDS + "data_reader"))
+
+
+@pytest.mark.parametrize("broken", [False, True])
+def test_fast_dds_loads_the_profile_without_an_error(tmp_path, broken):
+    """A participant created with the profile: Fast DDS says nothing (a broken copy: it says
+    XMLPARSER Error, so this test can fail)."""
+    path = runner.FASTDDS_PROFILES
+    if broken:
+        path = tmp_path / "broken.xml"
+        path.write_text(runner.FASTDDS_PROFILES.read_text().replace("<sec>0</sec>", "<sec>x</sec>"))
+    env = {**os.environ, runner.FASTDDS_PROFILE_VARS[0]: str(path),
+           "ROS_AUTOMATIC_DISCOVERY_RANGE": "OFF"}
+    out = subprocess.run([sys.executable, "-c", _NODE], env=env, capture_output=True, text=True,
+                         timeout=60)
+    assert out.stdout.strip() == "up", out.stderr[-400:]
+    assert ("XMLPARSER" in out.stderr) == broken, out.stderr[-400:]
+
+
+@pytest.mark.parametrize("user_var", [None, *runner.FASTDDS_PROFILE_VARS])
+def test_a_profile_file_of_the_users_own_wins(monkeypatch, user_var):
+    for v in runner.FASTDDS_PROFILE_VARS:
+        monkeypatch.delenv(v, raising=False)
+    if user_var:
+        monkeypatch.setenv(user_var, "/their/profile.xml")
+    runner.use_project_dds_profile()
+    got = os.environ.get(runner.FASTDDS_PROFILE_VARS[0])
+    assert got == (str(runner.FASTDDS_PROFILES) if user_var is None else
+                   "/their/profile.xml" if user_var == runner.FASTDDS_PROFILE_VARS[0] else None)

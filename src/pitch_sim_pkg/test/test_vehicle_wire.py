@@ -13,7 +13,7 @@ from pitch_sim_pkg.core.braking_sim import BrakingStepper
 from pitch_sim_pkg.core.params import vehicle
 from pitch_sim_pkg.core.ride_sim import RideStepper
 from pitch_sim_pkg.core.road import road_spec, synthesize
-from pitch_sim_pkg.nodes.vehicle_wire import FRAME_ID, VehicleWire
+from pitch_sim_pkg.nodes.vehicle_wire import FRAME_ID, VehicleWire, WireReader
 
 HEALTH = (fields.STALE_ROAD, 7, 0, 12.5, 0.25)  # stale_mask, stale_road, stale_brake, kPa, s
 
@@ -99,3 +99,80 @@ def test_a_full_batch_after_a_partial_one_is_whole():
         w.sample(i, 10 + i, *HEALTH)
     b = deserialize_message(w.batch(4, 13), msg.VehicleStateBatch)
     assert [m.step for m in b.samples] == [10, 11, 12, 13]
+
+
+# --- WireReader: the consumers' side ---------------------------------------------------------
+def packed_batch(n: int = 7) -> tuple[bytes, object]:
+    s, p = braking(0)
+    w = VehicleWire(s, p, 10)
+    for i in range(n):
+        s.step(800.0 * i, 400.0)
+        w.sample(i, 40 + i, i % 4, i, 0, 3.0 * i, 0.125)
+    return w.batch(n, 40 + n - 1), p
+
+
+def same_samples(got, want) -> None:
+    assert len(got) == len(want)
+    for a, b in zip(got, want):
+        for name in msg.VehicleState.get_fields_and_field_types():
+            if name != "header":
+                assert getattr(a, name) == getattr(b, name), name
+        assert a.header.stamp == b.header.stamp and a.header.frame_id == b.header.frame_id
+
+
+def test_reader_gives_back_every_field_of_a_packed_batch():
+    data, _ = packed_batch()
+    got = WireReader().batch(data)
+    assert type(got[0]).__name__ == "State"  # the fast path
+    same_samples(got, deserialize_message(data, msg.VehicleStateBatch).samples)
+
+
+def test_reader_takes_any_well_formed_batch_through_rclpy():
+    """Another publisher's batch (another frame id, a header frame id): the same values."""
+    b = deserialize_message(packed_batch()[0], msg.VehicleStateBatch)
+    b.header.frame_id = "odom"
+    b.samples[2].header.frame_id = "base_link"
+    got = WireReader().batch(serialize_message(b))
+    assert type(got[0]).__name__ == "VehicleState"  # rclpy's
+    same_samples(got, b.samples)
+
+
+@pytest.mark.parametrize("cut", [1, 9, 200])
+def test_reader_rejects_bytes_that_are_not_a_batch(cut):
+    data, _ = packed_batch()
+    with pytest.raises(ValueError, match="bytes that are not a VehicleStateBatch"):
+        WireReader().batch(data[:-cut])
+
+
+def test_reader_refuses_a_count_the_bytes_do_not_hold():
+    data, _ = packed_batch(3)
+    r = WireReader()
+    at = r._first - 4
+    lying = data[:at] + (2**31).to_bytes(4, "little") + data[at + 4:]
+    with pytest.raises(ValueError):
+        r.batch(lying)
+
+
+def test_reader_pitch_fast_and_foreign():
+    s, p = braking(4)
+    r = WireReader()
+    fast = r.pitch(VehicleWire(s, p, 10).pitch(4))
+    assert (fast.step, fast.pitch, fast.pitch_accel, fast.header.frame_id) == (
+        4, s.pitch, s.pitch_accel, FRAME_ID)
+    other = msg.SprungPitch(step=9, pitch=float("nan"))  # values are the node's to check
+    other.header.frame_id = "x"
+    got = r.pitch(serialize_message(other))
+    assert got.step == 9 and got.pitch != got.pitch
+    with pytest.raises(ValueError, match="not a SprungPitch"):
+        r.pitch(b"\x00\x01\x00\x00\x01")
+
+
+def test_reader_does_not_trust_a_frame_id_with_another_length():
+    """The frame id's bytes as the vehicle's but its length field longer: not the fast path
+    (which would read every later field shifted); rclpy then finds the bytes short."""
+    s, p = braking(2)
+    data = bytearray(VehicleWire(s, p, 10).pitch(2))
+    at = data.index(b"sprung_cg") - 4
+    data[at:at + 4] = (14).to_bytes(4, "little")
+    with pytest.raises(ValueError):
+        WireReader().pitch(bytes(data))

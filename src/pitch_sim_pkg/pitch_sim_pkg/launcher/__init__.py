@@ -41,13 +41,14 @@ import signal
 import sys
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 from pitch_sim_pkg.contract.parameters import (FOXGLOVE_DEFAULT_PORT, GRAPH_FOXGLOVE_PORT,
                                                foxglove_node_specs, vehicle_node_own_specs)
 from pitch_sim_pkg.contract.schema import option_type
 from pitch_sim_pkg.core.params import ParameterError
-from pitch_sim_pkg.launcher.config import (LAUNCHER_SECTION, MODES, NODE_ORDER, RECORDER_CONSUMER,
+from pitch_sim_pkg.launcher.config import (LAUNCHER_SECTION, MODES, NODE_ORDER, NODE_TOPICS,
+                                           RECORDER_CONSUMER,
                                            ROAD_END_MARGIN_M, SCENARIOS, apply_study_road,
                                            bag_name, build_run, config_dir, graph_params,
                                            scenario_path, write_params_file)
@@ -70,9 +71,10 @@ __all__ = ["LAUNCHER_SECTION", "MODES", "NODE_ORDER", "ROAD_END_MARGIN_M", "SCEN
 
 
 def recorder_command(args: argparse.Namespace, scenario: str, params: dict[str, dict[str, Any]],
-                     mode: str, run_dir: Path) -> tuple[Path, list[str]]:
+                     mode: str, run_dir: Path, nodes: Sequence[str] = ()) -> tuple[Path, list[str]]:
     """(bag path, pitch-record command line) of a run; the run's parameters are written to
-    ``run_dir/run_params.json`` for the bag (pitch-tables reads them)."""
+    ``run_dir/run_params.json`` for the bag (pitch-tables reads them). ``nodes``: the nodes the
+    run starts; the recorder waits for the writers of the topics they publish (NODE_TOPICS)."""
     bag_dir = Path(args.bag_dir) if args.bag_dir else (
         Path(os.environ.get("PITCH_SIM_ROOT", ".")) / "bags")
     bag_dir.mkdir(parents=True, exist_ok=True)
@@ -86,6 +88,10 @@ def recorder_command(args: argparse.Namespace, scenario: str, params: dict[str, 
                                         "--lockstep", "--consumer", RECORDER_CONSUMER]
     if args.record_topics:  # else every topic of the graph, /sprung/pitch included (RECORD_TOPICS)
         cmd += ["--topics", *args.record_topics]
+    wait = [NODE_TOPICS[n] for n in nodes if n in NODE_TOPICS
+            and (not args.record_topics or NODE_TOPICS[n] in args.record_topics)]
+    if wait:
+        cmd += ["--wait-for", *wait]
     return bag_path, cmd
 
 
@@ -215,7 +221,7 @@ def run_graph(args: argparse.Namespace, scenario: str, params: dict[str, dict[st
     status = 0
     try:
         if settings["record"]:
-            bag_path, cmd = recorder_command(args, scenario, params, mode, run_dir)
+            bag_path, cmd = recorder_command(args, scenario, params, mode, run_dir, nodes)
             children.append(Child("recorder", cmd, env, args.quiet, others))
         if args.foxglove:
             children.append(foxglove_child(args, env, others))

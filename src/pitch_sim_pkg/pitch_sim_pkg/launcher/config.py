@@ -22,7 +22,8 @@ from pitch_sim_pkg import bags
 from pitch_sim_pkg.contract import parameters as cp
 from pitch_sim_pkg.core import study
 from pitch_sim_pkg.contract.schema import Param, check_values
-from pitch_sim_pkg.contract.topics import ROAD_COVERAGE_MARGIN_M
+from pitch_sim_pkg.contract.topics import (BRAKE_TOPIC, METRICS_TOPIC, ROAD_COVERAGE_MARGIN_M,
+                                          ROAD_TOPIC)
 from pitch_sim_pkg.core.params import ParameterError, yaml_load
 from pitch_sim_pkg.output import UsageError
 
@@ -30,6 +31,9 @@ SCENARIOS = ("braking", "ride")
 MODES = cp.MODES
 #: Nodes the launcher knows, in start order (the vehicle last: its consumers are up first).
 NODE_ORDER = (cp.ROAD_NODE, cp.BRAKE_NODE, cp.METRICS_NODE, cp.VEHICLE_NODE)
+#: The topic each of the other nodes publishes: the recorder waits for their writers too before
+#: it says ready (a short lockstep run could otherwise end before it discovered /road/profile).
+NODE_TOPICS = {cp.ROAD_NODE: ROAD_TOPIC, cp.BRAKE_NODE: BRAKE_TOPIC, cp.METRICS_NODE: METRICS_TOPIC}
 LAUNCHER_SECTION = "pitch_graph"
 METRICS_CONSUMER = "metrics_node"
 RECORDER_CONSUMER = "recorder"

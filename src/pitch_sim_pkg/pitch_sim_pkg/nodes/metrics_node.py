@@ -1,7 +1,8 @@
 """metrics_node: the paper's ride and braking measures, online, published as RideMetrics.
 
 Samples come from /vehicle/state_batch (every step's full state, batched: one message per
-``batch_size`` steps instead of one per step, TOOLCHAIN.md) and, with ``pitch_source = topic``,
+``batch_size`` steps instead of one per step, TOOLCHAIN.md; subscribed raw and read with
+``nodes.vehicle_wire.WireReader``, bytes that are not a message rejected as malformed) and, with ``pitch_source = topic``,
 the pitch channel from /sprung/pitch: a batch sample waits for its /sprung/pitch sample (the
 topics arrive in either order); one that never comes (a later step came first, or
 PITCH_WAIT_STEPS samples wait) is counted as ``pitch_samples_missed`` in the summary, and the
@@ -34,13 +35,15 @@ from pitch_msgs_pkg.msg import RideMetrics, SprungPitch, VehicleStateBatch
 from pitch_sim_pkg.contract.clock import STEP_S
 from pitch_sim_pkg.contract.qos import EVENT_DEPTH
 from pitch_sim_pkg.contract.topics import METRICS_TOPIC, PITCH_TOPIC, STATE_BATCH_TOPIC
-from pitch_sim_pkg.contract.validate import NONFINITE, Rejections, StepStream, ride_sample_problem
+from pitch_sim_pkg.contract.validate import (
+    MALFORMED, NONFINITE, Rejections, StepStream, ride_sample_problem)
 from pitch_sim_pkg.contract.parameters import metrics_node_specs
 from pitch_sim_pkg.core.online_stats import OnlineBrakingStats, OnlineRideStats
 from pitch_sim_pkg.nodes.flow_client import FlowClient
 from pitch_sim_pkg.nodes.messages import fill_ride_statistics
 from pitch_sim_pkg.nodes.qos import latched_qos, stream_qos
 from pitch_sim_pkg.nodes.runner import spin_node
+from pitch_sim_pkg.nodes.vehicle_wire import WireReader
 from pitch_sim_pkg.nodes.ros_params import NodeParameters
 from pitch_sim_pkg.output import json_safe, render
 
@@ -85,15 +88,35 @@ class MetricsNode(Node):
         self.msg = RideMetrics()
         self.pub = self.create_publisher(RideMetrics, METRICS_TOPIC, latched_qos(EVENT_DEPTH))
         # Transient local + deep queue: a lockstep vehicle's history reaches a late subscriber.
-        self.create_subscription(VehicleStateBatch, STATE_BATCH_TOPIC, self._on_batch,
-                                 latched_qos(2000))
+        # Raw: the bytes are read with nodes.vehicle_wire (rclpy's conversion cost ~20x more).
+        self.wire = WireReader()
+        self.create_subscription(VehicleStateBatch, STATE_BATCH_TOPIC, self._on_batch_bytes,
+                                 latched_qos(2000), raw=True)
         if self.pitch_from_topic:
             # volatile: /sprung/pitch is (it matches a transient-local writer too)
-            self.create_subscription(SprungPitch, PITCH_TOPIC, self._on_pitch, stream_qos(20000))
+            self.create_subscription(SprungPitch, PITCH_TOPIC, self._on_pitch_bytes,
+                                     stream_qos(20000), raw=True)
         self.flow = FlowClient(self, self.consumer, v["ack_every_steps"]) if self.consumer else None
 
     # --- samples ------------------------------------------------------------------------------
-    def _on_pitch(self, msg: SprungPitch) -> None:
+    def _on_pitch_bytes(self, data: bytes) -> None:
+        try:
+            msg = self.wire.pitch(data)
+        except ValueError as exc:
+            self._reject(f"pitch {MALFORMED}", f"ignoring a /sprung/pitch message: {exc}")
+            return
+        self._on_pitch(msg)
+
+    def _on_batch_bytes(self, data: bytes) -> None:
+        try:
+            samples = self.wire.batch(data)
+        except ValueError as exc:
+            self._reject(MALFORMED, f"ignoring a {STATE_BATCH_TOPIC} message: {exc}")
+            return
+        self._on_batch(samples)
+
+    def _on_pitch(self, msg: Any) -> None:
+        """One /sprung/pitch sample (``.step``, ``.pitch``, ``.pitch_accel``)."""
         if not (math.isfinite(msg.pitch) and math.isfinite(msg.pitch_accel)):
             # dropped before it can be paired with a batch sample (its batch's copy is used)
             self._reject(f"pitch {NONFINITE}", f"ignoring /sprung/pitch sample {msg.step}: pitch = "
@@ -114,11 +137,12 @@ class MetricsNode(Node):
         if self.pending:
             self._take_pending()
 
-    def _on_batch(self, msg: VehicleStateBatch) -> None:
-        # Checked (values, then order) before a sample is paired with its /sprung/pitch sample:
-        # a stray step must neither reset the run nor drain the pitch queue up to its step.
+    def _on_batch(self, samples: Any) -> None:
+        """One batch's VehicleState samples, in order. Checked (values, then order) before a
+        sample is paired with its /sprung/pitch sample: a stray step must neither reset the run
+        nor drain the pitch queue up to its step."""
         accepted = []
-        for sample in msg.samples:
+        for sample in samples:
             why = ride_sample_problem(sample)
             if why is not None:
                 self._reject("implausible", f"ignoring sample {sample.step}: {why}")

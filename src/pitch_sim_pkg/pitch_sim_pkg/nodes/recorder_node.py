@@ -14,7 +14,8 @@ flush interval (0.5 s): ``pitch-record --repair BAG`` then rewrites a valid bag.
 
 With ``--lockstep`` the recorder is a declared consumer of the vehicle (pitch-graph passes it in
 every mode): it reports step 0 ("ready") once it has a matched subscription on every vehicle
-topic it records, so the vehicle starts only then and the bag holds the run from step 0; then it
+topic it records (and on each ``--wait-for`` topic: pitch-graph names the writers it starts),
+so the vehicle starts only then and the bag holds the run from step 0; then it
 publishes ``ConsumerProgress`` with the last step it has written on every topic of the vehicle's,
 so a lockstep vehicle never outruns it and no writer drops a sample the recorder has not got.
 Each topic's ``offered_qos_profiles`` and ``topic_type_hash`` are those its matched publishers
@@ -29,7 +30,7 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import rclpy
 from rclpy.node import Node
@@ -159,7 +160,8 @@ class Recorder(Node):
     """
 
     def __init__(self, writer: bags.BagWriter, topics: list[str] | None, lockstep: bool,
-                 consumer: str, discovery_period_s: float = 0.1) -> None:
+                 consumer: str, discovery_period_s: float = 0.1,
+                 wait_for: Sequence[str] = ()) -> None:
         super().__init__("recorder")
         refuse_undeclared(self)  # `ros2 param set` of a name it lacks: one line
         self.writer = writer
@@ -167,9 +169,11 @@ class Recorder(Node):
         self.stats: dict[str, TopicStats] = {}
         self.subs: dict[str, Any] = {}
         self.last_step: dict[str, int] = {}
-        # ready for the start once it records every vehicle topic it wants, matched
-        vehicle = [t for t in VEHICLE_TOPIC_NAMES if self.wanted is None or t in self.wanted]
-        self.flow = FlowClient(self, consumer, ready=lambda: self._matched(vehicle)) if lockstep else None
+        # ready for the start once it records every vehicle topic it wants and those of
+        # ``wait_for`` (the graph's other writers), matched
+        ready = [t for t in VEHICLE_TOPIC_NAMES if self.wanted is None or t in self.wanted]
+        ready += [t for t in wait_for if t not in ready and (self.wanted is None or t in self.wanted)]
+        self.flow = FlowClient(self, consumer, ready=lambda: self._matched(ready)) if lockstep else None
         self.create_timer(discovery_period_s, self.discover)
         self.create_timer(0.1, self.writer.flush_if_due)
         self.discover()
@@ -293,7 +297,7 @@ def record(args: argparse.Namespace) -> int:
     rclpy.init(args=args.ros_args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
-        node = Recorder(writer, args.topics, args.lockstep, args.consumer)
+        node = Recorder(writer, args.topics, args.lockstep, args.consumer, wait_for=args.wait_for)
         executor = make_executor()
         executor.add_node(node)
         print(f"pitch-record: bag {path}", flush=True)
@@ -351,6 +355,9 @@ def make_parser() -> argparse.ArgumentParser:
                    help=f"be a declared consumer: publish ConsumerProgress on {PROGRESS_TOPIC} "
                    "(ready at the start, then lockstep flow control and the end-of-run drain)")
     p.add_argument("--consumer", default="recorder", help="consumer name in ConsumerProgress")
+    p.add_argument("--wait-for", nargs="+", default=[], metavar="TOPIC",
+                   help="with --lockstep: ready only once these topics too are recorded from a "
+                   "matched publisher (pitch-graph names the writers it starts)")
     p.add_argument("--repair", metavar="BAG", help="recover a bag left by a killed recorder "
                    "and exit")
     return p

@@ -1,4 +1,5 @@
-"""The vehicle's messages as serialized bytes, packed from the stepper with one struct call each.
+"""The vehicle's messages as serialized bytes, packed from the stepper with one struct call each,
+and read back the same way by its consumers (:class:`WireReader`).
 
 /sprung/pitch, /vehicle/state, /vehicle/state_batch and /clock are published as CDR bytes
 (``publisher.publish(bytes)``), not as rclpy message objects: the layout of each type comes from
@@ -7,6 +8,12 @@ packed where the old fillers set ~40 message attributes one by one (why: contrac
 goes into which field is the graph contract's (contract/fields.py, contract/clock.py); a test
 deserializes every packed message with rclpy and compares it field by field.
 
+The metrics node subscribes raw and reads /vehicle/state_batch and /sprung/pitch with
+:class:`WireReader`: rclpy's own conversion to Python objects cost ~28 us per VehicleState sample
+and ~20 us per SprungPitch measured here, a struct unpack ~1 us. Only bytes in the layout the
+vehicle writes take that path (frame ids as it sets them, lengths exact); anything else a
+publisher sends goes through rclpy's deserializer, and bytes it cannot read raise ValueError.
+
 The packing functions are generated from the layout's field list (one ``exec`` per run, at
 start-up), so the per-step code is one ``divmod`` and one ``pack`` with the values in place.
 """
@@ -14,7 +21,11 @@ start-up), so the per-step code is one ``divmod`` and one ``pack`` with the valu
 from __future__ import annotations
 
 import struct
-from typing import Any, Callable, Iterable, Mapping
+from collections import namedtuple
+from typing import Any, Callable, Iterable, Mapping, NamedTuple
+
+from builtin_interfaces.msg import Time
+from rclpy.serialization import deserialize_message
 
 from pitch_sim_pkg.contract.cdr import (
     ENCAPSULATION, ORIGIN, Layout, count_at, layout_at, sequence_starts)
@@ -145,3 +156,96 @@ def _short(typename: str) -> str:
     """'pkg/msg/Name' -> 'pkg/Name', as rclpy spells a field's type."""
     pkg, _, name = typename.split("/")
     return f"{pkg}/{name}"
+
+
+class _Header(NamedTuple):
+    stamp: Time
+    frame_id: str
+
+
+def _record(name: str, layout: Layout) -> type:
+    """A namedtuple over every slot of ``layout`` (``header.stamp.sec`` -> ``header_stamp_sec``),
+    read as a message is: ``.step``, ``.pitch``, ``.header.stamp``."""
+    fields = [slot.replace(".", "_").replace("#", "_") for slot in layout.slots]
+    base = namedtuple(name, fields)  # noqa: PYI024 - fields known only at run time
+    sec, nsec, frame = (fields.index(f) for f in
+                        ("header_stamp_sec", "header_stamp_nanosec", "header_frame_id"))
+
+    def header(self: tuple) -> _Header:
+        return _Header(Time(sec=self[sec], nanosec=self[nsec]), self[frame].decode())
+    return type(name, (base,), {"__slots__": (), "header": property(header)})
+
+
+class WireReader:
+    """/vehicle/state_batch and /sprung/pitch bytes (a raw subscription's) back to samples that
+    read like the messages: one ``unpack_from`` per sample when the bytes are in the vehicle's
+    layout, rclpy's deserializer for any other well-formed message; ValueError for bytes that
+    are not one."""
+
+    def __init__(self) -> None:
+        frame = {"header.frame_id": FRAME_ID}
+        self._state_type = GRAPH_TOPICS[STATE_TOPIC]
+        self._batch_type = message_class(GRAPH_TOPICS[STATE_BATCH_TOPIC])
+        self._pitch_type = message_class(GRAPH_TOPICS[PITCH_TOPIC])
+        pitch = layout_at(GRAPH_TOPICS[PITCH_TOPIC], rclpy_fields, frame, ORIGIN)
+        self._pitch = (_with_encapsulation(pitch), pitch.end, pitch.slots.index("header.frame_id"))
+        self.Pitch = _record("Pitch", pitch)
+        header = layout_at("std_msgs/Header", rclpy_fields, {"frame_id": ""}, ORIGIN)
+        self._header_len = (header.struct.size, header.slots.index("frame_id#len"), header.struct)
+        self._first = count_at(header.end) + 4
+        # A sample's padding depends on its start modulo 8 only (nothing aligns to more).
+        self._by_start: dict[int, tuple[struct.Struct, int, int]] = {}
+        self.State = _record("State", self._state_at(ORIGIN))
+
+    def _state_at(self, start: int) -> Layout:
+        return layout_at(self._state_type, rclpy_fields, {"header.frame_id": FRAME_ID}, start)
+
+    def _sample_struct(self, start: int) -> tuple[struct.Struct, int, int]:
+        key = (start - ORIGIN) % 8
+        got = self._by_start.get(key)
+        if got is None:
+            lay = self._state_at(start)
+            got = self._by_start[key] = (lay.struct, lay.end - start,
+                                         lay.slots.index("header.frame_id"))
+        return got
+
+    def pitch(self, data: bytes) -> Any:
+        """A SprungPitch's bytes: ``.step``, ``.pitch``, ``.pitch_accel``, ``.header``."""
+        st, end, frame = self._pitch
+        if len(data) == end:
+            values = st.unpack(data)
+            if values[0] == ENCAPSULATION and values[frame:frame + 2] == _FRAME:
+                return self.Pitch._make(values[1:])
+        return self._deserialize(data, self._pitch_type)
+
+    def batch(self, data: bytes) -> Any:
+        """A VehicleStateBatch's samples, in order."""
+        size, len_at, st = self._header_len
+        if len(data) >= self._first and data[:ORIGIN] == ENCAPSULATION and \
+                st.unpack_from(data, ORIGIN)[len_at] == 1:
+            n = int.from_bytes(data[self._first - 4:self._first], "little")
+            samples, pos, make = [], self._first, self.State._make
+            for _ in range(n):
+                sst, size, frame = self._sample_struct(pos)
+                if pos + size > len(data):
+                    break
+                values = sst.unpack_from(data, pos)
+                if values[frame - 1:frame + 1] != _FRAME:  # its length, then its bytes
+                    break
+                samples.append(make(values))
+                pos += size
+            else:
+                if pos == len(data):
+                    return samples
+        return self._deserialize(data, self._batch_type).samples
+
+    @staticmethod
+    def _deserialize(data: bytes, cls: type) -> Any:
+        try:
+            return deserialize_message(data, cls)
+        except RuntimeError as exc:  # rclpy's RMWError: not a message of this type
+            raise ValueError(f"{len(data)} bytes that are not a {cls.__name__}") from exc
+
+
+#: The frame id's slots as the vehicle writes them: its length (the NUL included), its bytes.
+_FRAME = (len(FRAME_ID) + 1, FRAME_ID.encode())
