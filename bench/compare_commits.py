@@ -28,6 +28,9 @@ import subprocess
 import sys
 import tempfile
 
+from bench_graph import recorded_counts  # bench/ is this script's directory
+
+from pitch_sim_pkg.contract.topics import PITCH_TOPIC
 from pitch_sim_pkg.domain_lock import claim_domain
 from pitch_sim_pkg.provenance import provenance
 
@@ -71,6 +74,28 @@ SAME_TOPICS = ("/vehicle/state", "/vehicle/state_batch", "/road/profile", "/brak
                "/metrics/ride", "/clock")
 
 
+def lockstep_loss(res: dict) -> str:
+    """'' when the bag holds every /sprung/pitch sample and every state batch of the run and the
+    metrics node missed none, else what was lost."""
+    c, n_steps = recorded_counts(res), res["vehicle_timing"]["steps"] + 1
+    n_batches = -(-n_steps // 50)  # pitch-graph's lockstep batch_size
+    lost = []
+    if res["metrics"].get("samples_missed") != 0:
+        lost.append(f"metrics missed {res['metrics'].get('samples_missed')}")
+    if c.get(PITCH_TOPIC) != n_steps:
+        lost.append(f"bag: {c.get(PITCH_TOPIC)} of {n_steps} {PITCH_TOPIC}")
+    if c.get("/vehicle/state_batch") != n_batches:
+        lost.append(f"bag: {c.get('/vehicle/state_batch')} of {n_batches} batches")
+    return "; ".join(lost)
+
+
+def measure_lockstep(root: str, env: dict) -> dict:
+    """Lockstep braking with the default recording (every topic): throughput and loss."""
+    ls = graph(root, "braking --mode lockstep", env, 300)
+    return {"lockstep_x": ls["vehicle_timing"]["rtf"], "lockstep_loss": lockstep_loss(ls),
+            "cpu": ls.get("cpu_percent", {})}
+
+
 def measure(root: str, env: dict, realtime_s: float) -> dict:
     cost = json.loads(in_checkout(root, f"python -c '{STEP_COST}'", env, 300))["us_per_step"]
     ls = graph(root, "braking --mode lockstep", env, 300)
@@ -91,6 +116,9 @@ def main() -> int:
     ap.add_argument("--after", required=True, help="checkout after the change (built)")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--realtime-s", type=float, default=20.0, help="realtime run length (s)")
+    ap.add_argument("--lockstep-only", action="store_true",
+                    help="only the lockstep braking run with every topic recorded, with its loss "
+                    "check (more rounds in the same time)")
     a = ap.parse_args()
     domain, _lock = claim_domain()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
@@ -101,7 +129,11 @@ def main() -> int:
         order = ("before", "after") if r % 2 == 0 else ("after", "before")
         for which in order:
             print(f"compare: round {r + 1}/{a.rounds}, {which}", file=sys.stderr)
-            results[which].append(measure(names[which], env, a.realtime_s))
+            results[which].append(measure_lockstep(names[which], env) if a.lockstep_only
+                                  else measure(names[which], env, a.realtime_s))
+    if a.lockstep_only:
+        print(lockstep_table(a, results))
+        return 0
     keys = [("us_per_step", "braking step cost (us/step, simulate_stop)", ".2f"),
             ("lockstep_x", "lockstep throughput (x real time), braking, each one's default recording", ".2f"),
             ("lockstep_missed", "lockstep: samples missed (metrics)", ""),
@@ -129,6 +161,35 @@ def main() -> int:
         lines.append(f"| {label} | {cells[0]} | {cells[1]} | {ratio} |")
     print("\n".join(lines))
     return 0
+
+
+def _num(v: float | None) -> float:
+    return float("nan") if v is None else float(v)
+
+
+def lockstep_table(a: argparse.Namespace, results: dict[str, list[dict]]) -> str:
+    lines = ["## Lockstep with every topic recorded, before / after (bench/compare_commits.py "
+             "--lockstep-only)", "",
+             f"- before: {a.before}, {provenance(a.before).stamp()}",
+             f"- after: {a.after}, {provenance(a.after).stamp()}",
+             f"- {a.rounds} rounds, checkouts alternated (before first in odd rounds); braking, "
+             "`pitch-graph braking --mode lockstep` (every topic, /sprung/pitch included)", "",
+             "| checkout | throughput (x real time), runs in order | p50 / min / max | runs with loss | "
+             "CPU % vehicle / metrics / recorder (medians) |", "|---|---|---|---|---|"]
+    meds = {}
+    for which in ("before", "after"):
+        xs = [r["lockstep_x"] for r in results[which]]
+        meds[which] = statistics.median(xs)
+        lossy = [f"run {i + 1}: {r['lockstep_loss']}" for i, r in enumerate(results[which])
+                 if r["lockstep_loss"]]
+        cpu = " / ".join(f"{statistics.median(_num(r['cpu'].get(k)) for r in results[which]):.0f}"
+                         for k in ("vehicle_node", "metrics_node", "recorder"))
+        lines.append(f"| {which} | {', '.join(f'{x:.2f}' for x in xs)} | {meds[which]:.2f} / "
+                     f"{min(xs):.2f} / {max(xs):.2f} | {'; '.join(lossy) or 'none'} | {cpu} |")
+    lines += ["", f"Median after / before: {meds['after'] / meds['before']:.3f}. Loss: the bag's "
+              "/sprung/pitch count against the run's steps, its state batches against "
+              "ceil(steps / 50), and the metrics node's missed samples."]
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":
