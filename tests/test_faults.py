@@ -268,6 +268,13 @@ CLI_CASES = [
         r"--rate: rate = nan is not a number; must be in \(0, 1e\+06\]"),
     Cli("replay_bad_start", "pitch-replay --start -1", ("pitch-replay", "--start", "-1", "{good}"),
         r"--start: start = -1 s is out of range: must be in \[0, 1e\+09\]"),
+    # the nodes: rclpy alone ignores a start-up parameter the node does not have (ran on defaults)
+    Cli("node_p_misspelt", "metrics_node --ros-args -p windw_s:=2.0 (a misspelt parameter)",
+        ("metrics_node", "--ros-args", "-p", "windw_s:=2.0"),
+        r"^metrics_node has no parameter 'windw_s'; allowed: ack_every_steps, .*window_s$"),
+    Cli("node_params_file_misspelt", "vehicle_node --ros-args --params-file FILE: tunning (misspelt)",
+        ("vehicle_node", "--ros-args", "--params-file", "{d}/wrong_field.yaml"),
+        r"^vehicle_node has no parameter 'tunning'; allowed: D, Is, "),
 ]
 
 

@@ -1,4 +1,4 @@
-"""pitch-record's helpers and command line, without starting DDS."""
+"""pitch-record's helpers, command line and start-up readiness, without peers on DDS."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import pytest
+import rclpy
 from pitch_msgs_pkg.msg import RideMetrics, SprungPitch, VehicleState, VehicleStateBatch
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -164,3 +165,39 @@ def test_offered_profiles_and_type_hash_are_the_publishers():
     assert got["lifespan"] == {"sec": 2147483647, "nsec": 4294967295}  # unset: infinite
     assert rn.type_hash_of([_Endpoint(q, "")]) is None
     assert rn.type_hash_of([_Endpoint(q, ""), _Endpoint(q, "RIHS01_" + "ab" * 32)]) == "RIHS01_" + "ab" * 32
+
+
+class _Sub:
+    def __init__(self, publishers: int) -> None:
+        self.publishers = publishers
+
+    def get_publisher_count(self) -> int:
+        return self.publishers
+
+
+class _NoWriter:
+    def flush_if_due(self) -> None:
+        pass
+
+
+@pytest.mark.parametrize("topics", [None, ["/sprung/pitch", "/clock"]])
+def test_ready_waits_for_the_wait_for_topics_it_records(topics, monkeypatch):
+    """Ready (the start report) once every vehicle topic it records and every --wait-for topic it
+    records has a matched publisher; a --wait-for topic outside --topics is not waited for."""
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")  # no peers: nothing discovered
+    rclpy.init()
+    try:
+        rec = rn.Recorder(_NoWriter(), topics, True, "recorder", discovery_period_s=3600.0,
+                          wait_for=["/road/profile", "/brake/command"])
+        vehicle = [t for t in rn.VEHICLE_TOPIC_NAMES if topics is None or t in topics]
+        rec.subs = {t: _Sub(1) for t in vehicle}
+        waits = topics is None
+        assert rec.flow.ready() is (not waits)
+        rec.subs["/road/profile"] = _Sub(1)
+        rec.subs["/brake/command"] = _Sub(0)  # discovered, no writer matched yet
+        assert rec.flow.ready() is (not waits)
+        rec.subs["/brake/command"] = _Sub(1)
+        assert rec.flow.ready() is True
+        rec.destroy_node()
+    finally:
+        rclpy.shutdown()

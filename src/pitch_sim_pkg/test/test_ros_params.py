@@ -14,8 +14,9 @@ from pitch_sim_pkg.contract.parameters import (metrics_node_specs, vehicle_from_
                                                vehicle_specs_after_labels)
 from pitch_sim_pkg.contract.schema import Param
 from pitch_sim_pkg.core.params import ParameterError, vehicle
-from pitch_sim_pkg.nodes.ros_params import (NodeParameters, UndeclaredParameters, descriptor,
-                                             refuse_undeclared)
+from pitch_sim_pkg.nodes.ros_params import (NodeParameters, UndeclaredParameters,
+                                             check_startup_names, descriptor, refuse_undeclared,
+                                             startup_names)
 
 
 class FakeNode:
@@ -166,5 +167,32 @@ def test_a_node_without_a_schema_names_its_parameters_too(context):
         (r,) = _set_via_service(node, duration_s=5.0)
         assert r.reason.startswith("recorder has no parameter 'duration_s'; allowed: ")
         assert r.reason.endswith("use_sim_time") and "[]" not in r.reason  # rclpy's own names
+    finally:
+        node.destroy_node()
+
+
+# --- start-up names: a misspelt -p is refused, not run with the default -------------------------
+def test_startup_names_from_p_and_the_nodes_own_params_file_sections(tmp_path):
+    f = tmp_path / "p.yaml"
+    f.write_text("metrics_node:\n  ros__parameters:\n    window_s: 2.0\n    a: {b: 1}\n"
+                 "/metrics_node:\n  ros__parameters: {windw_s: 1.0}\n"
+                 "/**:\n  ros__parameters: {anything: 1}\n"
+                 "brake_node:\n  ros__parameters: {lease_s: 1.0}\n")
+    argv = ["metrics_node", "-p", "x:=1", "--ros-args", "-p", "bogus:=1", "--param",
+            "metrics_node:window_s:=3.0", "-p", "brake_node:lease_s:=1.0", "-r", "a:=b",
+            "--params-file", str(f), "--", "-p", "after:=1", "--ros-args", "-p", "again:=2"]
+    assert startup_names(argv, "metrics_node") == ["bogus", "window_s", "window_s", "a.b",
+                                                   "windw_s", "again"]
+    assert startup_names(["n", "--ros-args", "--params-file", str(tmp_path / "none.yaml")], "n") == []
+
+
+def test_a_start_up_name_the_node_lacks_is_one_line(context):
+    node = rclpy.create_node("metrics_node", context=context)
+    try:
+        NodeParameters(node, metrics_node_specs())
+        check_startup_names(node, ["m", "--ros-args", "-p", "window_s:=2.0", "-p", "use_sim_time:=true"])
+        with pytest.raises(ParameterError, match=r"^metrics_node has no parameter 'windw_s'; "
+                           r"allowed: ack_every_steps, .*window_s$"):
+            check_startup_names(node, ["m", "--ros-args", "-p", "windw_s:=2.0"])
     finally:
         node.destroy_node()

@@ -20,6 +20,8 @@ import math
 import re
 from typing import Any, Callable, Sequence
 
+import yaml
+
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
 from rclpy.exceptions import InvalidParameterTypeException, ParameterNotDeclaredException
@@ -58,6 +60,69 @@ def check_declared(node: Any, parameters: Sequence[Any]) -> None:
     if unknown:
         allowed = node.list_parameters([], 0).names  # depth 0: every declared name
         raise UndeclaredParameters(unknown_parameters_text(node.get_name(), unknown, allowed))
+
+
+def startup_names(argv: Sequence[str], node_name: str) -> list[str]:
+    """The parameter names a command line sets for ``node_name`` at start-up: ``-p NAME:=V`` or
+    ``--param`` (``node:NAME:=V`` only for that node) in each ``--ros-args`` block, and the keys
+    of ``--params-file`` sections named after the node (``node``, ``/node``); wildcard sections
+    (``/**``) are shared by many nodes and are not looked at. An unreadable file is rclpy's to
+    refuse."""
+    names: list[str] = []
+    in_ros = False
+    for i, tok in enumerate(argv):
+        if tok == "--ros-args":
+            in_ros = True
+        elif tok == "--":
+            in_ros = False
+        elif in_ros and tok in ("-p", "--param") and i + 1 < len(argv) and ":=" in argv[i + 1]:
+            target, _, name = argv[i + 1].partition(":=")[0].rpartition(":")
+            if target in ("", node_name):
+                names.append(name)
+        elif in_ros and tok == "--params-file" and i + 1 < len(argv):
+            names += _params_file_names(argv[i + 1], node_name)
+    return names
+
+
+def _params_file_names(path: str, node_name: str) -> list[str]:
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = yaml.safe_load(fh)
+    except (OSError, yaml.YAMLError):
+        return []
+    names: list[str] = []
+    for section, body in (data or {}).items() if isinstance(data, dict) else ():
+        if str(section).lstrip("/") == node_name and isinstance(body, dict):
+            names += _flat_keys(body.get("ros__parameters") or {}, "")
+    return names
+
+
+def _flat_keys(tree: Any, prefix: str) -> list[str]:
+    """A params-file's nested keys as ROS names them (``a: {b: 1}`` is ``a.b``)."""
+    if not isinstance(tree, dict):
+        return [prefix[:-1]]
+    return [k for key, sub in tree.items() for k in _flat_keys(sub, f"{prefix}{key}.")]
+
+
+#: The process's command line as rclpy.init got it (runner.init_quietly); None: not a node
+#: process (a test), nothing to check.
+_STARTUP_ARGV: list[str] | None = None
+
+
+def remember_startup_argv(argv: Sequence[str]) -> None:
+    """Keep the command line rclpy.init gets, for NodeParameters' start-up name check."""
+    global _STARTUP_ARGV
+    _STARTUP_ARGV = list(argv)
+
+
+def check_startup_names(node: Any, argv: Sequence[str]) -> None:
+    """Raise ParameterError (one line, as a run-time change would get) if the command line sets a
+    parameter ``node`` does not have: rclpy alone ignores it, and a misspelt ``-p`` silently ran
+    with the default."""
+    unknown = [n for n in startup_names(argv, node.get_name()) if not node.has_parameter(n)]
+    if unknown:
+        allowed = node.list_parameters([], 0).names
+        raise ParameterError(unknown_parameters_text(node.get_name(), unknown, allowed))
 
 
 def refuse_undeclared(node: Any) -> None:
@@ -108,6 +173,8 @@ class NodeParameters:
         self._declare(specs)
         if more is not None:
             self._declare(more(dict(self.values)))
+        if _STARTUP_ARGV is not None:  # before the node says anything: one line, exit 2
+            check_startup_names(node, _STARTUP_ARGV)
         # installed after every declaration: declaring never runs it on half the values
         node.add_pre_set_parameters_callback(self._pre_set)
         node.add_on_set_parameters_callback(self._on_set)

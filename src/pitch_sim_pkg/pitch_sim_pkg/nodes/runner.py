@@ -30,6 +30,7 @@ from rclpy.signals import SignalHandlerOptions
 from pitch_sim_pkg.contract import parameters as cp
 from pitch_sim_pkg.contract.schema import spec_table
 from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.nodes.ros_params import remember_startup_argv
 from pitch_sim_pkg.output import render
 
 N = TypeVar("N", bound=Node)
@@ -173,6 +174,7 @@ def init_quietly(args: list[str] | None = None, name: str | None = None) -> Stop
     exit_on_help(args, name)
     stop = StopRequest().install()
     use_project_dds_profile()
+    remember_startup_argv(sys.argv if args is None else args)  # NodeParameters checks its names
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     return stop
 
@@ -182,7 +184,8 @@ def make_node(name: str, factory: Callable[[], N]) -> N:
     try:
         return factory()
     except ParameterError as exc:
-        print(f"{name}: {exc}", file=sys.stderr)
+        text = str(exc)
+        print(text if text.startswith(f"{name} ") else f"{name}: {text}", file=sys.stderr)
         sys.exit(2)
 
 
