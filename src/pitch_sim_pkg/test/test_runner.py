@@ -97,14 +97,19 @@ _NODE = ("import rclpy; from std_msgs.msg import String; rclpy.init(); "
          "n = rclpy.create_node('profile_probe'); n.create_publisher(String, '/probe', 1); print('up')")
 
 
-def test_the_profile_sets_only_the_writer_heartbeat():
+def test_the_profile_sets_only_the_writer_heartbeat_and_the_announcement_period():
     root = ET.parse(runner.FASTDDS_PROFILES).getroot()
+    (part,) = root.iter(_DDS + "participant")
+    assert part.get("is_default_profile") == "true"
+    lease = part.find(f"{_DDS}rtps/{_DDS}builtin/{_DDS}discovery_config/{_DDS}leaseAnnouncement")
+    assert (int(lease.find(_DDS + "sec").text), int(lease.find(_DDS + "nanosec").text)) == (0, 250_000_000)
+    assert [e.tag for e in part.iter() if len(e) == 0] == [_DDS + "sec", _DDS + "nanosec"]
     (writer,) = root.iter(_DDS + "data_writer")
     assert writer.get("is_default_profile") == "true"
     hb = writer.find(f"{_DDS}times/{_DDS}heartbeat_period")
     assert (int(hb.find(_DDS + "sec").text), int(hb.find(_DDS + "nanosec").text)) == (0, 50_000_000)
     assert [e.tag for e in writer] == [_DDS + "times"]  # no QoS of its own: the node's wins
-    assert not list(root.iter(_DDS + "participant")) and not list(root.iter(_DDS + "data_reader"))
+    assert not list(root.iter(_DDS + "data_reader"))
 
 
 @pytest.mark.parametrize("broken", [False, True])
