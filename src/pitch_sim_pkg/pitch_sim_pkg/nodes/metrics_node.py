@@ -2,10 +2,10 @@
 
 Samples come from /vehicle/state_batch (every step's full state, batched: one message per
 ``batch_size`` steps instead of one per step, TOOLCHAIN.md; subscribed raw and read with
-``nodes.vehicle_wire.WireReader``, bytes that are not a message rejected as malformed) and, with ``pitch_source = topic``,
-the pitch channel from /sprung/pitch: a batch sample waits for its /sprung/pitch sample (the
-topics arrive in either order); one that never comes (a later step came first, or
-PITCH_WAIT_STEPS samples wait) is counted as ``pitch_samples_missed`` in the summary, and the
+``nodes.vehicle_wire.WireReader``, bytes that are not a message rejected as malformed) and,
+with ``pitch_source = topic``, the pitch channel from /sprung/pitch: a batch sample waits for its
+/sprung/pitch sample (the topics arrive in either order); one that never comes (a later step came
+first, or PITCH_WAIT_STEPS samples wait) is counted as ``pitch_samples_missed`` in the summary, and the
 batch's copy is used. Both streams are order-checked (``contract.validate.StepStream``): a stray,
 duplicate or far-future step is rejected and counted (``rejected`` in the summary), never resets
 the statistics or clears the pitch queue. Each sample costs O(1) (``core.online_stats``): rms pitch

@@ -1,9 +1,10 @@
 """The vehicle node's publications: the SimLoop's sink (core.sim_loop.Sink) over rclpy publishers.
 
-Serialized messages, packed from the stepper as soon as a sample is computed (``nodes.vehicle_wire``:
-one struct call each, published as bytes); /sprung/pitch is published at the sample's deadline, the
-batch, state and clock after it, as they fall due. A failed publish is counted and warned once a second, never ends the
-run; with the context gone it stops the loop quietly.
+Serialized messages, packed from the stepper as soon as a sample is computed
+(``nodes.vehicle_wire``: one struct call each, published as bytes); /sprung/pitch is published at
+the sample's deadline, the batch, state and clock after it, as they fall due. A failed publish is
+counted and warned once a second, never ends the run; with the context gone it stops the loop
+quietly.
 """
 
 from __future__ import annotations
@@ -42,8 +43,7 @@ class VehicleOutputs:
         self.msg_pitch = b""  # the serialized /sprung/pitch of the last sample
         self.loop: SimLoop | None = None  # bind() gives it
         self.publish_failures = 0
-        self.nb = 0  # samples in the current batch
-        self.sample_step = 0  # the step of the last sample packed
+        self.nb = 0  # samples in the current batch (the last one is the step being published)
         self._last_warn = -math.inf
 
     def bind(self, stepper: Stepper, loop: SimLoop) -> None:
@@ -73,7 +73,6 @@ class VehicleOutputs:
                                  f"{str(exc).splitlines()[0]}")
 
     def sample(self, step: int) -> None:
-        self.sample_step = step
         self.msg_pitch = self.wire.pitch(step)
         self.wire.sample(self.nb, step, *self._health())
 
@@ -83,7 +82,7 @@ class VehicleOutputs:
     def publish_rest(self, step: int) -> None:
         self.nb += 1
         if self.nb == self.batch_size:
-            self._publish(self.pub_batch, self.wire.batch(self.nb, self.sample_step),
+            self._publish(self.pub_batch, self.wire.batch(self.nb, step),
                           STATE_BATCH_TOPIC)
             self.nb = 0
         if self.state_every and step % self.state_every == 0:
@@ -95,7 +94,7 @@ class VehicleOutputs:
         if not self.ok():
             return
         if self.nb:  # the partial batch
-            self._publish(self.pub_batch, self.wire.batch(self.nb, self.sample_step),
+            self._publish(self.pub_batch, self.wire.batch(self.nb, step),
                           STATE_BATCH_TOPIC)
             self.nb = 0
         if step % self.clock_every:

@@ -29,7 +29,7 @@ from rclpy.serialization import deserialize_message
 
 from pitch_sim_pkg.contract.cdr import (
     ENCAPSULATION, ORIGIN, Layout, count_at, layout_at, sequence_starts)
-from pitch_sim_pkg.contract.clock import NS_PER_S, STEP_NS
+from pitch_sim_pkg.contract.clock import NS_PER_S, STEP_NS, stamp_from_step
 from pitch_sim_pkg.contract.fields import PARAM_FIELDS, STEPPER_FIELDS
 from pitch_sim_pkg.contract.topics import (
     CLOCK_TOPIC, GRAPH_TOPICS, PITCH_TOPIC, STATE_BATCH_TOPIC, STATE_TOPIC)
@@ -57,6 +57,7 @@ def _compile(signature: str, call: str, layout: Layout, exprs: Mapping[str, str]
             values.append(f"_c{i}")
         else:
             values.append(exprs[slot])
+    # contract.clock.stamp_from_step's arithmetic inlined: no extra call at 1 kHz
     src = (f"def f({signature}):\n    sec, nsec = divmod(step * {STEP_NS}, {NS_PER_S})\n"
            f"    return {call}{', '.join(values)})\n")
     exec(src, scope)  # noqa: S102 - generated from the message's own field list
@@ -141,8 +142,7 @@ class VehicleWire:
         """The serialized VehicleStateBatch of the first ``n`` samples (the last at step
         ``last_step``: the batch's stamp)."""
         buf = self._batch
-        sec, nsec = divmod(last_step * STEP_NS, NS_PER_S)
-        self._header.pack_into(buf, ORIGIN, sec, nsec, *self._header_constants)
+        self._header.pack_into(buf, ORIGIN, *stamp_from_step(last_step), *self._header_constants)
         buf[self._count_at:self._count_at + 4] = n.to_bytes(4, "little")
         return bytes(buf) if n == self.batch_size else bytes(buf[:self._ends[n - 1]])
 
@@ -191,7 +191,7 @@ class WireReader:
         self._pitch = (_with_encapsulation(pitch), pitch.end, pitch.slots.index("header.frame_id"))
         self.Pitch = _record("Pitch", pitch)
         header = layout_at("std_msgs/Header", rclpy_fields, {"frame_id": ""}, ORIGIN)
-        self._header_len = (header.struct.size, header.slots.index("frame_id#len"), header.struct)
+        self._header = (header.struct, header.slots.index("frame_id#len"))
         self._first = count_at(header.end) + 4
         # A sample's padding depends on its start modulo 8 only (nothing aligns to more).
         self._by_start: dict[int, tuple[struct.Struct, int, int]] = {}
@@ -220,9 +220,9 @@ class WireReader:
 
     def batch(self, data: bytes) -> Any:
         """A VehicleStateBatch's samples, in order."""
-        size, len_at, st = self._header_len
+        header, len_at = self._header
         if len(data) >= self._first and data[:ORIGIN] == ENCAPSULATION and \
-                st.unpack_from(data, ORIGIN)[len_at] == 1:
+                header.unpack_from(data, ORIGIN)[len_at] == 1:  # the batch's empty frame id
             n = int.from_bytes(data[self._first - 4:self._first], "little")
             samples, pos, make = [], self._first, self.State._make
             for _ in range(n):
