@@ -606,9 +606,16 @@ def metrics_finite(ctx: Ctx, missed_before: int | None = None) -> str:
     if missed_before is not None:
         jump = m.samples_missed - missed_before
         assert jump < 1000, f"samples_missed jumped by {jump} after one bogus sample"
-    t0 = stamp_to_s(m.header.stamp)
-    mon.wait_until(lambda: stamp_to_s(mon.last_metrics.header.stamp) > t0 + 0.5, 10,
-                   "RideMetrics stamps advancing (the node still takes the vehicle's samples)")
+    t0, n1 = stamp_to_s(m.header.stamp), mon.metrics.count
+    try:
+        mon.wait_until(lambda: stamp_to_s(mon.last_metrics.header.stamp) > t0 + 0.5, 10,
+                       "RideMetrics stamps advancing (the node still takes the vehicle's samples)")
+    except TimeoutError as exc:
+        last = mon.last_metrics
+        raise TimeoutError(
+            f"{exc}: stamp {t0:.3f} s then {stamp_to_s(last.header.stamp):.3f} s after "
+            f"{mon.metrics.count - n1} more messages; samples_missed {last.samples_missed}; "
+            f"the vehicle at t = {mon.sim_time():.3f} s") from None
     return "metrics finite and advancing"
 
 
@@ -808,10 +815,13 @@ def _diagnosis(ctx: Ctx) -> str:
     g, mon = ctx.graph, ctx.mon
     v = g.procs.get("vehicle_node")
     last = fh.lines_after(v, max(0, fh.mark(v) - 1)) if v is not None else []
+    m = g.procs.get("metrics_node")
+    m_last = fh.lines_after(m, max(0, fh.mark(m) - 3)) if m is not None else []
     return (f"alive: {g.alive()}; monitor received {mon.pitch.count} pitch, {mon.state.count} "
             f"state msgs, spinning: {mon.thread.is_alive()}, spin errors: "
             f"{getattr(mon, 'spin_errors', [])[:2]}; vehicle's last line: "
-            + (last[-1][-160:] if last else "none"))
+            + (last[-1][-160:] if last else "none")
+            + "; metrics' last lines: " + (" | ".join(x[-200:] for x in m_last) or "none"))
 
 
 def _common_checks(ctx: Ctx, case_id: str) -> list[str]:
@@ -919,6 +929,10 @@ def _restart_check(name: str, old_step: int):
             # that took the new states for strays would stay at the old run's)
             mon.wait_until(lambda: abs(stamp_to_s(mon.last_brake.header.stamp) - mon.sim_time()) < 1.0,
                            10, "brake commands at the new run's time")
+            # the metrics too (the old run's last samples may come first, stamped in the old
+            # run: they waited for /sprung/pitch samples the killed writer never repaired)
+            mon.wait_until(lambda: abs(stamp_to_s(mon.last_metrics.header.stamp) - mon.sim_time()) < 1.0,
+                           10, "RideMetrics at the new run's time")
             metrics_finite(ctx)
             return (road_stays_fresh(ctx) + "; road under the new run; brake commands follow it; "
                     "metrics follow")

@@ -4,14 +4,16 @@ Samples come from /vehicle/state_batch (every step's full state, batched: one me
 ``batch_size`` steps instead of one per step, TOOLCHAIN.md; subscribed raw and read with
 ``nodes.vehicle_wire.WireReader``, bytes that are not a message rejected as malformed) and,
 with ``pitch_source = topic``, the pitch channel from /sprung/pitch: a batch sample waits for its
-/sprung/pitch sample (the topics arrive in either order); one that never comes (a later step came
-first, or PITCH_WAIT_STEPS samples wait) is counted as ``pitch_samples_missed`` in the summary, and the
-batch's copy is used. Both streams are order-checked (``contract.validate.StepStream``): a stray,
-duplicate or far-future step is rejected and counted (``rejected`` in the summary), never resets
-the statistics or clears the pitch queue. Each sample costs O(1) (``core.online_stats``): rms pitch
-acceleration, rms vertical acceleration at the 5 points, DLC, rms travel, peak nose-down pitch,
-peak travel over a sliding window and since start; largest deceleration, stop time and
-distance from the brake demand (the vehicle stamps the demand time on every sample).
+/sprung/pitch sample (the topics arrive in either order); one that never comes (a later step
+came first, or ``contract.pairing.PITCH_WAIT_STEPS`` samples wait) is counted as
+``pitch_samples_missed`` in the summary, and the batch's copy is used. Both streams are
+order-checked (``contract.validate.StepStream``): a stray, duplicate or far-future step is
+rejected and counted (``rejected`` in the summary), never resets the statistics or clears the
+pitch queue; a restarted vehicle is followed from the batches' step 0 (``contract.pairing``).
+Each sample costs O(1) (``core.online_stats``): rms pitch acceleration, rms vertical acceleration
+at the 5 points, DLC, rms travel, peak nose-down pitch, peak travel over a sliding window and
+since start; largest deceleration, stop time and distance from the brake demand (the vehicle
+stamps the demand time on every sample).
 
 RideMetrics is published every ``1/publish_rate_hz`` of SIMULATION time (driven by the sample
 stamps, so a lockstep run publishes the same metrics as a realtime one, and ``use_sim_time`` is
@@ -24,7 +26,6 @@ from __future__ import annotations
 
 import json
 import math
-from collections import deque
 from itertools import repeat
 from typing import Any
 
@@ -35,8 +36,8 @@ from pitch_msgs_pkg.msg import RideMetrics, SprungPitch, VehicleStateBatch
 from pitch_sim_pkg.contract.clock import STEP_S
 from pitch_sim_pkg.contract.qos import EVENT_DEPTH
 from pitch_sim_pkg.contract.topics import METRICS_TOPIC, PITCH_TOPIC, STATE_BATCH_TOPIC
-from pitch_sim_pkg.contract.validate import (
-    MALFORMED, NONFINITE, Rejections, StepStream, ride_sample_problem)
+from pitch_sim_pkg.contract.pairing import PitchPairing, sample_stream
+from pitch_sim_pkg.contract.validate import MALFORMED, NONFINITE, Rejections, ride_sample_problem
 from pitch_sim_pkg.contract.parameters import metrics_node_specs
 from pitch_sim_pkg.core.online_stats import OnlineBrakingStats, OnlineRideStats
 from pitch_sim_pkg.nodes.flow_client import FlowClient
@@ -68,21 +69,15 @@ class MetricsNode(Node):
         self.stale_road = 0
         self.stale_brake = 0
         self.stale_flags_seen = 0
-        # pitch_source = topic: /sprung/pitch samples not used yet (run, step, pitch,
-        # pitch_accel), and batch samples waiting for theirs (run, sample): the two topics arrive
-        # in either order. Each stream has its own order check; "run" counts the restarts each
-        # confirmed, so a sample pairs only with the pitch sample of its own run.
-        self.pitch_q: deque[tuple[int, int, float, float]] = deque()
-        self.pending: deque[tuple[int, Any]] = deque()
+        # pitch_source = topic: each batch sample with its /sprung/pitch sample, both streams
+        # order-checked, the runs the batches' (contract.pairing)
+        self.pairing = PitchPairing()
         self.pitch_missed = 0
         self.rejections = Rejections()
-        self.stream = StepStream(RESTART_CONFIRM_STEPS, MAX_STEP_GAP)
-        # /sprung/pitch is volatile: a restarted vehicle's first steps go by before its writer
-        # matched, so a new run may first be seen from a later step, far behind the old one.
-        self.pitch_stream = StepStream(RESTART_CONFIRM_STEPS, MAX_STEP_GAP,
-                                       restart_behind_steps=PITCH_RESTART_BEHIND_STEPS)
-        self.batch_run = self.pitch_run = 0
-        self.last_pitch_step = -1
+        # A restarted vehicle matched late (its first seconds out of the batches' history) is
+        # first seen from a later step, far behind the old run: sample_stream follows it.
+        self.stream = sample_stream()
+        self.batch_run = 0
         self.next_publish_step = 0
         self.next_log_step = 0
         self.msg = RideMetrics()
@@ -122,20 +117,13 @@ class MetricsNode(Node):
             self._reject(f"pitch {NONFINITE}", f"ignoring /sprung/pitch sample {msg.step}: pitch = "
                          f"{msg.pitch:g}, pitch_accel = {msg.pitch_accel:g} (must be finite)")
             return
-        # The order check of the batches: a step that goes back (a duplicate, a stray) is
+        # Order-checked like the batches: a step that goes back (a duplicate, a stray) is
         # rejected, never clears the queue; a restart counts once confirmed.
-        restart, taken, rejected = self.pitch_stream.push(
-            msg.step, (msg.step, msg.pitch, msg.pitch_accel))
+        samples, pitches, rejected = self.pairing.push_pitch(msg.step, (msg.pitch, msg.pitch_accel))
         for kind, text in rejected:
             self._reject(f"pitch {kind}", f"/sprung/pitch: {text}")
-        if restart:
-            self.pitch_run += 1
-        if not taken:
-            return
-        self.pitch_q.extend((self.pitch_run, *item) for item in taken)
-        self.last_pitch_step = taken[-1][0]
-        if self.pending:
-            self._take_pending()
+        if samples:
+            self._take(samples, pitches)
 
     def _on_batch(self, samples: Any) -> None:
         """One batch's VehicleState samples, in order. Checked (values, then order) before a
@@ -153,8 +141,8 @@ class MetricsNode(Node):
             if restart:
                 self._flush(accepted)
                 accepted = []
-                self.pending.clear()  # the old run's samples still waiting for their pitch
                 self.batch_run += 1
+                self.pairing.new_run(self.batch_run)  # the old run's waiting samples go
                 self.get_logger().info(f"the vehicle restarted (step 0 after step "
                                        f"{self.last_step}): new statistics")
                 self._new_run()
@@ -164,28 +152,9 @@ class MetricsNode(Node):
     def _flush(self, samples: list) -> None:
         """Fold accepted samples in order (pitch_source = topic: once paired)."""
         if self.pitch_from_topic:
-            self.pending.extend((self.batch_run, s) for s in samples)
-            self._take_pending()
-        elif samples:
-            self._take(samples, repeat(None))
-
-    def _take_pending(self) -> None:
-        """pitch_source = topic: take the waiting batch samples, in order, while their
-        /sprung/pitch sample is in (or lost: a later step came first, or it is PITCH_WAIT_STEPS
-        late), each with that pitch sample (None: lost, the batch's copy is used)."""
-        p, q = self.pending, self.pitch_q
-        samples, pitches = [], []
-        while p:
-            key = (p[0][0], p[0][1].step)  # (run, step): a later run's pitch is never this one's
-            while q and q[0][:2] < key:
-                q.popleft()  # its batch sample was lost, or an older run's
-            if q:
-                pitches.append(q.popleft()[2:] if q[0][:2] == key else None)
-            elif len(p) > PITCH_WAIT_STEPS:
-                pitches.append(None)
-            else:
-                break
-            samples.append(p.popleft()[1])
+            samples, pitches = self.pairing.push_samples(self.batch_run, samples)
+        else:
+            pitches = repeat(None)
         if samples:
             self._take(samples, pitches)
 
@@ -248,7 +217,7 @@ class MetricsNode(Node):
         """Last step fully received: with pitch_source = topic, also on /sprung/pitch (the
         vehicle's flow control must bound that stream too)."""
         if self.pitch_from_topic:
-            return min(self.last_step, self.last_pitch_step)
+            return min(self.last_step, self.pairing.last_step)
         return self.last_step
 
     def _new_run(self) -> None:
@@ -339,22 +308,6 @@ class MetricsNode(Node):
         if path:
             with open(path, "w", encoding="utf-8") as fh:
                 json.dump(json_safe(s), fh, indent=1)
-
-
-#: A sample more steps than this after the last one is taken as corrupt, not as a gap (60 s).
-MAX_STEP_GAP = 60_000
-
-#: A step 0 after the run, or a jump ahead, is a restart (or a gap) only once this many samples
-#: follow it in order (0.1 s); a single stray sample is rejected, never resets the statistics.
-RESTART_CONFIRM_STEPS = 100
-
-#: /sprung/pitch: a step this many steps behind the stream (10 s) may start a new run (once
-#: RESTART_CONFIRM_STEPS follow it); closer behind, it is a duplicate or a stray.
-PITCH_RESTART_BEHIND_STEPS = 10_000
-
-#: pitch_source = topic: a batch sample waits for its /sprung/pitch sample while fewer than this
-#: many samples wait (10 s of simulation; a lockstep lead is max_lead_steps, 2000 by default).
-PITCH_WAIT_STEPS = 10_000
 
 
 def main(args: list[str] | None = None) -> None:
