@@ -86,21 +86,56 @@ def _pids_named(comm: str) -> list[int]:
     return pids
 
 
-def loaded_floor(duration_s: float, env: dict) -> dict | None:
-    """The C loop busy-waiting alone on the last CPU while the graph runs on the others.
-
-    What set-up B could reach at best with the stepping loop in C: the graph's load (and the
-    host's answer to it) stays, Python and the GIL go. None on a one-CPU machine.
-    """
+def stepping_cpu() -> int | None:
+    """The CPU pitch-graph gives the vehicle's stepping thread with ``cpu -2`` (the last one),
+    None on a one-CPU machine."""
     cpus = sorted(os.sched_getaffinity(0))
-    if len(cpus) < 2:
+    return cpus[-1] if len(cpus) >= 2 else None
+
+
+def _off(cpu: int | None):
+    """A preexec_fn keeping a process (and every thread it starts) off ``cpu``, or None."""
+    if cpu is None:
         return None
-    others = set(cpus[:-1])
+    others = set(os.sched_getaffinity(0)) - {cpu}
+    return lambda: os.sched_setaffinity(0, others)
+
+
+def _listen(out: str, env: dict, duration_s: float, probe_fifo: int, off_cpu: int | None):
+    """The latency probe: another process stamping each /sprung/pitch on receipt."""
+    return subprocess.Popen([sys.executable, LISTENER, "listen", "--out", out, "--qos", "default",
+                             "--executor", "events", "--fifo", str(probe_fifo),
+                             "--duration-s", str(duration_s)], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            preexec_fn=_off(off_cpu))
+
+
+def _stop(proc: subprocess.Popen, timeout_s: float = 30.0) -> None:
+    proc.send_signal(2)
+    try:
+        proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
+def loaded_floor(duration_s: float, env: dict) -> dict | None:
+    """The C loop busy-waiting alone on the stepping CPU while the graph runs on the others.
+
+    What set-up B could reach at best with the stepping loop in C: the same load on the other
+    CPUs as in a set-up B run (the graph recording, the latency probe), the host's answer to it
+    too; Python and the GIL go. None on a one-CPU machine.
+    """
+    cpu = stepping_cpu()
+    if cpu is None:
+        return None
+    d = tempfile.mkdtemp(prefix="bench_loaded_")
     graph = subprocess.Popen(
         ["pitch-graph", "ride", "--mode", "realtime", "--duration-s", str(duration_s + 60), "--quiet",
-         "--no-record", "--set", "vehicle_node.cpu=-1", "--set", "vehicle_node.fifo_priority=0"],
-        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        preexec_fn=lambda: os.sched_setaffinity(0, others))
+         "--run-dir", d, "--bag-dir", os.path.join(d, "bags"),
+         "--set", "vehicle_node.cpu=-1", "--set", "vehicle_node.fifo_priority=0"],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, preexec_fn=_off(cpu))
+    listener = _listen(os.path.join(d, "pitch.json"), env, duration_s + 90, 0, cpu)
     try:
         deadline = time.monotonic() + 30.0
         while not _pids_named("vehicle_node"):  # bounded: the graph is up once its vehicle is
@@ -110,28 +145,22 @@ def loaded_floor(duration_s: float, env: dict) -> dict | None:
         time.sleep(3.0)  # the vehicle's start-up (imports, discovery) is not the load we want
         return floor(duration_s, "isolated", "c")
     finally:
-        graph.send_signal(2)
-        try:
-            graph.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            graph.kill()
-            graph.wait()
+        _stop(graph)
+        _stop(listener)
 
 
 def realtime(duration_s: float, env: dict, extra: list[str] | None = None,
-             probe_fifo: int = 0) -> dict:
+             probe_fifo: int = 0, off_cpu: int | None = None) -> dict:
+    """A realtime ride run (recording on) with the latency probe; ``off_cpu``: a CPU the probe
+    stays off (set-up B's stepping CPU, as on a machine that isolates it)."""
     d = tempfile.mkdtemp(prefix="bench_listen_")
     out = os.path.join(d, "pitch.json")
-    listener = subprocess.Popen([sys.executable, LISTENER, "listen", "--out", out, "--qos", "default",
-                                 "--executor", "events", "--fifo", str(probe_fifo),
-                                 "--duration-s", str(duration_s + 30)], env=env,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    listener = _listen(out, env, duration_s + 30, probe_fifo, off_cpu)
     try:
         res, stdout = run_graph(["ride", "--mode", "realtime", "--duration-s", str(duration_s), *(extra or [])], env,
                                 timeout_s=duration_s + 120)
     finally:
-        listener.send_signal(2)
-        listener.wait(timeout=30)
+        _stop(listener)
     vt = res["vehicle_timing"]
     with open(out, encoding="utf-8") as fh:
         r = json.load(fh)
@@ -175,7 +204,8 @@ def main() -> int:
     for name, mode, extra in variants:
         fl = floor(a.duration_s / 3, mode)
         fl_c = floor(a.duration_s / 3, mode, "c")
-        rt = realtime(a.duration_s, env, extra + a.graph_arg)
+        rt = realtime(a.duration_s, env, extra + a.graph_arg,
+                      off_cpu=stepping_cpu() if mode == "isolated" else None)
         runs.append((name, (fl, fl_c), rt))
     loaded = loaded_floor(a.duration_s / 3, env)
     probe_rt = realtime(a.duration_s / 2, env, variants[0][2] + a.graph_arg, probe_fifo=5)

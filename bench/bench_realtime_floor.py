@@ -7,7 +7,9 @@ Each round runs, one after the other on the same minutes of this machine:
   same scheduling (bench/pacing_floor.c), then the graph (ride, realtime, recording on);
 - set-up B (``cpu -2``: a CPU of its own, busy-wait): the C pacer alone busy-waiting, the C
   pacer busy-waiting on the last CPU while a graph runs on the others (the *loaded floor*:
-  what B could reach with the stepping loop in C), then the graph in set-up B.
+  what B could reach with the stepping loop in C), then the graph in set-up B. The load on the
+  other CPUs is the same in both: the graph recording and the latency probe, kept off the
+  stepping CPU as a machine that isolates it (``isolcpus``) keeps every other process off.
 
 The measure is the ratio of missed deadlines (a step published more than 1 ms after its
 deadline): the vehicle's share of late steps over the floor's. A floor without a miss counts as
@@ -22,7 +24,7 @@ from __future__ import annotations
 import argparse
 import statistics
 
-from bench_graph import _env, floor, loaded_floor, realtime  # same directory: bench/
+from bench_graph import _env, floor, loaded_floor, realtime, stepping_cpu  # same directory: bench/
 from pitch_sim_pkg.domain_lock import claim_domain
 
 SETUPS = {"A": ("fifo", ["--set", "vehicle_node.cpu=-1"]),
@@ -63,15 +65,16 @@ def main() -> int:
         mode, extra = SETUPS["B"]
         r["B_floor"] = floor(a.duration_s, mode, "c")
         r["B_loaded"] = loaded_floor(a.duration_s, env)
-        r["B"] = realtime(a.duration_s, env, extra)["vt"]
+        r["B"] = realtime(a.duration_s, env, extra, off_cpu=stepping_cpu())["vt"]
         rows.append(r)
     lines = ["## Realtime against the C floor, side by side (bench/bench_realtime_floor.py)", "",
              f"{a.rounds} rounds; each run {a.duration_s:g} s (ride scenario, 1 kHz, recording on). Late: "
              "published more than 1 ms after the deadline. Ratio: the vehicle's share of late steps "
              "over the floor's (a floor without a miss counts as one: the ratio is then a lower bound). "
              "Set-up A's floor: the C pacer alone, SCHED_FIFO 10, sleep + spin; set-up B's: the C pacer "
-             "busy-waiting alone on the last CPU while a graph runs on the others (loaded), and with "
-             "nothing else running (alone).", "",
+             "busy-waiting alone on the last CPU while a graph (recording, with the latency probe) runs "
+             "on the others (loaded), and with nothing else running (alone); set-up B's probe stays "
+             "off the stepping CPU too, as on a machine that isolates it.", "",
              "| round | A: C floor late | A: vehicle late | A ratio | B: C floor alone | B: C floor loaded "
              "| B: vehicle late | B ratio (to loaded) | B ratio (to alone) |",
              "|---|---|---|---|---|---|---|---|---|"]

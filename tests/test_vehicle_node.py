@@ -114,12 +114,44 @@ def test_default_realtime_run_takes_sched_fifo_when_permitted(ros_env):
     if os.geteuid() != 0:
         pytest.skip("needs CAP_SYS_NICE (root) to be granted SCHED_FIFO")
     with RosProcess(["vehicle_node"], env=ros_env) as p:
-        p.wait_for(r"stepping thread at SCHED_FIFO 10, executor thread at 9", timeout_s=30)
-        tasks = [int(t) for t in os.listdir(f"/proc/{p.proc.pid}/task")]
-        fifo = {t: os.sched_getparam(t).sched_priority for t in tasks
-                if os.sched_getscheduler(t) == os.SCHED_FIFO}
-        assert sorted(fifo.values()) == [9, 10], fifo
+        m = p.wait_for(r"stepping thread at SCHED_FIFO 10, its (\d+) other threads \(executor, "
+                       r"DDS\) at 9", timeout_s=30)
+        prio = _priorities(p.proc.pid)
+        # every thread: the stepping thread at 10, the others (and any started since) at 9
+        assert sorted(prio.values()).count(10) == 1, prio
+        assert sorted(prio.values())[:-1] == [9] * (len(prio) - 1), prio
+        assert len(prio) - 1 >= int(m.group(1)) >= 2, prio  # the executor's and DDS's at least
         assert p.stop() == 0
+
+
+def test_on_a_cpu_of_its_own_the_other_threads_take_sched_fifo(ros_env):
+    """cpu -2: the stepping thread busy-waits alone on the last CPU at normal scheduling (a
+    SCHED_FIFO thread that never sleeps is throttled); every other thread of the node runs at
+    SCHED_FIFO 10 on the other CPUs, so that no ordinary process preempts one holding the GIL
+    or a writer's lock the stepping thread needs at its deadline."""
+    if os.geteuid() != 0:
+        pytest.skip("needs CAP_SYS_NICE (root) to be granted SCHED_FIFO")
+    if len(os.sched_getaffinity(0)) < 2:
+        pytest.skip("needs two CPUs")
+    last = max(os.sched_getaffinity(0))
+    with RosProcess(["vehicle_node", "--ros-args", "-p", "cpu:=-2"], env=ros_env) as p:
+        m = p.wait_for(r"its (\d+) other threads \(executor, DDS\) at 10 SCHED_FIFO", timeout_s=30)
+        prio = _priorities(p.proc.pid)
+        normal = [t for t, v in prio.items() if v == 0]
+        assert len(normal) == 1 and os.sched_getaffinity(normal[0]) == {last}, prio
+        others = [t for t in prio if t not in normal]
+        assert {prio[t] for t in others} == {10} and len(others) >= int(m.group(1)), prio
+        assert all(last not in os.sched_getaffinity(t) for t in others)
+        assert p.stop() == 0
+
+
+def _priorities(pid: int) -> dict[int, int]:
+    """Each thread of process ``pid``: its SCHED_FIFO priority, 0 at normal scheduling."""
+    out = {}
+    for t in (int(t) for t in os.listdir(f"/proc/{pid}/task")):
+        fifo = os.sched_getscheduler(t) == os.SCHED_FIFO
+        out[t] = os.sched_getparam(t).sched_priority if fifo else 0
+    return out
 
 
 def test_without_privileges_one_line_each_and_runs_on(ros_env):

@@ -7,7 +7,7 @@ import time
 import pytest
 
 from pitch_sim_pkg.nodes.pacing import (CPU_AUTO, CPU_NONE, Pacer, RealtimePacing, TimingStats,
-                                        isolate_calling_thread, resolve_cpu)
+                                        isolate_calling_thread, other_thread_ids, resolve_cpu)
 
 
 def test_deadlines_are_absolute():
@@ -91,6 +91,21 @@ def test_isolate_calling_thread_pins_it_alone():
                 pass
     assert seen["me"] == {cpu}
     assert seen["other"] == allowed - {cpu} == seen["returned"]
+
+
+def test_other_thread_ids_are_every_thread_but_the_callers():
+    started, done = threading.Event(), threading.Event()
+    th = threading.Thread(target=lambda: (started.set(), done.wait(10.0)))
+    th.start()
+    try:
+        started.wait(10.0)
+        ids = other_thread_ids()
+        assert th.native_id in ids and threading.get_native_id() not in ids
+        assert sorted(ids + [threading.get_native_id()]) == sorted(
+            int(n) for n in os.listdir("/proc/self/task"))
+    finally:
+        done.set()
+        th.join(10.0)
 
 
 def test_realtime_pacing_waits_for_each_deadline_and_times_every_publication():

@@ -64,32 +64,46 @@ def test_a_cpu_of_its_own_is_said_with_the_cpus_left(monkeypatch):
     assert log.lines[-1] == ("warning", "running unpinned: [Errno 1] Operation not permitted")
 
 
-def test_sched_fifo_for_the_stepping_thread_and_just_below_for_the_executor(sched):
+def test_sched_fifo_for_the_stepping_thread_and_just_below_for_its_helpers(sched):
     log = _Log()
-    realtime.raise_priority(-10, 10, False, 4321, log)
-    assert sched == [("nice", -10), (0, 10), (4321, 9)]
-    assert log.lines == [("info", "stepping thread at SCHED_FIFO 10, executor thread at 9")]
+    realtime.raise_priority(-10, 10, False, [4321, 4322], log)
+    assert sched == [("nice", -10), (0, 10), (4321, 9), (4322, 9)]
+    assert log.lines == [("info", "stepping thread at SCHED_FIFO 10, its 2 other threads "
+                                  "(executor, DDS) at 9")]
     sched.clear()
-    realtime.raise_priority(0, 1, False, 0, log)  # nice 0: unchanged; no executor id: not set
-    assert sched == [(0, 1)]
-    assert log.lines[-1] == ("info", "stepping thread at SCHED_FIFO 1, executor thread at 1")
+    realtime.raise_priority(0, 1, False, [4321], log)  # nice 0: unchanged; never below 1
+    assert sched == [(0, 1), (4321, 1)]
+    assert log.lines[-1] == ("info", "stepping thread at SCHED_FIFO 1, its 1 other threads "
+                                     "(executor, DDS) at 1")
 
 
-def test_on_an_isolated_cpu_no_sched_fifo(sched):
+def test_on_an_isolated_cpu_only_the_helpers_at_sched_fifo(sched):
     log = _Log()
-    realtime.raise_priority(0, 10, True, 4321, log)
-    assert sched == []
-    assert log.lines == [("info", "fifo_priority ignored on an isolated CPU (busy-waiting "
-                                  "SCHED_FIFO would be throttled)")]
-    realtime.raise_priority(0, 0, False, 4321, log)  # 0: normal scheduling, nothing said
-    assert sched == [] and len(log.lines) == 1
+    realtime.raise_priority(0, 10, True, [4321, 4322], log)
+    assert sched == [(4321, 10), (4322, 10)]  # the stepping thread (0) stays as it is
+    assert log.lines == [("info", "stepping thread at normal scheduling on its own CPU "
+                                  "(busy-waiting SCHED_FIFO would be throttled); its 2 other "
+                                  "threads (executor, DDS) at 10 SCHED_FIFO")]
+    realtime.raise_priority(0, 0, False, [4321], log)  # 0: normal scheduling, nothing said
+    assert sched == [(4321, 10), (4322, 10)] and len(log.lines) == 1
+
+
+def test_a_helper_that_ended_meanwhile_is_skipped(monkeypatch, sched):
+    def setsched(tid, policy, param):
+        if tid == 4321:
+            raise ProcessLookupError(errno.ESRCH, "No such process")
+        sched.append((tid, param.sched_priority))
+    monkeypatch.setattr(realtime.os, "sched_setscheduler", setsched)
+    log = _Log()
+    realtime.raise_priority(0, 10, False, [4321, 4322], log)
+    assert sched == [(0, 10), (4322, 9)] and log.lines[-1][0] == "info"
 
 
 def test_each_refusal_is_one_warning_naming_what_to_grant(monkeypatch):
     monkeypatch.setattr(realtime.os, "setpriority", _refused)
     monkeypatch.setattr(realtime.os, "sched_setscheduler", _refused)
     log = _Log()
-    realtime.raise_priority(-10, 10, False, 4321, log)
+    realtime.raise_priority(-10, 10, False, [4321], log)
     assert log.lines == [
         ("warning", "could not raise the scheduling priority: nice -10 not permitted (Operation "
                     "not permitted; grant CAP_SYS_NICE, e.g. Docker --cap-add SYS_NICE): normal "
@@ -107,8 +121,9 @@ def test_enter_realtime_pins_then_raises_then_quiets(monkeypatch):
     monkeypatch.setattr(realtime, "raise_priority",
                         lambda *a: order.append(("priority", a[:4])))
     monkeypatch.setattr(realtime, "quiet_interpreter", lambda: order.append(("gc",)))
-    assert realtime.enter_realtime(-2, -10, 10, 99, _Log()) == 1
-    assert order == [("cpu", -2), ("priority", (-10, 10, True, 99)), ("gc",)]
+    monkeypatch.setattr(realtime, "other_thread_ids", lambda: [99])
+    assert realtime.enter_realtime(-2, -10, 10, _Log()) == 1
+    assert order == [("cpu", -2), ("priority", (-10, 10, True, [99])), ("gc",)]
 
 
 def test_quiet_interpreter_freezes_and_disables_the_gc():

@@ -119,16 +119,19 @@ def isolate_calling_thread(cpu: int) -> set[int]:
     nodes). Threads created later inherit their creator's mask.
     """
     others = set(os.sched_getaffinity(0)) - {cpu}
-    me = threading.get_native_id()
-    for name in os.listdir("/proc/self/task"):
-        tid = int(name)
-        if tid != me:
-            try:
-                os.sched_setaffinity(tid, others)
-            except OSError:
-                pass  # a thread that ended meanwhile
+    for tid in other_thread_ids():
+        try:
+            os.sched_setaffinity(tid, others)
+        except OSError:
+            pass  # a thread that ended meanwhile
     os.sched_setaffinity(0, {cpu})
     return others
+
+
+def other_thread_ids() -> list[int]:
+    """The kernel thread ids of this process's threads but the calling one (Linux)."""
+    me = threading.get_native_id()
+    return [int(n) for n in os.listdir("/proc/self/task") if int(n) != me]
 
 
 class _Histogram:
