@@ -10,13 +10,24 @@ or a late /sprung/pitch delivery waits for (docs/NODES.md, "Where the remaining 
 latency come from"). Not part of bench/run_all: it needs root and changes the tracing state
 (restored at the end).
 
+With ``--per-miss`` it traces on the monotonic clock (``sched_switch`` and ``sched_waking``) and
+takes the vehicle's misses from its timing summary (``misses_ns``: deadline, woken up, published
+on time.monotonic_ns), and says miss by miss what the stepping thread was doing between the
+deadline and the publication: off its CPU waiting (the GIL or a lock: who woke it), preempted
+(by whom), or on its CPU all along with nothing else there (the vCPU itself, or slow code); and
+which other threads ran on the stepping thread's CPU meanwhile.
+
     sudo python bench/trace_sched.py [--trace-s 2] [--duration-s 20] [--graph-arg=--set ...]
+    sudo python bench/trace_sched.py --per-miss --trace-s 10 --duration-s 20 --graph-arg=--set \
+        --graph-arg=vehicle_node.cpu=-2
 """
 
 from __future__ import annotations
 
 import argparse
+import bisect
 import collections
+import json
 import os
 import re
 import shutil
@@ -33,6 +44,11 @@ TRACEFS = "/sys/kernel/tracing"
 SWITCH = re.compile(r"\s(\d+\.\d+): sched_switch: prev_comm=(.*?) prev_pid=(\d+) .*?"
                     r"==> next_comm=(.*?) next_pid=(\d+) ")
 CPU = re.compile(r"\[(\d+)\]")
+SWITCH_STATE = re.compile(r"\s(\d+\.\d+): sched_switch: prev_comm=(.*?) prev_pid=(\d+) prev_prio=\d+ "
+                          r"prev_state=(\S+) ==> next_comm=(.*?) next_pid=(\d+) ")
+# sched_waking is emitted by the waker (sched_wakeup, on the woken thread's CPU, names whoever
+# runs there)
+WAKEUP = re.compile(r"^\s*(.*?)-(\d+)\s+\[\d+\].*?\s(\d+\.\d+): sched_waking: comm=(.*?) pid=(\d+) ")
 
 
 def _write(name: str, value: str) -> None:
@@ -40,27 +56,47 @@ def _write(name: str, value: str) -> None:
         fh.write(value)
 
 
-def record(trace_s: float) -> list[str]:
-    """sched_switch events for trace_s seconds (tracefs); the tracing state is reset after."""
-    if not os.path.exists(os.path.join(TRACEFS, "trace")):
-        subprocess.run(["mount", "-t", "tracefs", "nodev", TRACEFS], check=True)
-    with open(os.path.join(TRACEFS, "buffer_size_kb"), encoding="utf-8") as fh:
-        buffer_kb = fh.read().split()[0]  # e.g. "1408" or "7 (expanded: 1408)"
-    _write("tracing_on", "0")
-    _write("trace", "")
-    _write("buffer_size_kb", "20000")
-    _write("set_event", "sched:sched_switch")
-    try:
+class Trace:
+    """The kernel's sched_switch (and sched_waking) events through tracefs, on the monotonic
+    clock. Set up on entry (the buffer allocated then, before the run to trace: a resize
+    stalls the CPUs), switched on and off with :meth:`span`, read after the run
+    (:meth:`lines`: formatting the text costs CPU); the tracing state restored on exit."""
+
+    def __init__(self, wakeups: bool = False) -> None:
+        self.wakeups = wakeups
+
+    def __enter__(self) -> "Trace":
+        if not os.path.exists(os.path.join(TRACEFS, "trace")):
+            subprocess.run(["mount", "-t", "tracefs", "nodev", TRACEFS], check=True)
+        with open(os.path.join(TRACEFS, "buffer_size_kb"), encoding="utf-8") as fh:
+            self.buffer_kb = fh.read().split()[0]  # e.g. "1408" or "7 (expanded: 1408)"
+        with open(os.path.join(TRACEFS, "trace_clock"), encoding="utf-8") as fh:
+            self.clock = re.search(r"\[(\w+)\]", fh.read()).group(1)  # "[local] global ... mono"
+        _write("tracing_on", "0")
+        _write("trace", "")
+        _write("buffer_size_kb", "60000" if self.wakeups else "20000")
+        _write("trace_clock", "mono")  # time.monotonic_ns's clock: the misses' instants line up
+        _write("set_event", "sched:sched_switch")
+        if self.wakeups:  # (a write to set_event replaces the list: this one is enabled alone)
+            _write("events/sched/sched_waking/enable", "1")
+        return self
+
+    def span(self, trace_s: float) -> None:
+        """Record for trace_s seconds."""
         _write("tracing_on", "1")
         time.sleep(trace_s)
         _write("tracing_on", "0")
+
+    def lines(self) -> list[str]:
         with open(os.path.join(TRACEFS, "trace"), encoding="utf-8") as fh:
             return [line for line in fh if not line.startswith("#")]
-    finally:
+
+    def __exit__(self, *exc: object) -> None:
         _write("tracing_on", "0")
         _write("set_event", "")
         _write("trace", "")
-        _write("buffer_size_kb", buffer_kb)
+        _write("buffer_size_kb", self.buffer_kb)
+        _write("trace_clock", self.clock)
 
 
 def summarise(lines: list[str]) -> tuple[float, dict[str, list[float]]]:
@@ -82,18 +118,191 @@ def summarise(lines: list[str]) -> tuple[float, dict[str, list[float]]]:
     return ((t_last - t_first) if t_first is not None else 0.0), runs
 
 
+def events(lines: list[str]) -> list[tuple]:
+    """The trace as ("switch", t_ns, cpu, prev_pid, prev_state, next_comm, next_pid) and
+    ("wakeup", t_ns, cpu, waker_comm, woken_pid), in order."""
+    out = []
+    for line in lines:
+        c = CPU.search(line)
+        if not c:
+            continue
+        m = SWITCH_STATE.search(line)
+        if m:
+            out.append(("switch", int(round(float(m.group(1)) * 1e9)), int(c.group(1)), int(m.group(3)),
+                        m.group(4), m.group(5), int(m.group(6))))
+            continue
+        w = WAKEUP.search(line)
+        if w:
+            out.append(("wakeup", int(round(float(w.group(3)) * 1e9)), int(c.group(1)), w.group(1),
+                        int(w.group(5))))
+    return out
+
+
+def explain_miss(ev: list[tuple], times: list[int], tid: int, home: tuple[list[int], list[int]],
+                 start_ns: int, end_ns: int, names: dict[int, str]) -> dict:
+    """What thread ``tid`` (the stepping thread) did in [start_ns, end_ns] (a miss: its deadline
+    to its publication): its off-CPU spans (state, µs, who woke it) and the other threads that
+    ran on its CPU meanwhile (name -> µs). ``times``: the events' instants; ``home``: where tid
+    was switched (``cpu_changes``), for its CPU as the window opens."""
+    i0 = bisect.bisect_left(times, start_ns - 50_000_000)  # 50 ms of history: who is on a CPU
+    j = bisect.bisect_left(home[0], i0) - 1
+    cpu = home[1][j] if j >= 0 else None
+    since = None  # when tid left its CPU
+    state = woken_by = ""
+    off: list[tuple[str, float, str]] = []
+    on_cpu: dict[int, tuple[int, str, int]] = {}  # cpu -> (pid, comm, since)
+    others: dict[str, float] = collections.defaultdict(float)
+
+    def count(c: int, t: int) -> None:
+        if c in on_cpu and c == cpu:
+            pid, comm, t_in = on_cpu[c]
+            span = min(t, end_ns) - max(t_in, start_ns)
+            if pid not in (tid, 0) and span > 0:
+                others[names.get(pid, comm)] += span / 1e3
+
+    for e in ev[i0:]:
+        t = e[1]
+        if t > end_ns:
+            break
+        if e[0] == "wakeup":
+            if e[4] == tid:
+                woken_by = e[3]
+            continue
+        _, t, c, prev, pstate, ncomm, nxt = e
+        count(c, t)
+        on_cpu[c] = (nxt, ncomm, t)
+        if prev == tid:
+            cpu, since, state, woken_by = c, t, pstate, ""
+        if nxt == tid:
+            cpu = c
+            if since is not None and t > start_ns:
+                off.append((state, (t - max(since, start_ns)) / 1e3, woken_by))
+            since = None
+    if cpu is not None:
+        count(cpu, end_ns)
+    return {"off": off, "others": dict(others)}
+
+
+def cpu_changes(ev: list[tuple], tid: int) -> tuple[list[int], list[int]]:
+    """(event indices, CPUs): where thread ``tid`` was switched in or out, and on which CPU."""
+    at, cpus = [], []
+    for i, e in enumerate(ev):
+        if e[0] == "switch" and tid in (e[3], e[6]):
+            at.append(i)
+            cpus.append(e[2])
+    return at, cpus
+
+
+def miss_kind(x: dict) -> str:
+    """One phrase per miss: what the stepping thread lost most of its time to."""
+    if x["off"]:
+        state, _, waker = max(x["off"], key=lambda o: o[1])
+        if state.startswith("R"):
+            return "preempted by " + (max(x["others"], key=x["others"].get) if x["others"] else "?")
+        return f"waited ({state}), woken by {waker or '?'}"
+    if x["others"]:
+        return "others on its CPU: " + max(x["others"], key=x["others"].get)
+    return "on its CPU all along, nothing else there (the vCPU, or slow code)"
+
+
+def per_miss(a: argparse.Namespace, env: dict) -> int:
+    """--per-miss: trace a realtime run, then explain each of its misses in the trace."""
+    d = tempfile.mkdtemp(prefix="trace_sched_")
+    summary = os.path.join(d, "summary.json")
+    with Trace(wakeups=True) as trace:
+        graph = subprocess.Popen(["pitch-graph", "ride", "--mode", "realtime", "--duration-s",
+                                  str(a.duration_s), "--quiet", "--bag-dir", os.path.join(d, "bags"),
+                                  "--run-dir", d, "--summary-json", summary, *a.graph_arg],
+                                 env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            time.sleep(max(0.0, (a.duration_s - a.trace_s) / 2 + 3.0))  # mid-run, after start-up
+            if graph.poll() is not None:
+                print(f"trace_sched: pitch-graph ended early (exit {graph.returncode})", file=sys.stderr)
+                return 1
+            vehicle = _vehicle_pid()
+            names = {t: f"vehicle_node:{'stepping' if t == vehicle else 'other'}"
+                     for t in _tasks(vehicle)} if vehicle else {}
+            trace.span(a.trace_s)
+        finally:
+            graph.wait(timeout=a.duration_s + 60)
+        lines = trace.lines()
+    with open(summary, encoding="utf-8") as fh:
+        vt = json.load(fh)["vehicle_timing"]
+    ev = events(lines)
+    if not ev or vehicle is None:
+        print("trace_sched: no trace, or no vehicle_node process", file=sys.stderr)
+        return 1
+    t0, t1 = ev[0][1], ev[-1][1]
+    misses = [m for m in vt["misses_ns"] if t0 <= m[0] and m[2] <= t1]
+    kinds = collections.Counter()
+    rows = []
+    times = [e[1] for e in ev]
+    home = cpu_changes(ev, vehicle)
+    for deadline, woke, published in misses:
+        x = explain_miss(ev, times, vehicle, home, deadline, published, names)
+        kind = miss_kind(x)
+        kinds[kind] += 1
+        others = ", ".join(f"{n} {us:.0f}" for n, us in sorted(x["others"].items(), key=lambda kv: -kv[1])[:3])
+        off = ", ".join(f"{st} {us:.0f}" for st, us, _ in x["off"]) or "none"
+        rows.append(f"| {(deadline - t0) / 1e6:.1f} | {(published - deadline) / 1e3:.0f} | "
+                    f"{(woke - deadline) / 1e3:.0f} | {off} | {others or 'none'} | {kind} |"
+                    if woke >= 0 else f"| {(deadline - t0) / 1e6:.1f} | {(published - deadline) / 1e3:.0f} | – "
+                    f"| {off} | {others or 'none'} | {kind} |")
+    args = " ".join(a.graph_arg) or "(defaults)"
+    print(f"## Scheduler trace, miss by miss (pitch-graph ride {args})\n")
+    print(f"{(t1 - t0) / 1e9:.2f} s traced ({len(ev)} events) of a {a.duration_s:g} s run; "
+          f"{len(misses)} of the run's {vt['missed']} misses fall in it (of {vt['published']} steps). "
+          "Per miss: when (ms into the trace), how late it was published and woke up (µs after the "
+          "deadline), the stepping thread's spans off its CPU between the deadline and the "
+          "publication (state: S sleeping on a lock or the GIL, R preempted; µs), the other threads "
+          "on its CPU meanwhile (µs), and the verdict.\n")
+    print("| ms | late (µs) | woke (µs) | off its CPU (state µs) | others on its CPU (µs) | verdict |")
+    print("|---|---|---|---|---|---|")
+    for r in rows[:a.rows]:
+        print(r)
+    print("\nVerdicts: " + "; ".join(f"{n} × {k}" for k, n in kinds.most_common()) if kinds else "\nNo miss in the trace.")
+    if vt["misses_ns"]:
+        t_start = vt["t0_monotonic_ns"]  # step 0's deadline
+        per_s = collections.Counter(int((m[0] - t_start) // 1_000_000_000) for m in vt["misses_ns"])
+        print(f"\nThe run's misses per second of the run (the trace: seconds "
+              f"{(t0 - t_start) / 1e9:.1f}-{(t1 - t_start) / 1e9:.1f}): "
+              + ", ".join(f"{per_s[k]}" for k in range(max(per_s) + 1)))
+    return 0
+
+
+def _vehicle_pid() -> int | None:
+    for d in os.listdir("/proc"):
+        try:
+            if d.isdigit() and open(f"/proc/{d}/comm", encoding="utf-8").read().strip() == "vehicle_node":
+                return int(d)
+        except OSError:
+            pass
+    return None
+
+
+def _tasks(pid: int) -> list[int]:
+    try:
+        return [int(t) for t in os.listdir(f"/proc/{pid}/task")]
+    except OSError:
+        return []
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--trace-s", type=float, default=2.0)
     ap.add_argument("--duration-s", type=float, default=20.0, help="realtime run length (s)")
     ap.add_argument("--graph-arg", action="append", default=[], help="extra pitch-graph argument")
     ap.add_argument("--rows", type=int, default=15)
+    ap.add_argument("--per-miss", action="store_true",
+                    help="explain each of the vehicle's misses in the trace (see the docstring)")
     a = ap.parse_args()
     if os.geteuid() != 0:
         print("trace_sched: needs root (tracefs)", file=sys.stderr)
         return 1
     domain, _lock = claim_domain()  # a ROS domain no other run uses
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    if a.per_miss:
+        return per_miss(a, env)
     bags = tempfile.mkdtemp(prefix="trace_sched_")
     graph = subprocess.Popen(["pitch-graph", "ride", "--mode", "realtime", "--duration-s",
                               str(a.duration_s), "--quiet", "--bag-dir", bags,
@@ -103,7 +312,9 @@ def main() -> int:
         if graph.poll() is not None:
             print(f"trace_sched: pitch-graph ended early (exit {graph.returncode})", file=sys.stderr)
             return 1
-        lines = record(a.trace_s)
+        with Trace() as trace:
+            trace.span(a.trace_s)
+            lines = trace.lines()
     finally:
         graph.wait(timeout=a.duration_s + 60)
         shutil.rmtree(bags, ignore_errors=True)

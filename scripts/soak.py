@@ -9,7 +9,10 @@ time, and every ``--sample-s`` seconds (one minute by default) samples
 - the resident memory (VmRSS, /proc/PID/status) of every process of the graph,
 - the simulation time (from /clock, subscribed by this script) against the wall clock: the drift.
 
-At the end it reads the vehicle's timing statistics and the launcher's summary JSON (deadline
+Before and after the graph, the platform's floor in the same scheduling as the graph's default
+set-up (``bench/pacing_floor.py --impl c --mode fifo``: the vehicle's pacer in C with nothing
+else to do), ``--floor-min`` in all (half before, half after): the soak's deadline misses are
+quoted as a ratio to the floor's share, as the benchmarks do. At the end it reads the vehicle's timing statistics and the launcher's summary JSON (deadline
 misses, lateness, real-time factor, CPU per node) and the bag's metadata (messages published by
 the vehicle vs received and written by the recorder, per topic), then rewrites the soak section of
 docs/RELIABILITY.md (between the soak markers) with a table per sample and a summary; machine,
@@ -154,6 +157,31 @@ class ClockWatch:
 
 
 # --- the run -------------------------------------------------------------------------------------
+FLOOR = Path(__file__).resolve().parent.parent / "bench" / "pacing_floor.py"
+
+
+def floor_run(minutes: float) -> dict:
+    """The C floor (set-up A's scheduling) for ``minutes``: its TimingStats summary."""
+    s = minutes * 60.0
+    print(f"soak: the C floor for {s:g} s", file=sys.stderr, flush=True)
+    p = subprocess.run([sys.executable, str(FLOOR), "--duration-s", f"{s:g}", "--mode", "fifo",
+                        "--impl", "c"], capture_output=True, text=True, timeout=s + 120)
+    if p.returncode != 0:
+        raise RuntimeError(f"pacing_floor.py failed: {p.stderr.strip()[-500:]}")
+    return json.loads(p.stdout)
+
+
+def floor_ratio(vehicle: dict, floors: list[dict]) -> tuple[int, int, float]:
+    """(the floors' late steps, their steps, the vehicle's share of late steps over theirs); a
+    floor without a miss counts as one (the ratio is then a lower bound)."""
+    late = sum(int(f["missed"]) for f in floors)
+    n = sum(int(f["published"]) for f in floors)
+    v_late, v_n = vehicle.get("missed"), vehicle.get("published")
+    if not (n and v_n) or v_late is None:
+        return late, n, math.nan
+    return late, n, (int(v_late) / int(v_n)) / (max(late, 1) / n)
+
+
 def run_soak(minutes: float, scenario: str, sample_s: float, workdir: Path) -> dict:
     domain, lock = claim_domain()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
@@ -254,6 +282,18 @@ def fmt(v, nd: int = 1) -> str:
     return str(v)
 
 
+def floor_rows(r: dict, vt: dict) -> list[tuple[str, str]]:
+    """The floor's rows of the summary table (none if no floor was run)."""
+    floors = r.get("floors") or []
+    if not floors:
+        return []
+    late, n, ratio = floor_ratio(vt, floors)
+    return [(f"the C floor's misses ({r['floor_min']:g} min, half before and half after, set-up "
+             "A's scheduling)", f"{late} of {n} ({fmt(100.0 * (n - late) / n if n else math.nan, 3)} % within)"),
+            ("ratio to the floor (the soak's share of late steps over the floor's)",
+             f"{fmt(ratio, 2)}×" + (" (a floor without a miss counts as one: a lower bound)" if late == 0 else ""))]
+
+
 def section(r: dict) -> str:
     s = r["summary"]
     vt = s.get("vehicle_timing") or {}
@@ -262,7 +302,8 @@ def section(r: dict) -> str:
     L = [BEGIN, "## Soak run", "",
          "Written by `scripts/soak.py`; do not edit by hand.", "",
          f"- run: `python scripts/soak.py --minutes {r['minutes']:g} --scenario {r['scenario']}"
-         + (f" --sample-s {r['sample_s']:g}" if r.get("sample_s", 60.0) != 60.0 else "") + "` "
+         + (f" --sample-s {r['sample_s']:g}" if r.get("sample_s", 60.0) != 60.0 else "")
+         + (f" --floor-min {r['floor_min']:g}" if r.get("floor_min", 6.0) != 6.0 else "") + "` "
          f"(**{r['minutes']:g} min** of realtime graph with recording; wall time of the whole run "
          f"{r['wall_s']:.0f} s incl. start-up and stop)",
          f"- date: {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
@@ -302,6 +343,7 @@ def section(r: dict) -> str:
         ("steps published", fmt(vt.get("published"))),
         ("deadline misses (published > 1 ms after the deadline)",
          f"{fmt(vt.get('missed'))} ({fmt(vt.get('within_deadline_pct'), 3)} % within)"),
+        *floor_rows(r, vt),
         ("lateness p50 / p99 / max", f"{fmt(vt.get('lateness_p50_us'), 0)} / {fmt(vt.get('lateness_p99_us'), 0)} / "
                                       f"{fmt(vt.get('lateness_max_us'), 0)} µs"),
         ("samples missed by the metrics node", fmt(m.get("samples_missed"))),
@@ -336,6 +378,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workdir", help="keep the run here (default: a new temporary directory)")
     p.add_argument("--json", help="also write the raw results here")
     p.add_argument("--no-doc", action="store_true", help="do not rewrite docs/RELIABILITY.md")
+    p.add_argument("--floor-min", type=float, default=6.0,
+                   help="the C floor's total length, half before and half after (default 6; 0: none)")
     a = p.parse_args(argv)
     if not (a.minutes > 0 and math.isfinite(a.minutes)):
         print(f"soak.py: --minutes {a.minutes:g} must be > 0", file=sys.stderr)
@@ -345,7 +389,14 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     workdir = Path(a.workdir) if a.workdir else Path(tempfile.mkdtemp(prefix="pitch_soak_"))
     workdir.mkdir(parents=True, exist_ok=True)
+    if not (a.floor_min >= 0 and math.isfinite(a.floor_min)):
+        print(f"soak.py: --floor-min {a.floor_min:g} must be >= 0", file=sys.stderr)
+        return 2
+    floors = [floor_run(a.floor_min / 2)] if a.floor_min > 0 else []
     r = run_soak(a.minutes, a.scenario, a.sample_s, workdir)
+    if a.floor_min > 0:
+        floors.append(floor_run(a.floor_min / 2))
+    r.update(floors=floors, floor_min=a.floor_min)
     if a.json:
         Path(a.json).write_text(json.dumps(r, indent=1, default=str))
     text = section(r)

@@ -43,6 +43,17 @@ def test_timing_stats_split_wake_up_from_publish():
     assert s["missed"] == 2 and s["woke_late"] == 1
     assert s["wake_max_us"] == pytest.approx(3000.0)
     assert s["wake_p50_us"] == pytest.approx(5.0)
+    # each miss with its instants, for a scheduler trace on the same clock
+    assert s["misses_ns"] == [[7_000_000, 10_000_000, 10_040_000], [50_000_000, 50_005_000, 51_505_000]]
+
+
+def test_timing_stats_keep_the_first_misses_only():
+    t = TimingStats(deadline_ns=1_000_000, max_misses=3)
+    for k in range(10):
+        t.record(k * 10_000_000, k * 10_000_000 + 1_000_001)  # every one just late
+    t.record(100_000_000, 101_000_000)  # exactly 1 ms: on time
+    assert t.summary()["missed"] == 10
+    assert t.summary()["misses_ns"] == [[k * 10_000_000, -1, k * 10_000_000 + 1_000_001] for k in range(3)]
 
 
 def test_resolve_cpu():

@@ -86,7 +86,9 @@ class RealtimePacing:
         self.timing.record(self._deadline, _monotonic_ns(), self._woke)
 
     def summary(self) -> dict[str, Any]:
-        return self.timing.summary()
+        """TimingStats.summary(), and step 0's deadline on time.monotonic_ns (``t0_monotonic_ns``:
+        the misses' clock)."""
+        return {**self.timing.summary(), "t0_monotonic_ns": self.pacer.t0_ns}
 
 
 # --- a CPU of its own for the stepping thread ------------------------------------------------------
@@ -178,25 +180,34 @@ class TimingStats:
     wake-up lateness alone: a miss can be put on the OS (woke late) or on the publish.
     """
 
-    def __init__(self, bin_ns: int = 10_000, max_ns: int = 50_000_000, deadline_ns: int = 1_000_000) -> None:
+    def __init__(self, bin_ns: int = 10_000, max_ns: int = 50_000_000, deadline_ns: int = 1_000_000,
+                 max_misses: int = 1000) -> None:
         n = max_ns // bin_ns
         self.late = _Histogram(bin_ns, n, deadline_ns)  # deadline -> published
         self.wake = _Histogram(bin_ns, n, deadline_ns)  # deadline -> woken up
         self.interval = _Histogram(bin_ns, n, 2**62)  # published -> next published
         self.count = 0
         self._last_pub = 0
+        # The first max_misses misses as (deadline, woken up, published) on time.monotonic_ns:
+        # a scheduler trace on the same clock tells what held each one (bench/trace_sched.py).
+        self.misses: list[tuple[int, int, int]] = []
+        self._deadline_ns, self._max_misses = deadline_ns, max_misses
 
     def record(self, deadline_ns: int, published_ns: int, woke_ns: int | None = None) -> None:
         if woke_ns is not None:
             self.wake.add(woke_ns - deadline_ns)
-        self.late.add(published_ns - deadline_ns)
+        late = published_ns - deadline_ns
+        self.late.add(late)
+        if late > self._deadline_ns and len(self.misses) < self._max_misses:
+            self.misses.append((deadline_ns, -1 if woke_ns is None else woke_ns, published_ns))
         if self.count:
             self.interval.add(published_ns - self._last_pub)
         self._last_pub = published_ns
         self.count += 1
 
     def summary(self) -> dict[str, Any]:
-        """Counts, % within the deadline, lateness, wake-up and publish-interval p50/p99/max (µs)."""
+        """Counts, % within the deadline, lateness, wake-up and publish-interval p50/p99/max (µs),
+        and the first misses (``misses_ns``: [deadline, woken up or -1, published], monotonic ns)."""
         n, late, wake, iv = self.count, self.late, self.wake, self.interval
         return {
             "published": n,
@@ -213,4 +224,5 @@ class TimingStats:
             "wake_p50_us": wake.quantile_us(0.5),
             "wake_p99_us": wake.quantile_us(0.99),
             "wake_max_us": wake.max / 1000.0,
+            "misses_ns": [list(m) for m in self.misses],
         }

@@ -186,8 +186,9 @@ class VehicleNode(Node):
         except StartTimeout as exc:
             log.error(str(exc))
             return 1
-        log.info("timing: " + ", ".join(
-            f"{k_}={v_:.6g}" if isinstance(v_, float) else f"{k_}={v_}" for k_, v_ in summary.items()))
+        log.info("timing: " + ", ".join(  # the misses' list: in timing_json only
+            f"{k_}={v_:.6g}" if isinstance(v_, float) else f"{k_}={v_}" for k_, v_ in summary.items()
+            if not isinstance(v_, list)))
         k, ended = self.loop.steps, self.loop.ended
         if ended and self.context.ok():
             log.info(f"run ended: {ended}; {k} steps")
