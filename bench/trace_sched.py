@@ -249,7 +249,7 @@ def per_miss(a: argparse.Namespace, env: dict) -> int:
                     if woke >= 0 else f"| {(deadline - t0) / 1e6:.1f} | {(published - deadline) / 1e3:.0f} | – "
                     f"| {off} | {others or 'none'} | {kind} |")
     args = " ".join(a.graph_arg) or "(defaults)"
-    print(f"## Scheduler trace, miss by miss (pitch-graph ride {args})\n")
+    print(f"## Scheduler trace, miss by miss{': ' + a.label if a.label else ''} (pitch-graph ride {args})\n")
     print(f"{(t1 - t0) / 1e9:.2f} s traced ({len(ev)} events) of a {a.duration_s:g} s run; "
           f"{len(misses)} of the run's {vt['missed']} misses fall in it (of {vt['published']} steps). "
           "Per miss: when (ms into the trace), how late it was published and woke up (µs after the "
@@ -293,6 +293,7 @@ def main() -> int:
     ap.add_argument("--duration-s", type=float, default=20.0, help="realtime run length (s)")
     ap.add_argument("--graph-arg", action="append", default=[], help="extra pitch-graph argument")
     ap.add_argument("--rows", type=int, default=15)
+    ap.add_argument("--label", default="", help="--per-miss: words for the heading (e.g. before)")
     ap.add_argument("--per-miss", action="store_true",
                     help="explain each of the vehicle's misses in the trace (see the docstring)")
     a = ap.parse_args()
