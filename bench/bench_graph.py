@@ -119,15 +119,17 @@ def _stop(proc: subprocess.Popen, timeout_s: float = 30.0) -> None:
         proc.wait()
 
 
-def loaded_floor(duration_s: float, env: dict) -> dict | None:
-    """The C loop busy-waiting alone on the stepping CPU while the graph runs on the others.
+def loaded_floor(duration_s: float, env: dict, mode: str = "isolated") -> dict | None:
+    """The C loop while a graph runs: what the set-up could reach at best with the stepping loop
+    in C, the graph's load (recording, the latency probe) and the host's answer to it staying;
+    Python and the GIL go.
 
-    What set-up B could reach at best with the stepping loop in C: the same load on the other
-    CPUs as in a set-up B run (the graph recording, the latency probe), the host's answer to it
-    too; Python and the GIL go. None on a one-CPU machine.
+    ``isolated`` (set-up B): busy-waiting alone on the stepping CPU, the graph on the others
+    (None on a one-CPU machine); ``fifo`` (set-up A): SCHED_FIFO 10, sleep + spin, the graph on
+    every CPU. The graph's own vehicle runs unpinned at normal scheduling.
     """
-    cpu = stepping_cpu()
-    if cpu is None:
+    cpu = stepping_cpu() if mode == "isolated" else None
+    if mode == "isolated" and cpu is None:
         return None
     d = tempfile.mkdtemp(prefix="bench_loaded_")
     graph = subprocess.Popen(
@@ -143,7 +145,7 @@ def loaded_floor(duration_s: float, env: dict) -> dict | None:
                 raise RuntimeError("loaded floor: the graph did not start its vehicle within 30 s")
             time.sleep(0.1)
         time.sleep(3.0)  # the vehicle's start-up (imports, discovery) is not the load we want
-        return floor(duration_s, "isolated", "c")
+        return floor(duration_s, mode, "c")
     finally:
         _stop(graph)
         _stop(listener)

@@ -4,7 +4,8 @@ section.
 Each round runs, one after the other on the same minutes of this machine:
 
 - set-up A (``cpu -1``, the default: SCHED_FIFO 10, sleep then spin): the C pacer alone in the
-  same scheduling (bench/pacing_floor.c), then the graph (ride, realtime, recording on);
+  same scheduling (bench/pacing_floor.c), the C pacer while a graph runs (the *loaded floor*),
+  then the graph (ride, realtime, recording on);
 - set-up B (``cpu -2``: a CPU of its own, busy-wait): the C pacer alone busy-waiting, the C
   pacer busy-waiting on the last CPU while a graph runs on the others (the *loaded floor*:
   what B could reach with the stepping loop in C), then the graph in set-up B. The load on the
@@ -61,6 +62,7 @@ def main() -> int:
         r = {}
         mode, extra = SETUPS["A"]
         r["A_floor"] = floor(a.duration_s, mode, "c")
+        r["A_loaded"] = loaded_floor(a.duration_s, env, "fifo")
         r["A"] = realtime(a.duration_s, env, extra)["vt"]
         mode, extra = SETUPS["B"]
         r["B_floor"] = floor(a.duration_s, mode, "c")
@@ -71,25 +73,31 @@ def main() -> int:
              f"{a.rounds} rounds; each run {a.duration_s:g} s (ride scenario, 1 kHz, recording on). Late: "
              "published more than 1 ms after the deadline. Ratio: the vehicle's share of late steps "
              "over the floor's (a floor without a miss counts as one: the ratio is then a lower bound). "
-             "Set-up A's floor: the C pacer alone, SCHED_FIFO 10, sleep + spin; set-up B's: the C pacer "
+             "Set-up A's floor: the C pacer alone, SCHED_FIFO 10, sleep + spin, and (loaded) while a graph "
+             "(recording, with the latency probe) runs; set-up B's: the C pacer "
              "busy-waiting alone on the last CPU while a graph (recording, with the latency probe) runs "
              "on the others (loaded), and with nothing else running (alone); set-up B's probe stays "
              "off the stepping CPU too, as on a machine that isolates it.", "",
-             "| round | A: C floor late | A: vehicle late | A ratio | B: C floor alone | B: C floor loaded "
-             "| B: vehicle late | B ratio (to loaded) | B ratio (to alone) |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    ratios = {"A": [], "B": [], "B_alone": []}
+             "| round | A: C floor alone | A: C floor loaded | A: vehicle late | A ratio (to alone) "
+             "| A ratio (to loaded) | B: C floor alone | B: C floor loaded | B: vehicle late "
+             "| B ratio (to loaded) | B ratio (to alone) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    ratios = {"A": [], "A_loaded": [], "B": [], "B_alone": []}
     for k, r in enumerate(rows, 1):
         ra = ratio(r["A"], r["A_floor"])
+        ra_loaded = ratio(r["A"], r["A_loaded"])
+        ratios["A_loaded"].append(ra_loaded)
         rb = ratio(r["B"], r["B_loaded"]) if r["B_loaded"] is not None else float("nan")
         rb_alone = ratio(r["B"], r["B_floor"])
         ratios["A"].append(ra)
         ratios["B"].append(rb)
         ratios["B_alone"].append(rb_alone)
         loaded = cell(r["B_loaded"]) if r["B_loaded"] is not None else "n/a (one CPU)"
-        lines.append(f"| {k} | {cell(r['A_floor'])} | {cell(r['A'])} | {ra:.2f}× | {cell(r['B_floor'])} "
+        lines.append(f"| {k} | {cell(r['A_floor'])} | {cell(r['A_loaded'])} | {cell(r['A'])} | {ra:.2f}× "
+                     f"| {ra_loaded:.2f}× | {cell(r['B_floor'])} "
                      f"| {loaded} | {cell(r['B'])} | {rb:.2f}× | {rb_alone:.2f}× |")
-    lines += ["", f"Median ratio: set-up A {statistics.median(ratios['A']):.2f}× the C floor's misses (goal ≤ 1.0×); "
+    lines += ["", f"Median ratio: set-up A {statistics.median(ratios['A']):.2f}× the C floor's misses (goal ≤ 1.0×), "
+              f"{statistics.median(ratios['A_loaded']):.2f}× the loaded C floor's; "
               f"set-up B {statistics.median(ratios['B']):.2f}× the loaded C floor's (goal ≤ 2×), "
               f"{statistics.median(ratios['B_alone']):.2f}× the C floor's alone."]
     print("\n".join(lines))
