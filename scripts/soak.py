@@ -107,6 +107,8 @@ def rss_by_name(root_pid: int) -> dict[str, float]:
 class ClockWatch:
     """/clock subscriber in a background thread: the latest simulation time and when it came."""
 
+    REF_S = 10.0
+
     def __init__(self) -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
@@ -118,12 +120,19 @@ class ClockWatch:
         self.node = rclpy.create_node("soak_clock", context=self.context)
         self.latest: tuple[float, float] | None = None  # (sim s, wall monotonic s)
         self.first: tuple[float, float] | None = None
+        # The reference of the drift: of the messages in the first REF_S of simulated time, the
+        # one received soonest after its time (the least delayed): the first one may come late
+        # (a start-up stall, a late match), and its delay is no drift.
+        self.ref: tuple[float, float] | None = None
         self.count = 0
 
         def on_clock(m) -> None:
             sample = (m.clock.sec + m.clock.nanosec * 1e-9, time.monotonic())
             if self.first is None or sample[0] < self.first[0]:
-                self.first = sample  # (re)start of the vehicle's clock
+                self.first = self.ref = sample  # (re)start of the vehicle's clock
+            elif sample[0] - self.first[0] <= self.REF_S and \
+                    sample[1] - sample[0] < self.ref[1] - self.ref[0]:
+                self.ref = sample
             self.latest = sample
             self.count += 1
 
@@ -140,11 +149,18 @@ class ClockWatch:
             pass
 
     def drift_ms(self) -> float:
-        """(sim elapsed) - (wall elapsed) since the first /clock message, ms; NaN before."""
-        if self.first is None or self.latest is None:
+        """(sim elapsed) - (wall elapsed) since the reference message (``ref``), ms; NaN before."""
+        if self.ref is None or self.latest is None:
             return math.nan
-        (s0, w0), (s1, w1) = self.first, self.latest
+        (s0, w0), (s1, w1) = self.ref, self.latest
         return ((s1 - s0) - (w1 - w0)) * 1e3
+
+    def first_delay_ms(self) -> float:
+        """How much later than the reference message the first one came (ms; its start-up
+        delay, no drift)."""
+        if self.ref is None or self.first is None:
+            return math.nan
+        return ((self.first[1] - self.first[0]) - (self.ref[1] - self.ref[0])) * 1e3
 
     def sim_s(self) -> float:
         return math.nan if self.latest is None else self.latest[0]
@@ -228,6 +244,7 @@ def run_soak(minutes: float, scenario: str, sample_s: float, workdir: Path) -> d
         proc.wait(timeout=60)
     finally:
         final_drift = clock.drift_ms()
+        first_delay = clock.first_delay_ms()
         clock_count = clock.count
         clock.close()
         log.close()
@@ -241,7 +258,8 @@ def run_soak(minutes: float, scenario: str, sample_s: float, workdir: Path) -> d
     return {"cmd": cmd, "minutes": minutes, "scenario": scenario, "sample_s": sample_s,
             "returncode": proc.returncode,
             "interrupted": interrupted, "wall_s": wall, "samples": samples,
-            "final_drift_ms": final_drift, "clock_messages": clock_count, "summary": summary,
+            "final_drift_ms": final_drift, "first_clock_delay_ms": first_delay,
+            "clock_messages": clock_count, "summary": summary,
             "log_tail": out.splitlines()[-15:], "traceback": "Traceback (most recent" in out,
             "recording": recording_stats(summary.get("bag"))}
 
@@ -308,7 +326,9 @@ def section(r: dict) -> str:
          f"{r['wall_s']:.0f} s incl. start-up and stop)",
          f"- date: {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
          f"- machine: {machine()} (shared with other work: numbers are of a loaded machine)",
-         f"- {made_from()}",
+         f"- {r.get('ran_from') or made_from()}"
+         + ("" if r.get("ran_from") in (None, made_from()) else
+            f" (the tree changed during the run: now {made_from()})"),
          f"- pitch-graph exit status {r['returncode']}"
          + ("; interrupted by Ctrl-C" if r["interrupted"] else "")
          + ("; **a traceback was printed**" if r["traceback"] else "; no traceback"), ""]
@@ -339,7 +359,10 @@ def section(r: dict) -> str:
         ("simulated time", fmt(vt.get("sim_time_s"), 3) + " s"),
         ("wall time of the vehicle loop", fmt(vt.get("wall_time_s"), 3) + " s"),
         ("real-time factor (vehicle)", fmt(vt.get("rtf"), 6)),
-        ("clock drift at the end (sim − wall, from /clock)", fmt(r["final_drift_ms"], 2) + " ms"),
+        ("clock drift at the end (sim − wall, from /clock; from the least delayed of the first "
+         f"{ClockWatch.REF_S:g} s of messages)", fmt(r["final_drift_ms"], 2) + " ms"),
+        ("the first /clock message's delay over that one (start-up, not drift)",
+         fmt(r.get("first_clock_delay_ms"), 2) + " ms"),
         ("steps published", fmt(vt.get("published"))),
         ("deadline misses (published > 1 ms after the deadline)",
          f"{fmt(vt.get('missed'))} ({fmt(vt.get('within_deadline_pct'), 3)} % within)"),
@@ -392,11 +415,12 @@ def main(argv: list[str] | None = None) -> int:
     if not (a.floor_min >= 0 and math.isfinite(a.floor_min)):
         print(f"soak.py: --floor-min {a.floor_min:g} must be >= 0", file=sys.stderr)
         return 2
+    ran_from = made_from()  # the tree that runs; said again at the end if it changed meanwhile
     floors = [floor_run(a.floor_min / 2)] if a.floor_min > 0 else []
     r = run_soak(a.minutes, a.scenario, a.sample_s, workdir)
     if a.floor_min > 0:
         floors.append(floor_run(a.floor_min / 2))
-    r.update(floors=floors, floor_min=a.floor_min)
+    r.update(floors=floors, floor_min=a.floor_min, ran_from=ran_from)
     if a.json:
         Path(a.json).write_text(json.dumps(r, indent=1, default=str))
     text = section(r)

@@ -70,7 +70,7 @@ def raise_priority(nice: int, fifo_priority: int, isolated: bool, helper_tids: I
     # while a callback runs) and each writer's lock (Fast DDS's event and receive threads, for
     # heartbeats and acknowledgements). Preempted there by an ordinary process on a shared CPU,
     # one keeps the stepping thread waiting (priority inversion): so they run at SCHED_FIFO too.
-    # They sleep between bursts of a few microseconds, so they cannot be throttled.
+    # They sleep between short bursts, so they are not throttled.
     helper_prio = prio if isolated else max(1, prio - 1)
     try:
         if not isolated:
