@@ -139,9 +139,10 @@ def vehicle_node_own_specs() -> list[Param]:
         Param("nice", -10, "scheduling niceness of the stepping thread, in both modes (lower = "
               "more CPU share; needs privileges below 0, else left unchanged with a warning)", kind="int",
               lo=-20, hi=19, runtime=False),
-        Param("fifo_priority", 10, "realtime: SCHED_FIFO priority of the stepping thread when the "
-              "OS permits it (CAP_SYS_NICE or an rtprio limit; else normal scheduling, said once); "
-              "0: normal scheduling", kind="int", lo=0, hi=99, runtime=False),
+        Param("fifo_priority", 10, "realtime: SCHED_FIFO priority of the stepping thread, its "
+              "other threads (executor, DDS) one below (with a CPU of its own: only they, at this "
+              "priority), when the OS permits it (CAP_SYS_NICE or an rtprio limit; else normal "
+              "scheduling, said once); 0: normal scheduling", kind="int", lo=0, hi=99, runtime=False),
         Param("cpu", -1, "realtime: give the stepping thread this CPU to itself and busy-wait "
               "between steps (no sleep: an idle virtual CPU can wake ms late); the node's other "
               "threads, and under pitch-graph the other nodes, run on the remaining CPUs. "
