@@ -3,6 +3,7 @@ stale inputs when a node dies, the launcher's fail-fast."""
 
 import json
 import os
+import re
 import signal
 import time
 
@@ -220,23 +221,26 @@ def test_realtime_cpu_isolation_pins_the_stepping_thread_alone(ros_env):
         assert graph.wait(timeout_s=60) in (0, 130), graph.output[-3000:]
 
 
-def test_realtime_fifo_for_the_stepping_and_executor_threads(ros_env):
-    """fifo_priority 10 (the scenarios'): the stepping thread at SCHED_FIFO 10 and the executor
-    thread (it holds the GIL in callbacks) at 9; every other thread left as it was."""
+def test_realtime_fifo_for_the_stepping_thread_and_the_others_below(ros_env):
+    """fifo_priority 10 (the default): under pitch-graph too, the stepping thread at SCHED_FIFO
+    10 and every other thread of the vehicle (the executor's, Fast DDS's: they hold the GIL and
+    the writers' locks it needs) at 9."""
     with RosProcess(["pitch-graph", "ride", "--mode", "realtime", "--duration-s", "30", "--no-record",
                      "--set", "vehicle_node.cpu=-1"], env=ros_env) as graph:
         graph.wait_for(r"\[vehicle_node\].*vehicle I S1", timeout_s=60)
         vehicle = _children(graph.proc.pid)["vehicle_node"]
         deadline = time.monotonic() + 30  # run() raises the priorities once its inputs are set up
-        while os.sched_getscheduler(vehicle) != os.SCHED_FIFO and time.monotonic() < deadline:
+        while not re.search(r"stepping thread at SCHED_FIFO 10, its (\d+) other threads", graph.output):
             if "could not raise the scheduling priority" in graph.output:
                 pytest.skip("no privileges for SCHED_FIFO here")
+            assert time.monotonic() < deadline, graph.output[-3000:]
             time.sleep(0.05)
-        fifo = {}
+        said = int(re.search(r"its (\d+) other threads", graph.output).group(1))
+        prio = {}
         for t in os.listdir(f"/proc/{vehicle}/task"):
-            if os.sched_getscheduler(int(t)) == os.SCHED_FIFO:
-                fifo[int(t)] = os.sched_getparam(int(t)).sched_priority
+            fifo = os.sched_getscheduler(int(t)) == os.SCHED_FIFO
+            prio[int(t)] = os.sched_getparam(int(t)).sched_priority if fifo else 0
         graph.interrupt()
         assert graph.wait(timeout_s=60) in (0, 130), graph.output[-3000:]
-    assert fifo.pop(vehicle) == 10, fifo
-    assert list(fifo.values()) == [9], fifo
+    assert prio.pop(vehicle) == 10, prio
+    assert set(prio.values()) == {9} and len(prio) >= said >= 2, prio
