@@ -38,11 +38,10 @@ import time
 
 import numpy as np
 
+from bench_graph import _pids_named  # same directory: bench/
 from pitch_sim_pkg.domain_lock import claim_domain
 
 TRACEFS = "/sys/kernel/tracing"
-SWITCH = re.compile(r"\s(\d+\.\d+): sched_switch: prev_comm=(.*?) prev_pid=(\d+) .*?"
-                    r"==> next_comm=(.*?) next_pid=(\d+) ")
 CPU = re.compile(r"\[(\d+)\]")
 SWITCH_STATE = re.compile(r"\s(\d+\.\d+): sched_switch: prev_comm=(.*?) prev_pid=(\d+) prev_prio=\d+ "
                           r"prev_state=(\S+) ==> next_comm=(.*?) next_pid=(\d+) ")
@@ -105,7 +104,7 @@ def summarise(lines: list[str]) -> tuple[float, dict[str, list[float]]]:
     on_cpu: dict[int, tuple[str, float]] = {}
     t_first = t_last = None
     for line in lines:
-        m, c = SWITCH.search(line), CPU.search(line)
+        m, c = SWITCH_STATE.search(line), CPU.search(line)
         if not m or not c:
             continue
         t, cpu = float(m.group(1)), int(c.group(1))
@@ -114,7 +113,7 @@ def summarise(lines: list[str]) -> tuple[float, dict[str, list[float]]]:
         if cpu in on_cpu:
             name, since = on_cpu[cpu]
             runs[name].append((t - since) * 1e6)
-        on_cpu[cpu] = (re.sub(r"[\d.]+$|/\d+$", "", m.group(4)) or m.group(4), t)
+        on_cpu[cpu] = (re.sub(r"[\d.]+$|/\d+$", "", m.group(5)) or m.group(5), t)
     return ((t_last - t_first) if t_first is not None else 0.0), runs
 
 
@@ -271,13 +270,8 @@ def per_miss(a: argparse.Namespace, env: dict) -> int:
 
 
 def _vehicle_pid() -> int | None:
-    for d in os.listdir("/proc"):
-        try:
-            if d.isdigit() and open(f"/proc/{d}/comm", encoding="utf-8").read().strip() == "vehicle_node":
-                return int(d)
-        except OSError:
-            pass
-    return None
+    pids = _pids_named("vehicle_node")
+    return pids[0] if pids else None
 
 
 def _tasks(pid: int) -> list[int]:

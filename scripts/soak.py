@@ -39,6 +39,10 @@ from reliability_doc import DOC, SOAK_BEGIN, SOAK_END, ensure_doc, machine, made
 from pitch_sim_pkg.contract.topics import CLOCK_TOPIC
 from pitch_sim_pkg.nodes.qos import stream_qos
 
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
+from bench_graph import floor  # noqa: E402 - bench/: the benchmarks' floor and ratio
+from bench_realtime_floor import ratio  # noqa: E402
+
 BEGIN, END = SOAK_BEGIN, SOAK_END
 
 
@@ -173,29 +177,20 @@ class ClockWatch:
 
 
 # --- the run -------------------------------------------------------------------------------------
-FLOOR = Path(__file__).resolve().parent.parent / "bench" / "pacing_floor.py"
-
-
 def floor_run(minutes: float) -> dict:
     """The C floor (set-up A's scheduling) for ``minutes``: its TimingStats summary."""
-    s = minutes * 60.0
-    print(f"soak: the C floor for {s:g} s", file=sys.stderr, flush=True)
-    p = subprocess.run([sys.executable, str(FLOOR), "--duration-s", f"{s:g}", "--mode", "fifo",
-                        "--impl", "c"], capture_output=True, text=True, timeout=s + 120)
-    if p.returncode != 0:
-        raise RuntimeError(f"pacing_floor.py failed: {p.stderr.strip()[-500:]}")
-    return json.loads(p.stdout)
+    print(f"soak: the C floor for {minutes * 60.0:g} s", file=sys.stderr, flush=True)
+    return floor(minutes * 60.0, "fifo", "c")
 
 
 def floor_ratio(vehicle: dict, floors: list[dict]) -> tuple[int, int, float]:
-    """(the floors' late steps, their steps, the vehicle's share of late steps over theirs); a
-    floor without a miss counts as one (the ratio is then a lower bound)."""
-    late = sum(int(f["missed"]) for f in floors)
-    n = sum(int(f["published"]) for f in floors)
-    v_late, v_n = vehicle.get("missed"), vehicle.get("published")
-    if not (n and v_n) or v_late is None:
-        return late, n, math.nan
-    return late, n, (int(v_late) / int(v_n)) / (max(late, 1) / n)
+    """(the floors' late steps, their steps, the vehicle's share of late steps over theirs:
+    bench_realtime_floor.ratio of the floors pooled)."""
+    pooled = {"missed": sum(int(f["missed"]) for f in floors),
+              "published": sum(int(f["published"]) for f in floors)}
+    if vehicle.get("missed") is None or not pooled["published"]:
+        return pooled["missed"], pooled["published"], math.nan
+    return pooled["missed"], pooled["published"], ratio(vehicle, pooled)
 
 
 def run_soak(minutes: float, scenario: str, sample_s: float, workdir: Path) -> dict:
@@ -305,11 +300,11 @@ def floor_rows(r: dict, vt: dict) -> list[tuple[str, str]]:
     floors = r.get("floors") or []
     if not floors:
         return []
-    late, n, ratio = floor_ratio(vt, floors)
+    late, n, share = floor_ratio(vt, floors)
     return [(f"the C floor's misses ({r['floor_min']:g} min, half before and half after, set-up "
              "A's scheduling)", f"{late} of {n} ({fmt(100.0 * (n - late) / n if n else math.nan, 3)} % within)"),
             ("ratio to the floor (the soak's share of late steps over the floor's)",
-             f"{fmt(ratio, 2)}×" + (" (a floor without a miss counts as one: a lower bound)" if late == 0 else ""))]
+             f"{fmt(share, 2)}×" + (" (a floor without a miss counts as one: a lower bound)" if late == 0 else ""))]
 
 
 def section(r: dict) -> str:
