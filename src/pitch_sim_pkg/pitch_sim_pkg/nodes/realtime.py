@@ -11,21 +11,23 @@ from __future__ import annotations
 import gc
 import os
 import sys
-from typing import Any
+from typing import Any, Iterable
 
-from pitch_sim_pkg.nodes.pacing import isolate_calling_thread, resolve_cpu
+from pitch_sim_pkg.nodes.pacing import isolate_calling_thread, other_thread_ids, resolve_cpu
 
 #: The GIL switch interval of a realtime run (s): it bounds how long the stepping thread waits
 #: for the executor thread after waking up (Python's default is 5 ms, five steps).
 SWITCH_INTERVAL_S = 0.0002
 
 
-def enter_realtime(cpu: int, nice: int, fifo_priority: int, executor_tid: int, log: Any) -> int | None:
+def enter_realtime(cpu: int, nice: int, fifo_priority: int, log: Any) -> int | None:
     """Everything a realtime run sets up in the calling (stepping) thread: its CPU
-    (:func:`isolate_stepping_thread`), its priority (:func:`raise_priority`), then the
-    interpreter (:func:`quiet_interpreter`). Returns the CPU it has alone, or None."""
+    (:func:`isolate_stepping_thread`), its and its helper threads' priority
+    (:func:`raise_priority`, the helpers: every other thread of the process now; later ones
+    inherit it), then the interpreter (:func:`quiet_interpreter`). Returns the CPU it has
+    alone, or None."""
     isolated = isolate_stepping_thread(cpu, log)
-    raise_priority(nice, fifo_priority, isolated is not None, executor_tid, log)
+    raise_priority(nice, fifo_priority, isolated is not None, other_thread_ids(), log)
     quiet_interpreter()
     return isolated
 
@@ -47,11 +49,12 @@ def isolate_stepping_thread(cpu: int, log: Any) -> int | None:
     return resolved
 
 
-def raise_priority(nice: int, fifo_priority: int, isolated: bool, executor_tid: int,
+def raise_priority(nice: int, fifo_priority: int, isolated: bool, helper_tids: Iterable[int],
                    log: Any) -> None:
-    """The best scheduling the OS permits the calling (stepping) thread, each refusal said once:
-    niceness ``nice`` (0: unchanged), then SCHED_FIFO ``fifo_priority`` (0: none; not on an
-    ``isolated`` CPU), the executor thread ``executor_tid`` (0: unknown) just below it."""
+    """The best scheduling the OS permits, each refusal said once: the calling (stepping)
+    thread's niceness ``nice`` (0: unchanged), then SCHED_FIFO ``fifo_priority`` (0: none) for
+    the stepping thread (not on an ``isolated`` CPU) and its ``helper_tids`` (the executor's and
+    Fast DDS's threads: just below it; on an isolated CPU, at ``fifo_priority``)."""
     if nice != 0:
         try:  # Linux: the calling (stepping) thread's niceness
             os.setpriority(os.PRIO_PROCESS, 0, nice)
@@ -60,26 +63,37 @@ def raise_priority(nice: int, fifo_priority: int, isolated: bool, executor_tid: 
                         f"permitted ({exc.strerror}; grant CAP_SYS_NICE, e.g. Docker "
                         "--cap-add SYS_NICE): normal niceness")
     prio = fifo_priority
-    if prio > 0 and isolated:
+    if prio <= 0:
+        return
+    helpers = list(helper_tids)
+    # The helpers hold what the stepping thread needs at its deadline: the GIL (the executor,
+    # while a callback runs) and each writer's lock (Fast DDS's event and receive threads, for
+    # heartbeats and acknowledgements). Preempted there by an ordinary process on a shared CPU,
+    # one keeps the stepping thread waiting (priority inversion): so they run at SCHED_FIFO too.
+    # They sleep between short bursts, so they are not throttled.
+    helper_prio = prio if isolated else max(1, prio - 1)
+    try:
+        if not isolated:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+        for tid in helpers:
+            try:
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(helper_prio))
+            except ProcessLookupError:
+                pass  # a thread that ended meanwhile
+    except OSError as exc:
+        log.warning(f"could not raise the scheduling priority: SCHED_FIFO {prio} not "
+                    f"permitted ({exc.strerror}; grant CAP_SYS_NICE or an rtprio limit, "
+                    f"e.g. `ulimit -r {prio}`, Docker --cap-add SYS_NICE --ulimit "
+                    "rtprio=99): normal scheduling")
+        return
+    others = f"its {len(helpers)} other threads (executor, DDS) at {helper_prio}"
+    if isolated:
         # A thread that never sleeps would hit the kernel's realtime throttling
         # (sched_rt_runtime_us: 950 ms per s) and stall 50 ms every second.
-        log.info("fifo_priority ignored on an isolated CPU (busy-waiting SCHED_FIFO would be "
-                 "throttled)")
-    elif prio > 0:
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
-            if executor_tid:
-                # The executor thread holds the GIL while a callback runs: preempted there by
-                # an ordinary process, it would keep the stepping thread waiting (priority
-                # inversion). Just below the stepping thread; it runs a few callbacks a second.
-                os.sched_setscheduler(executor_tid, os.SCHED_FIFO, os.sched_param(max(1, prio - 1)))
-        except OSError as exc:
-            log.warning(f"could not raise the scheduling priority: SCHED_FIFO {prio} not "
-                        f"permitted ({exc.strerror}; grant CAP_SYS_NICE or an rtprio limit, "
-                        f"e.g. `ulimit -r {prio}`, Docker --cap-add SYS_NICE --ulimit "
-                        "rtprio=99): normal scheduling")
-        else:
-            log.info(f"stepping thread at SCHED_FIFO {prio}, executor thread at {max(1, prio - 1)}")
+        log.info("stepping thread at normal scheduling on its own CPU (busy-waiting SCHED_FIFO "
+                 f"would be throttled); {others} SCHED_FIFO")
+    else:
+        log.info(f"stepping thread at SCHED_FIFO {prio}, {others}")
 
 
 def quiet_interpreter() -> None:

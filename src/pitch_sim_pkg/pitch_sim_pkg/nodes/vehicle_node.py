@@ -126,7 +126,6 @@ class VehicleNode(Node):
         self.create_subscription(ConsumerProgress, PROGRESS_TOPIC, self._on_progress,
                                  control_qos(100))
         self.isolated_cpu: int | None = None  # realtime: the CPU the stepping thread has alone
-        self.executor_tid = 0  # native id of the executor thread (main() sets it)
         self.timing_summary: dict[str, Any] = {}
         p = self.params
         self.get_logger().info(
@@ -177,19 +176,19 @@ class VehicleNode(Node):
         log = self.get_logger()
         if self.mode == "realtime":  # CPU, priority, GC: nodes.realtime
             v = self.prm.values
-            self.isolated_cpu = enter_realtime(v["cpu"], v["nice"], v["fifo_priority"],
-                                               self.executor_tid, log)
+            self.isolated_cpu = enter_realtime(v["cpu"], v["nice"], v["fifo_priority"], log)
             if self.isolated_cpu is not None:
                 self.loop.pacing.pacer.spin_ns = STEP_NS  # the CPU is ours: never let it go idle
         else:  # lockstep: the niceness only (SCHED_FIFO on a thread that never sleeps: throttled)
-            raise_priority(self.prm.values["nice"], 0, False, 0, log)
+            raise_priority(self.prm.values["nice"], 0, False, (), log)
         try:
             summary = self.timing_summary = self.loop.run()
         except StartTimeout as exc:
             log.error(str(exc))
             return 1
-        log.info("timing: " + ", ".join(
-            f"{k_}={v_:.6g}" if isinstance(v_, float) else f"{k_}={v_}" for k_, v_ in summary.items()))
+        log.info("timing: " + ", ".join(  # the misses' list: in timing_json only
+            f"{k_}={v_:.6g}" if isinstance(v_, float) else f"{k_}={v_}" for k_, v_ in summary.items()
+            if not isinstance(v_, list)))
         k, ended = self.loop.steps, self.loop.ended
         if ended and self.context.ok():
             log.info(f"run ended: {ended}; {k} steps")
@@ -221,7 +220,6 @@ def main(args: list[str] | None = None) -> None:
         executor.add_node(node)
         spinner = threading.Thread(target=_spin_quietly, args=(executor,), daemon=True)
         spinner.start()
-        node.executor_tid = spinner.native_id
         try:
             status = node.run()
         except ExternalShutdownException:
