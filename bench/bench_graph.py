@@ -26,6 +26,7 @@ import numpy as np
 
 from pitch_sim_pkg.contract.topics import PITCH_TOPIC, RECORD_TOPICS
 from pitch_sim_pkg.domain_lock import claim_domain
+from pitch_sim_pkg.nodes.realtime import READER_DDS_FIFO
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LISTENER = os.path.join(ROOT, "tests", "graph_helpers.py")
@@ -102,9 +103,12 @@ def _off(cpu: int | None):
 
 
 def _listen(out: str, env: dict, duration_s: float, probe_fifo: int, off_cpu: int | None):
-    """The latency probe: another process stamping each /sprung/pitch on receipt."""
+    """The latency probe: another process stamping each /sprung/pitch on receipt; its Fast DDS
+    threads at SCHED_FIFO 1 as pitch_sim's own readers' (docs/NODES.md: a subscriber of the
+    realtime vehicle), or at ``probe_fifo`` with the whole process."""
     return subprocess.Popen([sys.executable, LISTENER, "listen", "--out", out, "--qos", "default",
-                             "--executor", "events", "--fifo", str(probe_fifo),
+                             "--executor", "events", "--fifo", str(probe_fifo), "--dds-fifo",
+                             str(probe_fifo or READER_DDS_FIFO),
                              "--duration-s", str(duration_s)], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             preexec_fn=_off(off_cpu))

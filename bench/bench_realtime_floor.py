@@ -54,9 +54,15 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--duration-s", type=float, default=20.0, help="each run's length (s)")
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--warmup-s", type=float, default=10.0,
+                    help="a set-up B run first, not counted (0: none)")
     a = ap.parse_args()
     domain, _lock = claim_domain()
     env = _env(domain)
+    # The first graph run after an idle spell stalled for ~2 s at its start here (1922 and 1597
+    # late steps of 20 001, the next runs 4-413, 2026-12-23): the host waking the VM up, not the
+    # set-up under test. A run not counted comes first.
+    warmup = realtime(a.warmup_s, env, SETUPS["B"][1], off_cpu=stepping_cpu())["vt"] if a.warmup_s > 0 else None
     rows = []
     for k in range(a.rounds):
         r = {}
@@ -96,6 +102,8 @@ def main() -> int:
         lines.append(f"| {k} | {cell(r['A_floor'])} | {cell(r['A_loaded'])} | {cell(r['A'])} | {ra:.2f}× "
                      f"| {ra_loaded:.2f}× | {cell(r['B_floor'])} "
                      f"| {loaded} | {cell(r['B'])} | {rb:.2f}× | {rb_alone:.2f}× |")
+    if warmup is not None:
+        lines += ["", f"Warm-up (not counted): a {a.warmup_s:g} s set-up B run first, {cell(warmup)} late."]
     lines += ["", f"Median ratio: set-up A {statistics.median(ratios['A']):.2f}× the C floor's misses (goal ≤ 1.0×), "
               f"{statistics.median(ratios['A_loaded']):.2f}× the loaded C floor's; "
               f"set-up B {statistics.median(ratios['B']):.2f}× the loaded C floor's (goal ≤ 2×), "

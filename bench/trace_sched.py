@@ -119,7 +119,7 @@ def summarise(lines: list[str]) -> tuple[float, dict[str, list[float]]]:
 
 def events(lines: list[str]) -> list[tuple]:
     """The trace as ("switch", t_ns, cpu, prev_pid, prev_state, next_comm, next_pid) and
-    ("wakeup", t_ns, cpu, waker_comm, woken_pid), in order."""
+    ("wakeup", t_ns, cpu, waker_comm, woken_pid, waker_pid), in order."""
     out = []
     for line in lines:
         c = CPU.search(line)
@@ -133,16 +133,19 @@ def events(lines: list[str]) -> list[tuple]:
         w = WAKEUP.search(line)
         if w:
             out.append(("wakeup", int(round(float(w.group(3)) * 1e9)), int(c.group(1)), w.group(1),
-                        int(w.group(5))))
+                        int(w.group(5)), int(w.group(2))))
     return out
 
 
 def explain_miss(ev: list[tuple], times: list[int], tid: int, home: tuple[list[int], list[int]],
-                 start_ns: int, end_ns: int, names: dict[int, str]) -> dict:
+                 start_ns: int, end_ns: int, names: dict[int, str],
+                 owners: dict[int, str] | None = None) -> dict:
     """What thread ``tid`` (the stepping thread) did in [start_ns, end_ns] (a miss: its deadline
     to its publication): its off-CPU spans (state, µs, who woke it) and the other threads that
     ran on its CPU meanwhile (name -> µs). ``times``: the events' instants; ``home``: where tid
-    was switched (``cpu_changes``), for its CPU as the window opens."""
+    was switched (``cpu_changes``), for its CPU as the window opens; ``owners``: thread id ->
+    its process's name, to say whose thread woke it."""
+    owners = owners or {}
     i0 = bisect.bisect_left(times, start_ns - 50_000_000)  # 50 ms of history: who is on a CPU
     j = bisect.bisect_left(home[0], i0) - 1
     cpu = home[1][j] if j >= 0 else None
@@ -165,7 +168,7 @@ def explain_miss(ev: list[tuple], times: list[int], tid: int, home: tuple[list[i
             break
         if e[0] == "wakeup":
             if e[4] == tid:
-                woken_by = e[3]
+                woken_by = f"{e[3]} ({owners[e[5]]})" if e[5] in owners else e[3]
             continue
         _, t, c, prev, pstate, ncomm, nxt = e
         count(c, t)
@@ -222,6 +225,7 @@ def per_miss(a: argparse.Namespace, env: dict) -> int:
             names = {t: f"vehicle_node:{'stepping' if t == vehicle else 'other'}"
                      for t in _tasks(vehicle)} if vehicle else {}
             trace.span(a.trace_s)
+            owners = _thread_owners()
         finally:
             graph.wait(timeout=a.duration_s + 60)
         lines = trace.lines()
@@ -238,7 +242,7 @@ def per_miss(a: argparse.Namespace, env: dict) -> int:
     times = [e[1] for e in ev]
     home = cpu_changes(ev, vehicle)
     for deadline, woke, published in misses:
-        x = explain_miss(ev, times, vehicle, home, deadline, published, names)
+        x = explain_miss(ev, times, vehicle, home, deadline, published, names, owners)
         kind = miss_kind(x)
         kinds[kind] += 1
         others = ", ".join(f"{n} {us:.0f}" for n, us in sorted(x["others"].items(), key=lambda kv: -kv[1])[:3])
@@ -272,6 +276,19 @@ def per_miss(a: argparse.Namespace, env: dict) -> int:
 def _vehicle_pid() -> int | None:
     pids = _pids_named("vehicle_node")
     return pids[0] if pids else None
+
+
+def _thread_owners() -> dict[int, str]:
+    """Every thread id now -> its process's name (the waker of a miss: whose thread)."""
+    out = {}
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                comm = open(f"/proc/{d}/comm", encoding="utf-8").read().strip()
+            except OSError:
+                continue  # a process that ended meanwhile
+            out.update((t, comm) for t in _tasks(int(d)))
+    return out
 
 
 def _tasks(pid: int) -> list[int]:

@@ -38,6 +38,8 @@ def listen(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True)
     p.add_argument("--nice", type=int, default=0, help="scheduling niceness (needs privileges < 0)")
     p.add_argument("--fifo", type=int, default=0, help="SCHED_FIFO priority (needs privileges)")
+    p.add_argument("--dds-fifo", type=int, default=0,
+                   help="SCHED_FIFO priority of its Fast DDS threads, as pitch_sim's readers do (0: none)")
     p.add_argument("--executor", choices=("single", "events"), default="single",
                    help="single: rclpy SingleThreadedExecutor (a default user node); events: the EventsExecutor")
     a = p.parse_args(argv)
@@ -52,6 +54,10 @@ def listen(argv: list[str] | None = None) -> int:
     steps, pitch, rate, accel, stamp_ns, recv_ns = [], [], [], [], [], []
     with rclpy.init():
         node = rclpy.create_node("graph_listener")
+        if a.dds_fifo:  # its Fast DDS threads exist once the node does
+            from pitch_sim_pkg.nodes.realtime import raise_dds_threads
+
+            print(f"listener: {raise_dds_threads(a.dds_fifo)}", flush=True)
         if a.qos == "default":
             qos = 10
         elif a.qos == "sensor":

@@ -221,10 +221,21 @@ def test_realtime_cpu_isolation_pins_the_stepping_thread_alone(ros_env):
         assert graph.wait(timeout_s=60) in (0, 130), graph.output[-3000:]
 
 
+def _fifo_priorities(pid: int) -> dict[int, tuple[str, int]]:
+    """Each thread of ``pid``: (name, its SCHED_FIFO priority or 0)."""
+    out = {}
+    for t in os.listdir(f"/proc/{pid}/task"):
+        fifo = os.sched_getscheduler(int(t)) == os.SCHED_FIFO
+        name = open(f"/proc/{pid}/task/{t}/comm", encoding="utf-8").read().strip()
+        out[int(t)] = (name, os.sched_getparam(int(t)).sched_priority if fifo else 0)
+    return out
+
+
 def test_realtime_fifo_for_the_stepping_thread_and_the_others_below(ros_env):
     """fifo_priority 10 (the default): under pitch-graph too, the stepping thread at SCHED_FIFO
     10 and every other thread of the vehicle (the executor's, Fast DDS's: they hold the GIL and
-    the writers' locks it needs) at 9."""
+    the writers' locks it needs) at 9; a reader's (the metrics node's) Fast DDS threads at
+    SCHED_FIFO 1, its own at normal scheduling (pitch-graph's realtime PITCH_SIM_DDS_FIFO)."""
     with RosProcess(["pitch-graph", "ride", "--mode", "realtime", "--duration-s", "30", "--no-record",
                      "--set", "vehicle_node.cpu=-1"], env=ros_env) as graph:
         graph.wait_for(r"\[vehicle_node\].*vehicle I S1", timeout_s=60)
@@ -236,11 +247,13 @@ def test_realtime_fifo_for_the_stepping_thread_and_the_others_below(ros_env):
             assert time.monotonic() < deadline, graph.output[-3000:]
             time.sleep(0.05)
         said = int(re.search(r"its (\d+) other threads", graph.output).group(1))
-        prio = {}
-        for t in os.listdir(f"/proc/{vehicle}/task"):
-            fifo = os.sched_getscheduler(int(t)) == os.SCHED_FIFO
-            prio[int(t)] = os.sched_getparam(int(t)).sched_priority if fifo else 0
+        prio = {t: p for t, (_, p) in _fifo_priorities(vehicle).items()}
+        metrics = graph.wait_for(r"\[metrics_node\].*: (\d+) DDS threads at SCHED_FIFO 1", timeout_s=30)
+        reader = _fifo_priorities(_children(graph.proc.pid)["metrics_node"])
         graph.interrupt()
         assert graph.wait(timeout_s=60) in (0, 130), graph.output[-3000:]
     assert prio.pop(vehicle) == 10, prio
     assert set(prio.values()) == {9} and len(prio) >= said >= 2, prio
+    dds = {t: p for t, (name, p) in reader.items() if name.startswith("dds.")}
+    assert set(dds.values()) == {1} and len(dds) >= int(metrics.group(1)) >= 2, reader
+    assert {p for t, (name, p) in reader.items() if t not in dds} == {0}, reader

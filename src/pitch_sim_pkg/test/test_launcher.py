@@ -302,3 +302,12 @@ def test_set_reads_numbers_with_an_exponent():
     _, params, _ = launcher.build_run(_args("braking", "--set", "vehicle_node.ksf=3e5",
                                             "--set", "vehicle_node.ksr=6.0e5"))
     assert (params["vehicle_node"]["ksf"], params["vehicle_node"]["ksr"]) == (3e5, 6e5)
+
+
+def test_realtime_runs_the_readers_dds_threads_at_fifo_lockstep_does_not():
+    var = launcher.READER_DDS_FIFO_ENV
+    assert launcher.graph_env("realtime", {})[var] == str(launcher.READER_DDS_FIFO)
+    assert var not in launcher.graph_env("lockstep", {})
+    assert launcher.graph_env("realtime", {var: "0"})[var] == "0"  # the user's own value stays
+    env = launcher.graph_env("lockstep", {"PYTHONUNBUFFERED": "0"})
+    assert env["PYTHONUNBUFFERED"] == "0" and env["RCUTILS_COLORIZED_OUTPUT"] == "0"

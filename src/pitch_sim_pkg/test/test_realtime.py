@@ -137,3 +137,50 @@ def test_quiet_interpreter_freezes_and_disables_the_gc():
     enabled, frozen, interval_s = done.stdout.split()
     assert (enabled, frozen) == ("False", "True")
     assert float(interval_s) == pytest.approx(realtime.SWITCH_INTERVAL_S, rel=1e-6)  # (kept in microseconds)
+
+
+# --- the readers' Fast DDS threads -----------------------------------------------------------------
+THREADS = {10: "metrics_node", 11: "dds.shm.7003", 12: "dds.ev.0", 13: "dds.udp.26667",
+           14: "metrics_node", 15: "dds.shm.wdog"}
+
+
+def test_only_fast_dds_threads_are_picked():
+    assert realtime.dds_thread_ids(THREADS) == [11, 12, 13, 15]
+
+
+def test_dds_threads_go_to_fifo_at_the_priority_given(sched):
+    assert realtime.raise_dds_threads(1, THREADS) == "4 DDS threads at SCHED_FIFO 1"
+    assert sched == [(11, 1), (12, 1), (13, 1), (15, 1)]
+
+
+def test_priority_zero_leaves_them_alone(sched):
+    assert realtime.raise_dds_threads(0, THREADS) == ""
+    assert sched == []
+
+
+def test_a_refusal_is_one_line_naming_what_to_grant(monkeypatch):
+    monkeypatch.setattr(realtime.os, "sched_setscheduler", _refused)
+    line = realtime.raise_dds_threads(1, THREADS)
+    assert line.startswith("DDS threads at normal scheduling: SCHED_FIFO 1 not permitted "
+                           "(Operation not permitted; grant CAP_SYS_NICE")
+    assert "\n" not in line and "PITCH_SIM_DDS_FIFO=0" in line
+
+
+def test_this_process_has_its_threads_by_name():
+    threads = realtime.process_threads()
+    assert threads and os.getpid() in threads  # the main thread's id is the process id
+
+
+@pytest.mark.parametrize("raw, expected", [("", 0), ("0", 0), (" 5 ", 5), ("99", 99)])
+def test_the_environment_sets_the_readers_priority(raw, expected):
+    assert realtime.reader_dds_priority({realtime.READER_DDS_FIFO_ENV: raw}) == expected
+
+
+def test_unset_is_normal_scheduling():
+    assert realtime.reader_dds_priority({}) == 0
+
+
+@pytest.mark.parametrize("raw", ["-1", "100", "high", "1.5"])
+def test_a_bad_environment_value_is_named_with_the_range(raw):
+    with pytest.raises(ValueError, match=rf"PITCH_SIM_DDS_FIFO='{raw}': allowed 0 .* to 99"):
+        realtime.reader_dds_priority({realtime.READER_DDS_FIFO_ENV: raw})

@@ -138,3 +138,18 @@ def test_a_profile_file_of_the_users_own_wins(monkeypatch, user_var):
     got = os.environ.get(runner.FASTDDS_PROFILE_VARS[0])
     assert got == (str(runner.FASTDDS_PROFILES) if user_var is None else
                    "/their/profile.xml" if user_var == runner.FASTDDS_PROFILE_VARS[0] else None)
+
+
+@pytest.mark.parametrize("value, said", [("", ""), ("0", ""), ("7", "4 DDS threads at SCHED_FIFO 7"),
+                                         ("x", "PITCH_SIM_DDS_FIFO='x': allowed 0 (normal scheduling) "
+                                               "to 99: ignored; DDS threads at normal scheduling")])
+def test_the_readers_dds_threads_follow_the_environment(monkeypatch, value, said):
+    from pitch_sim_pkg.nodes import realtime
+
+    calls = []
+    monkeypatch.setenv(realtime.READER_DDS_FIFO_ENV, value)
+    monkeypatch.setattr(realtime, "process_threads", lambda: {1: "x", 2: "dds.ev.0", 3: "dds.shm.7000",
+                                                              4: "dds.udp.7000", 5: "dds.shm.wdog"})
+    monkeypatch.setattr(realtime.os, "sched_setscheduler", lambda tid, pol, prm: calls.append(tid))
+    assert runner.raise_reader_dds_threads() == said
+    assert calls == ([2, 3, 4, 5] if said.startswith("4") else [])

@@ -55,6 +55,7 @@ from pitch_sim_pkg.launcher.config import (LAUNCHER_SECTION, MODES, NODE_ORDER, 
 from pitch_sim_pkg.launcher.report import METRICS_JSON, TIMING_JSON, report, summary_rows
 from pitch_sim_pkg.launcher.supervise import (STOP_ORDER, Child, executable, stop_all, vehicle_cpu,
                                               wait_for_line, watch)
+from pitch_sim_pkg.nodes.realtime import READER_DDS_FIFO, READER_DDS_FIFO_ENV
 from pitch_sim_pkg.output import OneLineArgumentParser, UsageError
 
 #: --duration-s is vehicle_node's duration_s: checked once, by its spec, as the option is parsed.
@@ -180,6 +181,18 @@ def run(args: argparse.Namespace) -> int:
         shutil.rmtree(run_dir, ignore_errors=True)
 
 
+def graph_env(mode: str, base: dict[str, str] | None = None) -> dict[str, str]:
+    """The nodes' environment: ``base`` (this process's) with unbuffered, uncoloured output and,
+    in realtime, the readers' Fast DDS threads at SCHED_FIFO READER_DDS_FIFO (nodes/realtime.py;
+    not in lockstep, where it slows the vehicle). A value the user set stays."""
+    env = dict(os.environ if base is None else base)
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
+    if mode == "realtime":
+        env.setdefault(READER_DDS_FIFO_ENV, str(READER_DDS_FIFO))
+    return env
+
+
 def run_graph(args: argparse.Namespace, scenario: str, params: dict[str, dict[str, Any]],
               settings: dict[str, Any], run_dir: Path) -> int:
     """Start the graph of a validated scenario with ``run_dir`` for its files; wait, report."""
@@ -192,9 +205,7 @@ def run_graph(args: argparse.Namespace, scenario: str, params: dict[str, dict[st
     params["vehicle_node"]["timing_json"] = str(run_dir / TIMING_JSON)
     params_file = run_dir / "params.yaml"
     write_params_file(params, params_file)
-    env = dict(os.environ)
-    env.setdefault("PYTHONUNBUFFERED", "1")
-    env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
+    env = graph_env(mode)
 
     nodes = [n for n in NODE_ORDER if settings.get(f"start_{n}", True)]
     print(f"pitch-graph: scenario {scenario} ({settings['source']}), mode {mode}, "

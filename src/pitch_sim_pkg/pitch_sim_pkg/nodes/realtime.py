@@ -11,7 +11,7 @@ from __future__ import annotations
 import gc
 import os
 import sys
-from typing import Any, Iterable
+from typing import Any, Iterable, Mapping
 
 from pitch_sim_pkg.nodes.pacing import isolate_calling_thread, other_thread_ids, resolve_cpu
 
@@ -94,6 +94,75 @@ def raise_priority(nice: int, fifo_priority: int, isolated: bool, helper_tids: I
                  f"would be throttled); {others} SCHED_FIFO")
     else:
         log.info(f"stepping thread at SCHED_FIFO {prio}, {others}")
+
+
+#: SCHED_FIFO priority of the Fast DDS threads of every other pitch_sim process (the readers of
+#: the vehicle's topics) in a realtime run: PITCH_SIM_DDS_FIFO sets it (unset or 0: normal
+#: scheduling); pitch-graph sets it to READER_DDS_FIFO in realtime mode unless the user set it.
+#: Not in lockstep: there the readers' DDS threads at SCHED_FIFO preempt the vehicle, which is
+#: the bottleneck, at every sample (5 alternating pairs of lockstep braking runs: median 3.22x
+#: real time with, 4.84x without).
+READER_DDS_FIFO = 1
+READER_DDS_FIFO_ENV = "PITCH_SIM_DDS_FIFO"
+
+
+def dds_thread_ids(threads: Mapping[int, str]) -> list[int]:
+    """The ids of Fast DDS's own threads among ``threads`` (id -> name): it names them ``dds.*``
+    (``dds.shm.PORT``, ``dds.udp.PORT``, ``dds.ev.N``, ``dds.asyn.*``, ...)."""
+    return sorted(t for t, name in threads.items() if name.startswith("dds."))
+
+
+def process_threads() -> dict[int, str]:
+    """This process's threads: kernel id -> name (Linux)."""
+    out = {}
+    for t in os.listdir("/proc/self/task"):
+        try:
+            with open(f"/proc/self/task/{t}/comm", encoding="utf-8") as fh:
+                out[int(t)] = fh.read().strip()
+        except OSError:
+            pass  # a thread that ended meanwhile
+    return out
+
+
+def reader_dds_priority(env: Mapping[str, str] = os.environ) -> int:
+    """The value of PITCH_SIM_DDS_FIFO (0-99; unset: 0; ValueError naming it if not)."""
+    raw = env.get(READER_DDS_FIFO_ENV, "").strip()
+    if not raw:
+        return 0
+    try:
+        value = int(raw)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 99:
+        raise ValueError(f"{READER_DDS_FIFO_ENV}={raw!r}: allowed 0 (normal scheduling) to 99")
+    return value
+
+
+def raise_dds_threads(priority: int, threads: Mapping[int, str] | None = None) -> str:
+    """Fast DDS's threads of this process (:func:`dds_thread_ids`) to SCHED_FIFO ``priority``
+    (0: left as they are); returns the one line to log ("" when there is nothing to say).
+
+    Why: a Fast DDS shared-memory listener holds its port's lock (in memory shared with the
+    writer) while it takes a sample; preempted there by an ordinary thread on a busy CPU, it keeps
+    the vehicle's stepping thread, which is pushing the next sample to that port, waiting for
+    milliseconds: the vehicle's priority does not reach another process (scheduler trace,
+    docs/BENCHMARKS.md). At SCHED_FIFO, even 1, no ordinary thread preempts it. The threads sleep
+    between short bursts, so they are not throttled."""
+    if priority <= 0:
+        return ""
+    ids = dds_thread_ids(process_threads() if threads is None else threads)
+    try:
+        for tid in ids:
+            try:
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+            except ProcessLookupError:
+                pass  # a thread that ended meanwhile
+    except OSError as exc:
+        return (f"DDS threads at normal scheduling: SCHED_FIFO {priority} not permitted "
+                f"({exc.strerror}; grant CAP_SYS_NICE or an rtprio limit, e.g. `ulimit -r "
+                f"{priority}`, Docker --cap-add SYS_NICE --ulimit rtprio=99; "
+                f"{READER_DDS_FIFO_ENV}=0 silences this)")
+    return f"{len(ids)} DDS threads at SCHED_FIFO {priority}"
 
 
 def quiet_interpreter() -> None:

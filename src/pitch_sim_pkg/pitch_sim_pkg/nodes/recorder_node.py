@@ -48,7 +48,7 @@ from pitch_sim_pkg.nodes.messages import message_class
 from pitch_sim_pkg.nodes.qos import is_durable, profile
 from pitch_sim_pkg.nodes.ros_params import refuse_undeclared
 from pitch_sim_pkg.nodes.runner import (
-    StopRequest, WithMessageInfo, make_executor, use_project_dds_profile)
+    StopRequest, WithMessageInfo, make_executor, raise_reader_dds_threads, use_project_dds_profile)
 from pitch_sim_pkg.output import OneLineArgumentParser
 
 # Never recorded by default: ROS infrastructure (the flow-control chatter is left out by type).
@@ -300,7 +300,8 @@ def record(args: argparse.Namespace) -> int:
         node = Recorder(writer, args.topics, args.lockstep, args.consumer, wait_for=args.wait_for)
         executor = make_executor()
         executor.add_node(node)
-        print(f"pitch-record: bag {path}", flush=True)
+        said = raise_reader_dds_threads()
+        print(f"pitch-record: bag {path}" + (f"; {said}" if said else ""), flush=True)
         deadline = time.monotonic() + args.duration_s if args.duration_s else None
         while not stop.requested and (deadline is None or time.monotonic() < deadline):
             executor.spin_once(timeout_sec=0.1)

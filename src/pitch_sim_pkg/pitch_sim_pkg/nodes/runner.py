@@ -30,6 +30,7 @@ from rclpy.signals import SignalHandlerOptions
 from pitch_sim_pkg.contract import parameters as cp
 from pitch_sim_pkg.contract.schema import spec_table
 from pitch_sim_pkg.core.params import ParameterError
+from pitch_sim_pkg.nodes import realtime
 from pitch_sim_pkg.nodes.ros_params import remember_startup_argv
 from pitch_sim_pkg.output import render
 
@@ -179,6 +180,16 @@ def init_quietly(args: list[str] | None = None, name: str | None = None) -> Stop
     return stop
 
 
+def raise_reader_dds_threads() -> str:
+    """This process's Fast DDS threads to SCHED_FIFO (``realtime.raise_dds_threads``, at
+    ``realtime.reader_dds_priority()``), once its node exists; returns the line to log ("": none).
+    Every pitch_sim process but the vehicle (which raises its own threads) calls it."""
+    try:
+        return realtime.raise_dds_threads(realtime.reader_dds_priority())
+    except ValueError as exc:  # a bad PITCH_SIM_DDS_FIFO: said, and nothing changed
+        return f"{exc}: ignored; DDS threads at normal scheduling"
+
+
 def make_node(name: str, factory: Callable[[], N]) -> N:
     """Construct a node; a ParameterError becomes ``name: reason`` on stderr and exit 2."""
     try:
@@ -196,6 +207,9 @@ def spin_node(name: str, factory: Callable[[], N], args: list[str] | None = None
     stop = init_quietly(args, name)
     try:
         node = make_node(name, factory)
+        said = raise_reader_dds_threads()
+        if said:
+            node.get_logger().info(said)
         executor = make_executor()
         executor.add_node(node)
         # spin_once in a loop, not spin(): the flag is looked at every 0.1 s at the latest
