@@ -217,7 +217,13 @@ def per_miss(a: argparse.Namespace, env: dict) -> int:
                                   "--run-dir", d, "--summary-json", summary, *a.graph_arg],
                                  env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
-            time.sleep(max(0.0, (a.duration_s - a.trace_s) / 2 + 3.0))  # mid-run, after start-up
+            if a.start_s is None:
+                time.sleep(max(0.0, (a.duration_s - a.trace_s) / 2 + 3.0))  # mid-run, after start-up
+            else:  # that long after the vehicle's process exists
+                up_by = time.monotonic() + 60.0
+                while _vehicle_pid() is None and graph.poll() is None and time.monotonic() < up_by:
+                    time.sleep(0.05)
+                time.sleep(a.start_s)
             if graph.poll() is not None:
                 print(f"trace_sched: pitch-graph ended early (exit {graph.returncode})", file=sys.stderr)
                 return 1
@@ -304,6 +310,9 @@ def main() -> int:
     ap.add_argument("--duration-s", type=float, default=20.0, help="realtime run length (s)")
     ap.add_argument("--graph-arg", action="append", default=[], help="extra pitch-graph argument")
     ap.add_argument("--rows", type=int, default=15)
+    ap.add_argument("--start-s", type=float, default=None,
+                    help="--per-miss: start tracing this long after the vehicle's process starts "
+                    "(default: mid-run)")
     ap.add_argument("--label", default="", help="--per-miss: words for the heading (e.g. before)")
     ap.add_argument("--per-miss", action="store_true",
                     help="explain each of the vehicle's misses in the trace (see the docstring)")
