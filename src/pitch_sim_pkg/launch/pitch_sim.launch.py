@@ -11,6 +11,9 @@ the vehicle exits). The scenario YAMLs are passed as they are; for what pitch-gr
     ros2 run pitch_sim_pkg pitch-graph ride --study-road --write-params /tmp/ride.yaml
     ros2 launch pitch_sim_pkg pitch_sim.launch.py params_file:=/tmp/ride.yaml
 
+In a realtime scenario set ``PITCH_SIM_DDS_FIFO=1`` in the environment, as pitch-graph does in
+realtime: the nodes' Fast DDS threads at SCHED_FIFO 1 (docs/NODES.md).
+
 ``foxglove:=true`` also starts pitch-foxglove (the live view: Foxglove app -> Open connection ->
 Foxglove WebSocket -> ws://localhost:8765); in Docker pass ``foxglove_host:=0.0.0.0`` and
 ``-p 8765:8765``.
