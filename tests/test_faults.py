@@ -931,8 +931,13 @@ def _restart_check(name: str, old_step: int):
                            10, "brake commands at the new run's time")
             # the metrics too (the old run's last samples may come first, stamped in the old
             # run: they waited for /sprung/pitch samples the killed writer never repaired)
-            mon.wait_until(lambda: abs(stamp_to_s(mon.last_metrics.header.stamp) - mon.sim_time()) < 1.0,
-                           10, "RideMetrics at the new run's time")
+            try:
+                mon.wait_until(lambda: abs(stamp_to_s(mon.last_metrics.header.stamp) - mon.sim_time()) < 1.0,
+                               10, "RideMetrics at the new run's time")
+            except TimeoutError as exc:
+                raise TimeoutError(f"{exc} (metrics stamped {stamp_to_s(mon.last_metrics.header.stamp):.3f} s, "
+                                   f"the vehicle at {mon.sim_time():.3f} s, old run's last step {old_step}; "
+                                   f"{_diagnosis(ctx)})") from None
             metrics_finite(ctx)
             return (road_stays_fresh(ctx) + "; road under the new run; brake commands follow it; "
                     "metrics follow")
@@ -940,7 +945,15 @@ def _restart_check(name: str, old_step: int):
     return check
 
 
-KILLS = ("road_profile_node", "brake_node", "metrics_node", "recorder", "vehicle_node")
+#: The metrics node last: a restarted metrics node may lag the vehicle by seconds for a long time
+#: in this graph (found 2026-12-23, open: docs/RELIABILITY.md), and the vehicle's restart check
+#: needs the metrics at the new run's time; each case should find a healthy graph.
+KILLS = ("road_profile_node", "brake_node", "recorder", "vehicle_node", "metrics_node")
+#: The vehicle is killed once its run is past this step: the new run is told by its steps below the
+#: old run's last, and the monitor matches the new vehicle's writers some time after it starts
+#: (run alone, this test killed a vehicle 1.0-1.3 s into its run, and the monitor's first state of
+#: the new run was already past that step: 4 of 4 failed).
+OLD_RUN_MIN_STEPS = 8000
 
 
 @pytest.mark.parametrize("name", KILLS, ids=[f"kill_restart_{n}" for n in KILLS])
@@ -956,6 +969,9 @@ def test_kill_and_restart(name: str, live: Ctx):
     observed: list[str] = []
     try:
         vmark = fh.mark(g.procs["vehicle_node"]) if name != "vehicle_node" else 0
+        if name == "vehicle_node":  # (bounded) an old run long enough to tell the new one by its steps
+            mon.wait_until(lambda: mon.last_state is not None and mon.last_state.step >= OLD_RUN_MIN_STEPS,
+                           OLD_RUN_MIN_STEPS / 1000 + 20, f"the old run past step {OLD_RUN_MIN_STEPS}")
         old_step = mon.last_state.step if mon.last_state is not None else 1 << 62
         g.kill(name)
         if name != "vehicle_node":
