@@ -945,10 +945,10 @@ def _restart_check(name: str, old_step: int):
     return check
 
 
-#: The metrics node last: a restarted metrics node may lag the vehicle by seconds for a long time
-#: in this graph (found 2026-12-23, open: docs/RELIABILITY.md), and the vehicle's restart check
-#: needs the metrics at the new run's time; each case should find a healthy graph.
-KILLS = ("road_profile_node", "brake_node", "recorder", "vehicle_node", "metrics_node")
+#: The order matters (found 2026-12-23, open: docs/RELIABILITY.md): a restarted metrics node may
+#: lag the vehicle by seconds, and the vehicle's case needs the metrics at the new run's time;
+#: with the metrics node last, its own case found no RideMetrics in 10 s after a vehicle restart.
+KILLS = ("road_profile_node", "brake_node", "metrics_node", "recorder", "vehicle_node")
 #: The vehicle is killed once its run is past this step: the new run is told by its steps below the
 #: old run's last, and the monitor matches the new vehicle's writers some time after it starts
 #: (run alone, this test killed a vehicle 1.0-1.3 s into its run, and the monitor's first state of
