@@ -75,16 +75,10 @@ def raise_priority(nice: int, fifo_priority: int, isolated: bool, helper_tids: I
     try:
         if not isolated:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
-        for tid in helpers:
-            try:
-                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(helper_prio))
-            except ProcessLookupError:
-                pass  # a thread that ended meanwhile
+        set_fifo(helpers, helper_prio)
     except OSError as exc:
         log.warning(f"could not raise the scheduling priority: SCHED_FIFO {prio} not "
-                    f"permitted ({exc.strerror}; grant CAP_SYS_NICE or an rtprio limit, "
-                    f"e.g. `ulimit -r {prio}`, Docker --cap-add SYS_NICE --ulimit "
-                    "rtprio=99): normal scheduling")
+                    f"permitted ({exc.strerror}; {_grant(prio)}): normal scheduling")
         return
     others = f"its {len(helpers)} other threads (executor, DDS) at {helper_prio}"
     if isolated:
@@ -152,17 +146,27 @@ def raise_dds_threads(priority: int, threads: Mapping[int, str] | None = None) -
         return ""
     ids = dds_thread_ids(process_threads() if threads is None else threads)
     try:
-        for tid in ids:
-            try:
-                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
-            except ProcessLookupError:
-                pass  # a thread that ended meanwhile
+        set_fifo(ids, priority)
     except OSError as exc:
         return (f"DDS threads at normal scheduling: SCHED_FIFO {priority} not permitted "
-                f"({exc.strerror}; grant CAP_SYS_NICE or an rtprio limit, e.g. `ulimit -r "
-                f"{priority}`, Docker --cap-add SYS_NICE --ulimit rtprio=99; "
-                f"{READER_DDS_FIFO_ENV}=0 silences this)")
+                f"({exc.strerror}; {_grant(priority)}; {READER_DDS_FIFO_ENV}=0 silences this)")
     return f"{len(ids)} DDS threads at SCHED_FIFO {priority}"
+
+
+def set_fifo(tids: Iterable[int], priority: int) -> None:
+    """Threads ``tids`` to SCHED_FIFO ``priority``; one that ended meanwhile is skipped, a
+    refusal raises OSError."""
+    for tid in tids:
+        try:
+            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+        except ProcessLookupError:
+            pass  # a thread that ended meanwhile
+
+
+def _grant(priority: int) -> str:
+    """What to grant for SCHED_FIFO ``priority``, in a refusal's line."""
+    return (f"grant CAP_SYS_NICE or an rtprio limit, e.g. `ulimit -r {priority}`, Docker "
+            "--cap-add SYS_NICE --ulimit rtprio=99")
 
 
 def quiet_interpreter() -> None:
