@@ -30,6 +30,7 @@ from pitch_sim_pkg.contract.fields import vehicle_state_fields
 from pitch_sim_pkg.contract.topics import (
     BRAKE_TOPIC, GRAPH_TOPICS, METRICS_TOPIC, PITCH_TOPIC, PROGRESS_TOPIC, ROAD_TOPIC, STATE_BATCH_TOPIC, STATE_TOPIC)
 from pitch_sim_pkg.nodes.qos import control_qos, latched_qos, stream_qos
+from pitch_sim_pkg.nodes.vehicle_wire import WireReader
 
 #: header.frame_id of the VehicleState messages this process injects (the vehicle's is "sprung_cg"),
 #: so the monitor can tell them from the graph's own.
@@ -161,6 +162,13 @@ class Monitor(InProcessNode):
     /metrics/ride, /road/profile and /brake/command and checks that every value published by
     the graph is finite; publishes the malformed messages."""
 
+    def __init__(self, name: str) -> None:
+        # The EventsExecutor and /sprung/pitch read raw: this process took ~43 % of a core with
+        # a SingleThreadedExecutor on the 1 kHz topics, the graph ~1.2 cores in all, more than a
+        # slow 2-core host has to spare (a restarted metrics node then never caught up).
+        super().__init__(name, events=True)
+        self.wire = WireReader()
+
     def __enter__(self) -> "Monitor":
         super().__enter__()
         from pitch_msgs_pkg.msg import BrakeCommand, RideMetrics, RoadProfile, SprungPitch, VehicleState
@@ -176,7 +184,7 @@ class Monitor(InProcessNode):
         self.last_brake: Any = None
         self.state_fields = tuple(f for f in vehicle_state_fields() if f not in STATE_NAN_ALLOWED)
         n = self.node
-        n.create_subscription(SprungPitch, PITCH_TOPIC, self._on_pitch, stream_qos(1000))
+        n.create_subscription(SprungPitch, PITCH_TOPIC, self._on_pitch_bytes, stream_qos(1000), raw=True)
         n.create_subscription(VehicleState, STATE_TOPIC, self._on_state, stream_qos(100))
         n.create_subscription(RideMetrics, METRICS_TOPIC, self._on_metrics, stream_qos(100))
         n.create_subscription(RoadProfile, ROAD_TOPIC, self._on_road, latched_qos(100))
@@ -201,6 +209,9 @@ class Monitor(InProcessNode):
                     self.spin_errors.append(f"{type(exc).__name__}: {exc}")
 
     # callbacks (executor thread)
+    def _on_pitch_bytes(self, data: bytes) -> None:
+        self._on_pitch(self.wire.pitch(data))
+
     def _on_pitch(self, m: Any) -> None:
         self.pitch.count += 1
         for f in ("pitch", "pitch_rate", "pitch_accel"):

@@ -129,8 +129,9 @@ class InProcessNode:
     """rclpy in the test process: a node spun by a background thread (subscriptions, service
     clients). Use as a context manager after the ``ros_env`` fixture set the domain."""
 
-    def __init__(self, name: str = "graph_test") -> None:
+    def __init__(self, name: str = "graph_test", events: bool = False) -> None:
         self.name = name
+        self.events = events  # rclpy's EventsExecutor (the nodes' own, ~5x less CPU a message)
 
     def __enter__(self) -> "InProcessNode":
         import threading
@@ -141,7 +142,11 @@ class InProcessNode:
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node(self.name, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        if self.events:
+            from pitch_sim_pkg.nodes.runner import make_executor
+            self.executor = make_executor(self.context)
+        else:
+            self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()

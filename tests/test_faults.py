@@ -945,9 +945,9 @@ def _restart_check(name: str, old_step: int):
     return check
 
 
-#: The order matters (found 2026-12-23, open: docs/RELIABILITY.md): a restarted metrics node may
-#: lag the vehicle by seconds, and the vehicle's case needs the metrics at the new run's time;
-#: with the metrics node last, its own case found no RideMetrics in 10 s after a vehicle restart.
+#: The vehicle last: its case checks that every other node follows its new run. (A restarted
+#: metrics node that lagged the vehicle for good on a slow host made this order matter: fixed
+#: 2026-12-23, docs/RELIABILITY.md.)
 KILLS = ("road_profile_node", "brake_node", "metrics_node", "recorder", "vehicle_node")
 #: The vehicle is killed once its run is past this step: the new run is told by its steps below the
 #: old run's last, and the monitor matches the new vehicle's writers some time after it starts
@@ -956,15 +956,7 @@ KILLS = ("road_profile_node", "brake_node", "metrics_node", "recorder", "vehicle
 OLD_RUN_MIN_STEPS = 8000
 
 
-#: Open (docs/RELIABILITY.md, 2026-12-23): a metrics node restarted after kill -9 may lag the
-#: vehicle for long in this graph on a loaded host (no RideMetrics within 10 s; then the vehicle's
-#: case sees the old run's metrics). Both still run; a pass is reported as XPASS.
-_METRICS_LAG = pytest.mark.xfail(strict=False, reason="open: a restarted metrics node may lag "
-                                 "the vehicle (docs/RELIABILITY.md)")
-
-
-@pytest.mark.parametrize("name", [pytest.param(n, marks=_METRICS_LAG) if n in ("metrics_node", "vehicle_node")
-                                  else n for n in KILLS], ids=[f"kill_restart_{n}" for n in KILLS])
+@pytest.mark.parametrize("name", KILLS, ids=[f"kill_restart_{n}" for n in KILLS])
 def test_kill_and_restart(name: str, live: Ctx):
     g, mon = live.graph, live.mon
     cid = f"kill_restart_{name}"

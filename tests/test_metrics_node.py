@@ -170,3 +170,47 @@ def test_pitch_source_topic_through_the_graph_equals_batch(braking_lockstep_run,
     assert topic["samples_missed"] == 0 and batch["samples_missed"] == 0
     assert batch["samples"] > 10_000  # the whole stop (about 15 s)
     assert topic == batch
+
+
+class _CountingLogger:
+    """A stand-in for the node's rclpy logger: the lines it was asked to log, per level."""
+
+    def __init__(self) -> None:
+        self.lines: list[tuple[str, str]] = []
+
+    def __getattr__(self, level: str):
+        return lambda text, **_kw: self.lines.append((level, text))
+
+
+def test_a_lost_pitch_sample_per_step_costs_no_log_call_per_step(ros_domain):
+    """Found 2026-12-23: every batch sample without its /sprung/pitch sample called rclpy's
+    throttled warning, ~375 us a call though suppressed; a metrics node restarted mid-run (5 s
+    of batch history without their pitch) fell behind a 1 kHz vehicle on a slow host for good.
+    In process, no DDS traffic: a later /sprung/pitch step first, so every batch sample's pitch
+    is lost; the node must count all of them and ask its logger at most once a second."""
+    import time
+
+    import rclpy
+    from pitch_sim_pkg.core.params import vehicle
+    from pitch_sim_pkg.nodes.metrics_node import MetricsNode
+
+    p = vehicle("I", "S1")
+    n = 3000
+    context = rclpy.Context()
+    rclpy.init(args=["--ros-args", "-p", "pitch_source:=topic"], context=context)
+    try:
+        node = MetricsNode(context=context)
+        log = _CountingLogger()
+        node.get_logger = lambda: log
+        later = type("Pitch", (), {"step": n + 10, "pitch": 0.0, "pitch_accel": 0.0})
+        node._on_pitch(later)
+        t0 = time.monotonic()
+        for batch in _batches(_columns(n, p), p, 50):
+            node._on_batch(batch.samples)
+        elapsed = time.monotonic() - t0
+        node.destroy_node()
+    finally:
+        context.try_shutdown()
+    assert node.pitch_missed == n
+    missed = [t for lvl, t in log.lines if "no /sprung/pitch sample" in t]
+    assert 1 <= len(missed) <= 1 + elapsed, f"{len(missed)} lines in {elapsed:.2f} s"

@@ -195,6 +195,16 @@ def test_rejections_count_per_reason_and_rate_limit():
     assert r.counts == {"a": 4, "b": 1} and r.total == 5
 
 
+def test_log_gate_once_per_key_and_period():
+    now = [0.0]
+    g = validate.LogGate(period_s=1.0, clock=lambda: now[0])
+    assert [g.due(), g.due(), g.due("other")] == [True, False, True]
+    now[0] = 0.99
+    assert not g.due()
+    now[0] = 1.0
+    assert g.due() and not g.due()  # each key its own period
+
+
 def test_road_join_needs_shared_end_samples():
     segs = {0: _seg(0, 0.0), 2: _seg(2, 0.8)}  # 5 samples of 0.1 m: each spans 0.4 m
     assert validate.segment_end(segs[0]) == pytest.approx(0.4)

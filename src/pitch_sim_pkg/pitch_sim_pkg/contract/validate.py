@@ -339,15 +339,36 @@ def inputs_text(by_input: Mapping[str, Mapping[str, int]]) -> str:
     return "; ".join(f"{name}: {counts_text(c)}" for name, c in by_input.items())
 
 
+class LogGate:
+    """At most one True per key every ``period_s``: the rate limit of a log line on a per-message
+    path, checked before the line is built.
+
+    Not rclpy's ``throttle_duration_sec``: that costs ~375 us a call here, suppressed or not (it
+    identifies its caller from the stack), a third of a core at 1 kHz; a node that logged that way
+    per sample fell behind a 1 kHz vehicle on a slow host and never caught up (docs/RELIABILITY.md).
+    """
+
+    def __init__(self, period_s: float = 1.0, clock: Callable[[], float] = time.monotonic) -> None:
+        self.period_s = period_s
+        self.clock = clock
+        self._logged: dict[str, float] = {}
+
+    def due(self, key: str = "") -> bool:
+        """True when a line for ``key`` may be logged now (then not again for ``period_s``)."""
+        now = self.clock()
+        if now - self._logged.get(key, -math.inf) >= self.period_s:
+            self._logged[key] = now
+            return True
+        return False
+
+
 class Rejections:
     """Rejected inputs of a node: a count per reason, and at most one log line per reason every
     ``period_s`` (a flood of bad messages must not flood the log)."""
 
     def __init__(self, period_s: float = 1.0, clock: Callable[[], float] = time.monotonic) -> None:
-        self.period_s = period_s
-        self.clock = clock
         self.counts: dict[str, int] = {}
-        self._logged: dict[str, float] = {}
+        self._gate = LogGate(period_s, clock)
 
     @property
     def total(self) -> int:
@@ -357,11 +378,7 @@ class Rejections:
     def add(self, reason: str) -> bool:
         """Count one rejection for ``reason``; True when it should be logged now."""
         self.counts[reason] = self.counts.get(reason, 0) + 1
-        now = self.clock()
-        if now - self._logged.get(reason, -math.inf) >= self.period_s:
-            self._logged[reason] = now
-            return True
-        return False
+        return self._gate.due(reason)
 
 
 class StepStream:

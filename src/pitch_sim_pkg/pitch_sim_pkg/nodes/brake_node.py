@@ -38,7 +38,7 @@ from pitch_sim_pkg.contract.parameters import actuation_from_values, brake_node_
 from pitch_sim_pkg.contract.qos import EVENT_DEPTH
 from pitch_sim_pkg.contract.topics import (BRAKE_DEMAND_SERVICE, BRAKE_DEMAND_TOPIC, BRAKE_TOPIC,
                                            STATE_TOPIC)
-from pitch_sim_pkg.contract.validate import (InputRejected, check_state_stamp,
+from pitch_sim_pkg.contract.validate import (InputRejected, LogGate, check_state_stamp,
                                              check_state_static_loads, state_stream)
 from pitch_sim_pkg.nodes.messages import fill_brake_command
 from pitch_sim_pkg.nodes.qos import latched_qos, stream_qos
@@ -62,6 +62,7 @@ class BrakeNode(Node):
         self.valid_until = -math.inf
         self.msg = BrakeCommand()
         self.rejections = InputRejections(self.get_logger(), ("state",))
+        self.log_gate = LogGate()  # the ignored demands' line
         self.stream = state_stream()  # the states' order: one stray never moves sim_time
         # A late subscriber gets the history too; the vehicle's depth-1 reader keeps the newest.
         self.pub = self.create_publisher(BrakeCommand, BRAKE_TOPIC, latched_qos(EVENT_DEPTH))
@@ -126,9 +127,10 @@ class BrakeNode(Node):
         return f"already braking since t = {self.act.demand_time_s:.3f} s"
 
     def _on_demand_msg(self, _msg: Empty) -> None:
-        if not self.demand_now():
+        # a flood of demands costs a compare each (LogGate: never rclpy's throttle)
+        if not self.demand_now() and self.log_gate.due():
             self.get_logger().info(f"ignoring a brake demand at t = {self.sim_time:.3f} s: "
-                                   + self._already_braking(), throttle_duration_sec=1.0)
+                                   + self._already_braking())
 
     def _on_trigger(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         response.success = self.demand_now()

@@ -37,7 +37,7 @@ from pitch_sim_pkg.contract.clock import STEP_S
 from pitch_sim_pkg.contract.qos import EVENT_DEPTH
 from pitch_sim_pkg.contract.topics import METRICS_TOPIC, PITCH_TOPIC, STATE_BATCH_TOPIC
 from pitch_sim_pkg.contract.pairing import PitchPairing, sample_stream
-from pitch_sim_pkg.contract.validate import MALFORMED, NONFINITE, Rejections, ride_sample_problem
+from pitch_sim_pkg.contract.validate import MALFORMED, NONFINITE, LogGate, Rejections, ride_sample_problem
 from pitch_sim_pkg.contract.parameters import metrics_node_specs
 from pitch_sim_pkg.core.online_stats import OnlineBrakingStats, OnlineRideStats
 from pitch_sim_pkg.nodes.flow_client import FlowClient
@@ -52,8 +52,8 @@ from pitch_sim_pkg.output import json_safe, render
 class MetricsNode(Node):
     """Online measures of the run; see the module docstring."""
 
-    def __init__(self) -> None:
-        super().__init__("metrics_node")
+    def __init__(self, context: Any = None) -> None:
+        super().__init__("metrics_node", context=context)  # context: None, rclpy's default
         self.prm = NodeParameters(self, metrics_node_specs())
         self.prm.check_all()
         v = self.prm.values
@@ -74,6 +74,7 @@ class MetricsNode(Node):
         self.pairing = PitchPairing()
         self.pitch_missed = 0
         self.rejections = Rejections()
+        self.log_gate = LogGate()
         # A restarted vehicle matched late (its first seconds out of the batches' history) is
         # first seen from a later step, far behind the old run: sample_stream follows it.
         self.stream = sample_stream()
@@ -192,9 +193,9 @@ class MetricsNode(Node):
             pitch, pitch_accel = got
         elif self.pitch_from_topic:
             self.pitch_missed += 1
-            self.get_logger().warning(f"no /sprung/pitch sample for step {step}: using the "
-                                      f"batch's copy ({self.pitch_missed} so far)",
-                                      throttle_duration_sec=1.0)
+            if self.log_gate.due("pitch missed"):  # per sample: never rclpy's throttle (LogGate)
+                self.get_logger().warning(f"no /sprung/pitch sample for step {step}: using the "
+                                          f"batch's copy ({self.pitch_missed} so far)")
         if step >= self.warmup_steps:
             ride.update(s.bounce_accel, pitch_accel, s.tire_load_front, s.tire_load_rear,
                         s.deflection_front, s.deflection_rear, pitch)
