@@ -817,7 +817,10 @@ def _diagnosis(ctx: Ctx) -> str:
     last = fh.lines_after(v, max(0, fh.mark(v) - 1)) if v is not None else []
     m = g.procs.get("metrics_node")
     m_last = fh.lines_after(m, max(0, fh.mark(m) - 3)) if m is not None else []
-    return (f"alive: {g.alive()}; monitor received {mon.pitch.count} pitch, {mon.state.count} "
+    seen = mon.node  # the graph as this process sees it: is a restarted reader discovered at all?
+    return (f"alive: {g.alive()}; the monitor sees /sprung/pitch with {seen.count_publishers(PITCH_TOPIC)} "
+            f"publishers and {seen.count_subscribers(PITCH_TOPIC)} subscribers (its own included); "
+            f"monitor received {mon.pitch.count} pitch, {mon.state.count} "
             f"state msgs, spinning: {mon.thread.is_alive()}, spin errors: "
             f"{getattr(mon, 'spin_errors', [])[:2]}; vehicle's last line: "
             + (last[-1][-160:] if last else "none")
@@ -880,7 +883,8 @@ def test_malformed_input(fault: Fault, live: Ctx):
 #: A process started after a kill -9 may reuse the dead one's Fast DDS shared-memory port and then
 #: receive nothing although every topic is matched (eProsima/Fast-DDS#5053, #5469; seen once in
 #: CI, 20 s without one message; not reproduced in 6 local restarts). The fallback that docs/
-#: RELIABILITY.md gives users: start it again on UDP only.
+#: RELIABILITY.md gives users: start it again on UDP only. (In CI on 2026-12-23 the UDP restart
+#: got nothing either, on a host saturated by a lagging metrics node: the cause is not settled.)
 SHM_FALLBACK_ENV = {"FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
 
 
@@ -894,9 +898,14 @@ def _restarted_recorder_writes(ctx: Ctx) -> str:
     except TimeoutError:
         pass
     g.silent_bags.append(g.bags[-1])
+    silent = _diagnosis(ctx)
     code = g.stop("recorder")
     g.start("recorder", 60, extra_env=SHM_FALLBACK_ENV)
-    g.procs["recorder"].wait_for(r"first message on /sprung/pitch", 20)
+    try:
+        g.procs["recorder"].wait_for(r"first message on /sprung/pitch", 20)
+    except TimeoutError as exc:
+        raise TimeoutError(f"{exc}\nwhile the first restart was silent: {silent}\nnow: "
+                           f"{_diagnosis(ctx)}") from None
     return (f"the restarted recorder received nothing in 20 s (stopped: exit {code}); started again "
             "with FASTDDS_BUILTIN_TRANSPORTS=UDPv4: writing (Fast-DDS shared-memory port after kill -9)")
 
