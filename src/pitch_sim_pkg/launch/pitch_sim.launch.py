@@ -11,8 +11,9 @@ the vehicle exits). The scenario YAMLs are passed as they are; for what pitch-gr
     ros2 run pitch_sim_pkg pitch-graph ride --study-road --write-params /tmp/ride.yaml
     ros2 launch pitch_sim_pkg pitch_sim.launch.py params_file:=/tmp/ride.yaml
 
-In a realtime scenario set ``PITCH_SIM_DDS_FIFO=1`` in the environment, as pitch-graph does in
-realtime: the nodes' Fast DDS threads at SCHED_FIFO 1 (docs/NODES.md).
+As pitch-graph does, a realtime scenario (the vehicle's ``mode`` in the params file, realtime by
+default) gets ``PITCH_SIM_DDS_FIFO=1`` in its nodes' environment: the readers' Fast DDS threads
+at SCHED_FIFO 1 (docs/NODES.md); a value set in the environment stays.
 
 ``foxglove:=true`` also starts pitch-foxglove (the live view: Foxglove app -> Open connection ->
 Foxglove WebSocket -> ws://localhost:8765); in Docker pass ``foxglove_host:=0.0.0.0`` and
@@ -23,12 +24,13 @@ import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, EmitEvent, RegisterEventHandler
+from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
 from launch.conditions import IfCondition
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node
+from pitch_sim_pkg.launcher import launch_env
 
 PACKAGE = "pitch_sim_pkg"
 #: (executable, node name) in start order; the vehicle last. Same as pitch-graph's NODE_ORDER.
@@ -45,7 +47,6 @@ FOXGLOVE = ("foxglove_node", "pitch_foxglove")
 def generate_launch_description():
     config = os.path.join(get_package_share_directory(PACKAGE), "config")
     scenario = LaunchConfiguration("scenario")
-    params_file = LaunchConfiguration("params_file")
     default_file = PythonExpression(["'", config, "/' + '", scenario, "' + '.yaml'"])
     actions = [
         DeclareLaunchArgument("scenario", default_value="braking",
@@ -63,14 +64,20 @@ def generate_launch_description():
                         parameters=[{"host": LaunchConfiguration("foxglove_host"),
                                      "port": LaunchConfiguration("foxglove_port")}],
                         condition=IfCondition(LaunchConfiguration("foxglove"))))
+    actions.append(OpaqueFunction(function=_graph))
+    return LaunchDescription(actions)
+
+
+def _graph(context):
+    """The nodes, once the params file is known (its vehicle mode decides their environment)."""
+    params_file = LaunchConfiguration("params_file").perform(context)
+    env = launch_env(params_file)
     # As pitch-graph does: the metrics node reports progress, the vehicle drains it at the end.
     extra = {"vehicle_node": {"consumers": "metrics_node"},
              "metrics_node": {"consumer_name": "metrics_node"}}
     nodes = [Node(package=PACKAGE, executable=executable, name=name, output="screen",
-                  parameters=[params_file, extra.get(name, {})])
+                  parameters=[params_file, extra.get(name, {})], additional_env=env)
              for executable, name in NODES]
-    actions += nodes
     # The run ends with the vehicle (at a stop or after its duration): shut the rest down.
-    actions.append(RegisterEventHandler(OnProcessExit(target_action=nodes[-1],
-                                                      on_exit=[EmitEvent(event=Shutdown())])))
-    return LaunchDescription(actions)
+    return nodes + [RegisterEventHandler(OnProcessExit(target_action=nodes[-1],
+                                                       on_exit=[EmitEvent(event=Shutdown())]))]

@@ -66,3 +66,15 @@ def test_optional_foxglove_node_is_a_console_script_off_by_default():
             and getattr(c.func, "id", "") == "DeclareLaunchArgument"
             for k in c.keywords if k.arg == "default_value" and isinstance(k.value, ast.Constant)}
     assert args["foxglove"] == "false" and args["foxglove_port"] == "8765"
+
+
+def test_every_node_gets_the_environment_of_the_params_files_mode():
+    """The graph is built once the params file is known, each node with launch_env's additions
+    (the readers' DDS threads at SCHED_FIFO in realtime, as pitch-graph does)."""
+    tree = _tree()
+    graph = next(f for f in ast.walk(tree) if isinstance(f, ast.FunctionDef) and f.name == "_graph")
+    calls = [c for c in ast.walk(graph) if isinstance(c, ast.Call)]
+    assert any(getattr(c.func, "id", "") == "launch_env" for c in calls)
+    nodes = [c for c in calls if getattr(c.func, "id", "") == "Node"]
+    assert nodes and all(any(k.arg == "additional_env" for k in c.keywords) for c in nodes)
+    assert any(getattr(c.func, "id", "") == "OpaqueFunction" for c in ast.walk(tree) if isinstance(c, ast.Call))

@@ -311,3 +311,22 @@ def test_realtime_runs_the_readers_dds_threads_at_fifo_lockstep_does_not():
     assert launcher.graph_env("realtime", {var: "0"})[var] == "0"  # the user's own value stays
     env = launcher.graph_env("lockstep", {"PYTHONUNBUFFERED": "0"})
     assert env["PYTHONUNBUFFERED"] == "0" and env["RCUTILS_COLORIZED_OUTPUT"] == "0"
+
+
+def test_launch_env_follows_the_params_files_vehicle_mode(tmp_path):
+    """What the launch file adds to its nodes' environment (ros2 launch, no pitch-graph)."""
+    var = launcher.READER_DDS_FIFO_ENV
+    realtime = tmp_path / "rt.yaml"
+    realtime.write_text("vehicle_node:\n  ros__parameters: {mode: realtime}\n")
+    lockstep = tmp_path / "ls.yaml"
+    lockstep.write_text("vehicle_node:\n  ros__parameters: {mode: lockstep}\n")
+    unset = tmp_path / "none.yaml"
+    unset.write_text("metrics_node:\n  ros__parameters: {window_s: 2.0}\n")
+    assert launcher.launch_env(str(realtime), {})[var] == str(launcher.READER_DDS_FIFO)
+    assert var not in launcher.launch_env(str(lockstep), {})
+    assert launcher.launch_env(str(unset), {})[var] == str(launcher.READER_DDS_FIFO)  # the default
+    assert var not in launcher.launch_env(str(realtime), {var: "0"})  # the user's value stays
+    for name in ("braking", "ride"):  # the package's scenarios are realtime
+        assert launcher.launch_env(str(launcher.config_dir() / f"{name}.yaml"), {})[var] == str(launcher.READER_DDS_FIFO)
+    with pytest.raises(UsageError, match="cannot read"):
+        launcher.launch_env(str(tmp_path / "missing.yaml"), {})

@@ -51,7 +51,7 @@ from pitch_sim_pkg.launcher.config import (LAUNCHER_SECTION, MODES, NODE_ORDER, 
                                            RECORDER_CONSUMER,
                                            ROAD_END_MARGIN_M, SCENARIOS, apply_study_road,
                                            bag_name, build_run, config_dir, graph_params,
-                                           scenario_path, write_params_file)
+                                           load_params_file, scenario_path, write_params_file)
 from pitch_sim_pkg.launcher.report import METRICS_JSON, TIMING_JSON, report, summary_rows
 from pitch_sim_pkg.launcher.supervise import (STOP_ORDER, Child, executable, stop_all, vehicle_cpu,
                                               wait_for_line, watch)
@@ -191,6 +191,17 @@ def graph_env(mode: str, base: dict[str, str] | None = None) -> dict[str, str]:
     if mode == "realtime":
         env.setdefault(READER_DDS_FIFO_ENV, str(READER_DDS_FIFO))
     return env
+
+
+def launch_env(params_file: str, base: dict[str, str] | None = None) -> dict[str, str]:
+    """What ``ros2 launch pitch_sim.launch.py`` adds to its nodes' environment: what
+    :func:`graph_env` would change, for the vehicle's mode in ``params_file`` (its default,
+    realtime, when the file does not set it). UsageError (one line) on an unreadable file."""
+    base = dict(os.environ if base is None else base)
+    vehicle = load_params_file(Path(params_file)).get("vehicle_node", {})
+    default = next(p.default for p in vehicle_node_own_specs() if p.name == "mode")
+    mode = vehicle.get("mode", default)
+    return {k: v for k, v in graph_env(str(mode), base).items() if base.get(k) != v}
 
 
 def run_graph(args: argparse.Namespace, scenario: str, params: dict[str, dict[str, Any]],
