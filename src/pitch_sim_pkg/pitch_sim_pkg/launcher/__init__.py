@@ -43,8 +43,8 @@ import tempfile
 from pathlib import Path
 from typing import Any, Sequence
 
-from pitch_sim_pkg.contract.parameters import (FOXGLOVE_DEFAULT_PORT, GRAPH_FOXGLOVE_PORT,
-                                               foxglove_node_specs, vehicle_node_own_specs)
+from pitch_sim_pkg.contract.parameters import (FOXGLOVE_DEFAULT_PORT, GRAPH_FOXGLOVE_PORT, VEHICLE_NODE,
+                                               defaults, foxglove_node_specs, vehicle_node_own_specs)
 from pitch_sim_pkg.contract.schema import option_type
 from pitch_sim_pkg.core.params import ParameterError
 from pitch_sim_pkg.launcher.config import (LAUNCHER_SECTION, MODES, NODE_ORDER, NODE_TOPICS,
@@ -198,9 +198,8 @@ def launch_env(params_file: str, base: dict[str, str] | None = None) -> dict[str
     :func:`graph_env` would change, for the vehicle's mode in ``params_file`` (its default,
     realtime, when the file does not set it). UsageError (one line) on an unreadable file."""
     base = dict(os.environ if base is None else base)
-    vehicle = load_params_file(Path(params_file)).get("vehicle_node", {})
-    default = next(p.default for p in vehicle_node_own_specs() if p.name == "mode")
-    mode = vehicle.get("mode", default)
+    vehicle = load_params_file(Path(params_file)).get(VEHICLE_NODE, {})
+    mode = vehicle.get("mode", defaults(VEHICLE_NODE)["mode"])
     return {k: v for k, v in graph_env(str(mode), base).items() if base.get(k) != v}
 
 
