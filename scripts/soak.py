@@ -307,6 +307,24 @@ def floor_rows(r: dict, vt: dict) -> list[tuple[str, str]]:
              f"{fmt(share, 2)}×" + (" (a floor without a miss counts as one: a lower bound)" if late == 0 else ""))]
 
 
+def miss_spread(vt: dict) -> str:
+    """How the misses spread over the run (of the first ones the vehicle kept, ``misses_ns``):
+    the host's stalls come in bursts, so a few minutes can hold most of them and a floor measured
+    in other minutes compares little."""
+    misses, t0 = vt.get("misses_ns") or [], vt.get("t0_monotonic_ns")
+    if not misses or t0 is None:
+        return "–"
+    secs = [(m[0] - t0) // 1_000_000_000 for m in misses]
+    per_min: dict[int, int] = {}
+    for x in secs:
+        per_min[x // 60] = per_min.get(x // 60, 0) + 1
+    worst = max(per_min, key=per_min.get)
+    return (f"{len(set(secs))} seconds of the run hold {len(secs)} misses; the worst minute "
+            f"(minute {worst + 1}) {per_min[worst]}, the median minute "
+            f"{sorted(per_min.get(k, 0) for k in range(max(per_min) + 1))[max(per_min) // 2]}"
+            + ("" if len(secs) >= int(vt.get("missed") or 0) else " (the first ones only)"))
+
+
 def section(r: dict) -> str:
     s = r["summary"]
     vt = s.get("vehicle_timing") or {}
@@ -362,6 +380,7 @@ def section(r: dict) -> str:
         ("deadline misses (published > 1 ms after the deadline)",
          f"{fmt(vt.get('missed'))} ({fmt(vt.get('within_deadline_pct'), 3)} % within)"),
         *floor_rows(r, vt),
+        ("the misses over time", miss_spread(vt)),
         ("lateness p50 / p99 / max", f"{fmt(vt.get('lateness_p50_us'), 0)} / {fmt(vt.get('lateness_p99_us'), 0)} / "
                                       f"{fmt(vt.get('lateness_max_us'), 0)} µs"),
         ("samples missed by the metrics node", fmt(m.get("samples_missed"))),

@@ -3,8 +3,10 @@ metadata.yaml, compressions, crash-safe flushing and bad arguments."""
 
 from __future__ import annotations
 
+import gc
 import json
 import shutil
+import tracemalloc
 from pathlib import Path
 
 import pytest
@@ -81,6 +83,39 @@ def test_flush_interval_puts_messages_on_disk_before_close(tmp_path):
     shutil.copy(w.mcap_path, crash / "crash_0.mcap")
     assert bags.repair(crash).messages == 50
     w.close()
+
+
+def test_an_open_writer_keeps_about_a_kilobyte_a_chunk_and_nothing_a_message(tmp_path):
+    """What a long recording's writer grows by: the mcap Writer keeps one ChunkIndex per closed
+    chunk (with its message-index offsets) for the summary it writes at close, ~0.9 KB here;
+    nothing of the messages themselves. 2 chunks/s (the 0.5 s flush) is ~0.1 MiB a minute, the
+    soak's recorder growth (docs/RELIABILITY.md)."""
+    w = bags.BagWriter(tmp_path / "long")
+    w.add_topic("/sprung/pitch", SP)
+    data = bags.serialize(pitch_msg(7), SP)
+    t = [0]
+
+    def chunks(n: int, per_chunk: int) -> int:
+        """Retained bytes after n more chunks of per_chunk messages each."""
+        for _ in range(n):
+            for _ in range(per_chunk):
+                w.write("/sprung/pitch", data, t[0])
+                t[0] += 1000
+            w.flush()
+        gc.collect()
+        return tracemalloc.get_traced_memory()[0]
+
+    tracemalloc.start()
+    try:
+        base = chunks(20, 10)
+        few = chunks(300, 10) - base  # 300 chunks of 10 messages
+        base = chunks(20, 10)
+        many = chunks(300, 100) - base  # 300 chunks of 100 messages: 10x the messages
+    finally:
+        tracemalloc.stop()
+        w.close()
+    assert 100 * 300 < few < 2000 * 300, f"{few / 300:.0f} B a chunk"
+    assert abs(many - few) < 100 * 300, f"{few / 300:.0f} vs {many / 300:.0f} B a chunk"
 
 
 def test_writer_rejects_bad_arguments(tmp_path):
