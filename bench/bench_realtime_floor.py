@@ -16,6 +16,8 @@ The measure is the ratio of missed deadlines (a step published more than 1 ms af
 deadline): the vehicle's share of late steps over the floor's. A floor without a miss counts as
 one (the ratio is then a lower bound). Rounds are repeated (``--rounds``, default 3) and the
 median ratio is quoted with every round's counts: one run of a noisy shared VM says little.
+The rounds pooled (late steps summed) are quoted as well: the host's stalls come in bursts, and
+a burst in one round is outvoted by the median but not by the pooled ratio.
 
     python bench/bench_realtime_floor.py [--duration-s 20] [--rounds 3]
 """
@@ -43,6 +45,13 @@ def ratio(vehicle: dict, floor_summary: dict) -> float:
     """The vehicle's share of late steps over the floor's (the floor's: at least one miss)."""
     late, n, _ = missed_share(vehicle)
     return (late / n) / missed_share(floor_summary)[2] if n else float("nan")
+
+
+def pooled(summaries: list[dict | None]) -> dict:
+    """The rounds' runs as one: late steps and steps summed (a host stall lands in one round, so
+    a median of three can hide it; the pooled ratio does not)."""
+    got = [x for x in summaries if x is not None]
+    return {"missed": sum(int(x["missed"]) for x in got), "published": sum(int(x["published"]) for x in got)}
 
 
 def cell(summary: dict) -> str:
@@ -108,6 +117,13 @@ def main() -> int:
               f"{statistics.median(ratios['A_loaded']):.2f}× the loaded C floor's; "
               f"set-up B {statistics.median(ratios['B']):.2f}× the loaded C floor's (goal ≤ 2×), "
               f"{statistics.median(ratios['B_alone']):.2f}× the C floor's alone."]
+    pool = {key: pooled([r[key] for r in rows]) for key in rows[0]}
+    lines += ["", f"Pooled over the rounds (late steps summed; one host stall weighs in full): set-up A "
+              f"{cell(pool['A'])} against the C floor's {cell(pool['A_floor'])} alone "
+              f"({ratio(pool['A'], pool['A_floor']):.2f}×) and {cell(pool['A_loaded'])} loaded "
+              f"({ratio(pool['A'], pool['A_loaded']):.2f}×); set-up B {cell(pool['B'])} against the "
+              f"loaded C floor's {cell(pool['B_loaded'])} ({ratio(pool['B'], pool['B_loaded']):.2f}×) "
+              f"and {cell(pool['B_floor'])} alone ({ratio(pool['B'], pool['B_floor']):.2f}×)."]
     print("\n".join(lines))
     return 0
 
