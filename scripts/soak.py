@@ -31,6 +31,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections import Counter
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -315,13 +316,11 @@ def miss_spread(vt: dict) -> str:
     if not misses or t0 is None:
         return "–"
     secs = [(m[0] - t0) // 1_000_000_000 for m in misses]
-    per_min: dict[int, int] = {}
-    for x in secs:
-        per_min[x // 60] = per_min.get(x // 60, 0) + 1
-    worst = max(per_min, key=per_min.get)
+    per_min = Counter(x // 60 for x in secs)
+    (worst, most), = per_min.most_common(1)
+    minutes = sorted(per_min[k] for k in range(max(per_min) + 1))  # with the minutes of none; lower median
     return (f"{len(set(secs))} seconds of the run hold {len(secs)} misses; the worst minute "
-            f"(minute {worst + 1}) {per_min[worst]}, the median minute "
-            f"{sorted(per_min.get(k, 0) for k in range(max(per_min) + 1))[max(per_min) // 2]}"
+            f"(minute {worst + 1}) {most}, the median minute {minutes[(len(minutes) - 1) // 2]}"
             + ("" if len(secs) >= int(vt.get("missed") or 0) else " (the first ones only)"))
 
 
