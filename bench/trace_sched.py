@@ -15,7 +15,9 @@ takes the vehicle's misses from its timing summary (``misses_ns``: deadline, wok
 on time.monotonic_ns), and says miss by miss what the stepping thread was doing between the
 deadline and the publication: off its CPU waiting (the GIL or a lock: who woke it), preempted
 (by whom), or on its CPU all along with nothing else there (the vCPU itself, or slow code); and
-which other threads ran on the stepping thread's CPU meanwhile.
+which other threads ran on the stepping thread's CPU meanwhile. With ``--holds`` it explains
+the publications held longer than 0.5 ms after an on-time wake-up instead (``holds_ns``): far
+more frequent than misses, so a short trace has enough of them.
 
     sudo python bench/trace_sched.py [--trace-s 2] [--duration-s 20] [--graph-arg=--set ...]
     sudo python bench/trace_sched.py --per-miss --trace-s 10 --duration-s 20 --graph-arg=--set \
@@ -254,7 +256,8 @@ def per_miss(a: argparse.Namespace, env: dict) -> int:
         print("trace_sched: no trace, or no vehicle_node process", file=sys.stderr)
         return 1
     t0, t1 = ev[0][1], ev[-1][1]
-    misses = [m for m in vt["misses_ns"] if t0 <= m[0] and m[2] <= t1]
+    which = "holds_ns" if a.holds else "misses_ns"  # --holds: the publications held > 0.5 ms
+    misses = [m for m in vt[which] if t0 <= m[0] and m[2] <= t1]
     kinds: collections.Counter = collections.Counter()
     times = [e[1] for e in ev]
     c_misses = [m for m in (c_summary or {}).get("misses_ns", []) if t0 <= m[0] and m[2] <= t1]
@@ -280,8 +283,11 @@ def per_miss(a: argparse.Namespace, env: dict) -> int:
     args = " ".join(a.graph_arg) or "(defaults)"
     print(f"## Scheduler trace, miss by miss{': ' + a.label if a.label else ''} (pitch-graph ride {args})\n")
     print(f"{(t1 - t0) / 1e9:.2f} s traced ({len(ev)} events) of a {a.duration_s:g} s run; "
-          f"{len(misses)} of the run's {vt['missed']} misses fall in it (of {vt['published']} steps). "
-          "Per miss: when (ms into the trace), how late it was published and woke up (µs after the "
+          + (f"{len(misses)} of the run's {len(vt['holds_ns'])} held publications (woken up -> "
+             f"published > 0.5 ms; {vt['missed']} misses) fall in it (of {vt['published']} steps). "
+             if a.holds else
+             f"{len(misses)} of the run's {vt['missed']} misses fall in it (of {vt['published']} steps). ")
+          + "Per miss: when (ms into the trace), how late it was published and woke up (µs after the "
           "deadline), the stepping thread's spans off its CPU between the deadline and the "
           "publication (state: S sleeping on a lock or the GIL, R preempted; µs), the other threads "
           "on its CPU meanwhile (µs), and the verdict.\n")
@@ -350,6 +356,9 @@ def main() -> int:
     ap.add_argument("--label", default="", help="--per-miss: words for the heading (e.g. before)")
     ap.add_argument("--beside", action="store_true",
                     help="--per-miss: the C pacer beside the graph all along, its misses explained too")
+    ap.add_argument("--holds", action="store_true",
+                    help="--per-miss: explain the vehicle's held publications (woken up -> published "
+                    "> 0.5 ms, the timing summary's holds_ns) instead of its misses")
     ap.add_argument("--per-miss", action="store_true",
                     help="explain each of the vehicle's misses in the trace (see the docstring)")
     a = ap.parse_args()

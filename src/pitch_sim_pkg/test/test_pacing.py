@@ -43,6 +43,10 @@ def test_timing_stats_split_wake_up_from_publish():
     assert s["missed"] == 2 and s["woke_late"] == 1
     assert s["wake_max_us"] == pytest.approx(3000.0)
     assert s["wake_p50_us"] == pytest.approx(5.0)
+    # the publication's own time, woken up -> published: one held (> 0.5 ms), the slow one
+    assert s["publish_held"] == 1 and s["publish_max_us"] == pytest.approx(1500.0)
+    assert s["publish_p50_us"] == pytest.approx(45.0)
+    assert s["holds_ns"] == [[50_000_000, 50_005_000, 51_505_000]]
     # each miss with its instants, for a scheduler trace on the same clock
     assert s["misses_ns"] == [[7_000_000, 10_000_000, 10_040_000], [50_000_000, 50_005_000, 51_505_000]]
 

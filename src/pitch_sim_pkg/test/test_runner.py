@@ -97,13 +97,19 @@ _NODE = ("import rclpy; from std_msgs.msg import String; rclpy.init(); "
          "n = rclpy.create_node('profile_probe'); n.create_publisher(String, '/probe', 1); print('up')")
 
 
-def test_the_profile_sets_only_the_writer_heartbeat_and_the_announcement_period():
+def test_the_profile_sets_only_the_writer_heartbeat_and_the_start_up_announcements():
     root = ET.parse(runner.FASTDDS_PROFILES).getroot()
     (part,) = root.iter(_DDS + "participant")
     assert part.get("is_default_profile") == "true"
-    lease = part.find(f"{_DDS}rtps/{_DDS}builtin/{_DDS}discovery_config/{_DDS}leaseAnnouncement")
-    assert (int(lease.find(_DDS + "sec").text), int(lease.find(_DDS + "nanosec").text)) == (0, 250_000_000)
-    assert [e.tag for e in part.iter() if len(e) == 0] == [_DDS + "sec", _DDS + "nanosec"]
+    disc = part.find(f"{_DDS}rtps/{_DDS}builtin/{_DDS}discovery_config")
+    # 40 announcements 250 ms apart at start-up, then Fast DDS' own period: not set (the
+    # announcement holds the participant's send lock, which a realtime publication waits for)
+    assert disc.find(_DDS + "leaseAnnouncement") is None
+    init = disc.find(_DDS + "initialAnnouncements")
+    period = init.find(_DDS + "period")
+    assert int(init.find(_DDS + "count").text) == 40
+    assert (int(period.find(_DDS + "sec").text), int(period.find(_DDS + "nanosec").text)) == (0, 250_000_000)
+    assert [e.tag for e in part.iter() if len(e) == 0] == [_DDS + "count", _DDS + "sec", _DDS + "nanosec"]
     (writer,) = root.iter(_DDS + "data_writer")
     assert writer.get("is_default_profile") == "true"
     hb = writer.find(f"{_DDS}times/{_DDS}heartbeat_period")

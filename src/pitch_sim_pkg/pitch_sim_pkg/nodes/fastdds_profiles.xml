@@ -11,11 +11,19 @@
   instead of 7-10x, and 0 of 10 with this profile (docs/NODES.md, "Flow control"). A heartbeat
   is a few bytes per writer and reader: 20 a second costs nothing measurable.
 
-  And the participants' discovery announcement, every 250 ms instead of 3 s: a process that
-  misses the first exchange with a new one (it happens: 3 of 7 lockstep braking runs here,
-  2026-12-22) learns of it at the next announcement only, and the vehicle, waiting for its
-  consumers to see its writers, started 3.1-3.2 s late; with 250 ms, 0 of 9 (start wait 0.26-0.6
-  s). An announcement is one small datagram per peer.
+  And the participants' discovery announcements at start-up: 40 every 250 ms (the first 10 s)
+  instead of Fast DDS' 5 every 100 ms, then every 3 s (its default). A process that misses the
+  first exchange with a new one learns of it at the next announcement only, and the vehicle,
+  waiting for its consumers to see its writers, started 3.1-3.2 s late (3 of 7 lockstep braking
+  runs, 2026-12-22; with announcements every 250 ms all along, 0 of 9). Not every 250 ms all
+  along: the participant's event thread sends each announcement to every peer over UDP, and a
+  realtime vehicle's publication meanwhile waits ~0.4 ms on a lock that thread holds (the
+  participant's send lock, by all appearances): a scheduler trace of held publications
+  (bench/trace_sched.py, per miss, holds; 2026-12-24) put 20 of 23 publications held > 0.5 ms
+  on a wait the vehicle's own event thread ended, 250 ms apart, the other processes' UDP
+  receive threads running meanwhile. With this profile: 6, 13 and 6 such
+  holds in three 60 s realtime rides against 19, 43 and 26 side by side with 250 ms all along;
+  8 lockstep braking runs started 0.23-0.47 s after the vehicle was made (0.25-0.85 s before).
   Nothing else is set; every QoS policy is still the node's own (ROS QoS wins).
 -->
 <dds xmlns="http://www.eprosima.com">
@@ -24,10 +32,13 @@
       <rtps>
         <builtin>
           <discovery_config>
-            <leaseAnnouncement>
-              <sec>0</sec>
-              <nanosec>250000000</nanosec>
-            </leaseAnnouncement>
+            <initialAnnouncements>
+              <count>40</count>
+              <period>
+                <sec>0</sec>
+                <nanosec>250000000</nanosec>
+              </period>
+            </initialAnnouncements>
           </discovery_config>
         </builtin>
       </rtps>

@@ -177,25 +177,35 @@ class TimingStats:
 
     Bins of ``bin_ns`` (10 µs) up to ``max_ns`` (50 ms), an overflow count and exact maxima:
     p50/p99 to within one bin, no allocation per step. With the wake-up instants, also the
-    wake-up lateness alone: a miss can be put on the OS (woke late) or on the publish.
+    wake-up lateness alone and the publication's own time (woken up -> published): a miss can be
+    put on the OS (woke late) or on the publish, and the publications held for longer than
+    ``held_ns`` (a lock, the GIL, a stall) are counted well before they add up to a miss.
     """
 
     def __init__(self, bin_ns: int = 10_000, max_ns: int = 50_000_000, deadline_ns: int = 1_000_000,
-                 max_misses: int = 1000) -> None:
+                 max_misses: int = 1000, held_ns: int = 500_000) -> None:
         n = max_ns // bin_ns
         self.late = _Histogram(bin_ns, n, deadline_ns)  # deadline -> published
         self.wake = _Histogram(bin_ns, n, deadline_ns)  # deadline -> woken up
+        self.publish = _Histogram(bin_ns, n, held_ns)  # woken up -> published
         self.interval = _Histogram(bin_ns, n, 2**62)  # published -> next published
         self.count = 0
         self._last_pub = 0
         # The first max_misses misses as (deadline, woken up, published) on time.monotonic_ns:
         # a scheduler trace on the same clock tells what held each one (bench/trace_sched.py).
         self.misses: list[tuple[int, int, int]] = []
-        self._deadline_ns, self._max_misses = deadline_ns, max_misses
+        # The same of the first max_misses publications held longer than held_ns: far more
+        # frequent than misses, the same causes (a lock, the GIL), so a short trace has some.
+        self.holds: list[tuple[int, int, int]] = []
+        self._deadline_ns, self._max_misses, self._held_ns = deadline_ns, max_misses, held_ns
 
     def record(self, deadline_ns: int, published_ns: int, woke_ns: int | None = None) -> None:
         if woke_ns is not None:
             self.wake.add(woke_ns - deadline_ns)
+            held = published_ns - woke_ns
+            self.publish.add(held)
+            if held > self._held_ns and len(self.holds) < self._max_misses:
+                self.holds.append((deadline_ns, woke_ns, published_ns))
         late = published_ns - deadline_ns
         self.late.add(late)
         if late > self._deadline_ns and len(self.misses) < self._max_misses:
@@ -206,9 +216,11 @@ class TimingStats:
         self.count += 1
 
     def summary(self) -> dict[str, Any]:
-        """Counts, % within the deadline, lateness, wake-up and publish-interval p50/p99/max (µs),
-        and the first misses (``misses_ns``: [deadline, woken up or -1, published], monotonic ns)."""
-        n, late, wake, iv = self.count, self.late, self.wake, self.interval
+        """Counts, % within the deadline, lateness, wake-up, publication (woken up -> published;
+        ``publish_held``: how many took longer than ``held_ns``) and publish-interval p50/p99/max
+        (µs), the first misses (``misses_ns``: [deadline, woken up or -1, published], monotonic ns)
+        and the first held publications (``holds_ns``, the same)."""
+        n, late, wake, iv, pub = self.count, self.late, self.wake, self.interval, self.publish
         return {
             "published": n,
             "missed": late.over,  # published later than deadline_ns after the step's deadline
@@ -224,5 +236,10 @@ class TimingStats:
             "wake_p50_us": wake.quantile_us(0.5),
             "wake_p99_us": wake.quantile_us(0.99),
             "wake_max_us": wake.max / 1000.0,
+            "publish_p50_us": pub.quantile_us(0.5),
+            "publish_p99_us": pub.quantile_us(0.99),
+            "publish_max_us": pub.max / 1000.0,
+            "publish_held": pub.over,
             "misses_ns": [list(m) for m in self.misses],
+            "holds_ns": [list(m) for m in self.holds],
         }
