@@ -16,7 +16,7 @@ on time.monotonic_ns), and says miss by miss what the stepping thread was doing 
 deadline and the publication: off its CPU waiting (the GIL or a lock: who woke it), preempted
 (by whom), or on its CPU all along with nothing else there (the vCPU itself, or slow code); and
 which other threads ran on the stepping thread's CPU meanwhile. With ``--holds`` it explains
-the publications held longer than 0.5 ms after an on-time wake-up instead (``holds_ns``): far
+the publications held longer than 0.5 ms from the wake-up instead (``holds_ns``): far
 more frequent than misses, so a short trace has enough of them.
 
     sudo python bench/trace_sched.py [--trace-s 2] [--duration-s 20] [--graph-arg=--set ...]
