@@ -154,14 +154,16 @@ def explain_miss(ev: list[tuple], times: list[int], tid: int, home: tuple[list[i
     to its publication): its off-CPU spans (state, µs, who woke it) and the other threads that
     ran on its CPU meanwhile (name -> µs). ``times``: the events' instants; ``home``: where tid
     was switched (``cpu_changes``), for its CPU as the window opens; ``owners``: thread id ->
-    its process's name, to say whose thread woke it."""
+    its process's name, to say whose thread woke it. Each off-CPU span is (state, µs, waker's
+    name, waker's thread id or None)."""
     owners = owners or {}
     i0 = bisect.bisect_left(times, start_ns - 50_000_000)  # 50 ms of history: who is on a CPU
     j = bisect.bisect_left(home[0], i0) - 1
     cpu = home[1][j] if j >= 0 else None
     since = None  # when tid left its CPU
     state = woken_by = ""
-    off: list[tuple[str, float, str]] = []
+    waker: int | None = None
+    off: list[tuple[str, float, str, int | None]] = []
     on_cpu: dict[int, tuple[int, str, int]] = {}  # cpu -> (pid, comm, since)
     others: dict[str, float] = collections.defaultdict(float)
 
@@ -179,16 +181,17 @@ def explain_miss(ev: list[tuple], times: list[int], tid: int, home: tuple[list[i
         if e[0] == "wakeup":
             if e[4] == tid:
                 woken_by = f"{e[3]} ({owners[e[5]]})" if e[5] in owners else e[3]
+                waker = e[5]
             continue
         _, t, c, prev, pstate, ncomm, nxt = e
         count(c, t)
         on_cpu[c] = (nxt, ncomm, t)
         if prev == tid:
-            cpu, since, state, woken_by = c, t, pstate, ""
+            cpu, since, state, woken_by, waker = c, t, pstate, "", None
         if nxt == tid:
             cpu = c
             if since is not None and t > start_ns:
-                off.append((state, (t - max(since, start_ns)) / 1e3, woken_by))
+                off.append((state, (t - max(since, start_ns)) / 1e3, woken_by, waker))
             since = None
     if cpu is not None:
         count(cpu, end_ns)
@@ -208,7 +211,7 @@ def cpu_changes(ev: list[tuple], tid: int) -> tuple[list[int], list[int]]:
 def miss_kind(x: dict) -> str:
     """One phrase per miss: what the stepping thread lost most of its time to."""
     if x["off"]:
-        state, _, waker = max(x["off"], key=lambda o: o[1])
+        state, _, waker, _ = max(x["off"], key=lambda o: o[1])
         if state.startswith("R"):
             return "preempted by " + (max(x["others"], key=x["others"].get) if x["others"] else "?")
         return f"waited ({state}), woken by {waker or '?'}"
@@ -264,22 +267,47 @@ def per_miss(a: argparse.Namespace, env: dict) -> int:
     c_times = sorted(m[0] for m in (c_summary or {}).get("misses_ns", []))
     v_times = sorted(m[0] for m in vt["misses_ns"])
 
-    def explain_rows(tid, which, others_times, counter):
-        out, home = [], cpu_changes(ev, tid)
+    homes: dict[int, tuple[list[int], list[int]]] = {}
+
+    def home_of(tid: int) -> tuple[list[int], list[int]]:
+        if tid not in homes:
+            homes[tid] = cpu_changes(ev, tid)
+        return homes[tid]
+
+    def waker_meanwhile(x: dict, start_ns: int, end_ns: int) -> str:
+        """What the thread that ended the longest wait did in the same window (its own
+        spans off its CPU, and the verdict): a lock holder that lost its CPU shows here."""
+        waits = [o for o in x["off"] if o[3] is not None and not o[0].startswith("R")]
+        if not waits:
+            return "–"
+        tid = max(waits, key=lambda o: o[1])[3]
+        y = explain_miss(ev, times, tid, home_of(tid), start_ns, end_ns, names, owners)
+        off = ", ".join(f"{st} {us:.0f}" for st, us, *_ in y["off"]) or "on its CPU"
+        return f"{off}: {miss_kind(y)}"
+
+    def explain_rows(tid, which, others_times, counter, step0_ns=None):
+        out, home = [], home_of(tid)
         for deadline, woke, published in which:
             x = explain_miss(ev, times, tid, home, deadline, published, names, owners)
             kind = miss_kind(x)
             counter[kind] += 1
             others = ", ".join(f"{n} {us:.0f}" for n, us in sorted(x["others"].items(), key=lambda kv: -kv[1])[:3])
-            off = ", ".join(f"{st} {us:.0f}" for st, us, _ in x["off"]) or "none"
+            off = ", ".join(f"{st} {us:.0f}" for st, us, *_ in x["off"]) or "none"
             burst = ((" | yes" if within(deadline, others_times, BURST_NS) else " | no")
                      if c_summary is not None else "")
-            out.append(f"| {(deadline - t0) / 1e6:.1f} | {(published - deadline) / 1e3:.0f} | "
+            step = f"{(deadline - step0_ns) // 1_000_000 % 100}" if step0_ns is not None else "–"
+            out.append(f"| {(deadline - t0) / 1e6:.1f} | {step} | {(published - deadline) / 1e3:.0f} | "
                        + (f"{(woke - deadline) / 1e3:.0f}" if woke >= 0 else "–")
-                       + f" | {off} | {others or 'none'} | {kind}{burst} |")
+                       + f" | {off} | {others or 'none'} | {kind}{burst} | "
+                       + f"{waker_meanwhile(x, deadline, published)} |")
         return out
 
-    rows = explain_rows(vehicle, misses, c_times, kinds)
+    def header() -> None:
+        print(f"| ms | step % 100 | late (µs) | woke (µs) | off its CPU (state µs) | others on its "
+              f"CPU (µs) | verdict{burst_col[0]} | the waker meanwhile |")
+        print("|---|---|---|---|---|---|---|" + burst_col[1] + "---|")
+
+    rows = explain_rows(vehicle, misses, c_times, kinds, vt["t0_monotonic_ns"])
     args = " ".join(a.graph_arg) or "(defaults)"
     print(f"## Scheduler trace, miss by miss{': ' + a.label if a.label else ''} (pitch-graph ride {args})\n")
     print(f"{(t1 - t0) / 1e9:.2f} s traced ({len(ev)} events) of a {a.duration_s:g} s run; "
@@ -287,13 +315,13 @@ def per_miss(a: argparse.Namespace, env: dict) -> int:
              f"published > 0.5 ms; {vt['missed']} misses) fall in it (of {vt['published']} steps). "
              if a.holds else
              f"{len(misses)} of the run's {vt['missed']} misses fall in it (of {vt['published']} steps). ")
-          + "Per miss: when (ms into the trace), how late it was published and woke up (µs after the "
-          "deadline), the stepping thread's spans off its CPU between the deadline and the "
-          "publication (state: S sleeping on a lock or the GIL, R preempted; µs), the other threads "
-          "on its CPU meanwhile (µs), and the verdict.\n")
+          + "Per miss: when (ms into the trace), its step modulo 100 (the metrics node's cycle), how "
+          "late it was published and woke up (µs after the deadline), the stepping thread's spans "
+          "off its CPU between the deadline and the publication (state: S sleeping on a lock or the "
+          "GIL, R preempted; µs), the other threads on its CPU meanwhile (µs), the verdict, and "
+          "what the thread that ended its longest wait did meanwhile (its own spans and verdict).\n")
     burst_col = (f" | the other loop missed within {BURST_NS / 1e6:g} ms", "---|") if c_summary is not None else ("", "")
-    print(f"| ms | late (µs) | woke (µs) | off its CPU (state µs) | others on its CPU (µs) | verdict{burst_col[0]} |")
-    print("|---|---|---|---|---|---|" + burst_col[1])
+    header()
     for r in rows[:a.rows]:
         print(r)
     print("\nVerdicts: " + "; ".join(f"{n} × {k}" for k, n in kinds.most_common()) if kinds else "\nNo miss in the trace.")
@@ -304,8 +332,7 @@ def per_miss(a: argparse.Namespace, env: dict) -> int:
               f"bench_graph.CBeside): {len(c_misses)} of its {c_summary['missed']} misses fall in the "
               f"trace (of {c_summary['published']} steps); its thread's spans, the same way (woke: "
               "its sleep's end, – when it had no sleep).\n")
-        print(f"| ms | late (µs) | woke (µs) | off its CPU (state µs) | others on its CPU (µs) | verdict{burst_col[0]} |")
-        print("|---|---|---|---|---|---|" + burst_col[1])
+        header()
         for r in c_rows[:a.rows]:
             print(r)
         print("\nVerdicts: " + "; ".join(f"{n} × {k}" for k, n in c_kinds.most_common()) if c_kinds
