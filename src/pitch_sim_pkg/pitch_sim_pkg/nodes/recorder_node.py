@@ -20,14 +20,28 @@ publishes ``ConsumerProgress`` with the last step it has written on every topic 
 so a lockstep vehicle never outruns it and no writer drops a sample the recorder has not got.
 Each topic's ``offered_qos_profiles`` and ``topic_type_hash`` are those its matched publishers
 announce (rclpy's get_publishers_info_by_topic), as rosbag2 records them.
+
+Two DDS participants, each with a thread of its own: node ``recorder`` subscribes to the
+vehicle's topics (contract/topics.py VEHICLE_TYPES) and reports the lockstep progress, node
+``recorder_inputs`` (a second rclpy context) to every other topic. Why: Fast DDS delivers over
+shared memory into one port per receiving participant, and every writer that pushes a sample
+into a port takes that port's lock. With one participant the road, brake and metrics nodes'
+writers shared the recorder's port with the vehicle's, and a realtime vehicle's publication
+waited, 0.5-1 ms, behind the recorder's listener, which was itself waiting on one of those
+processes (scheduler trace of held publications, 2026-12-24, docs/BENCHMARKS.md: 5 of 7, the
+listener's own wait ended by road_profile_node 3 times, by brake_node and metrics_node once
+each). Now only the vehicle pushes into the port it delivers to. Both nodes write the one bag,
+under one lock.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -151,31 +165,63 @@ def step_reader(msgtype: str) -> Callable[[bytes], int] | None:
     return step_of_stamped_cdr if msgtype in VEHICLE_TYPES else None
 
 
+#: Node name of the recorder's second participant (every topic but the vehicle's).
+INPUTS_NODE = "recorder_inputs"
+
+
+class Shared:
+    """What the recorder's two participants share: the bag (``writer``, written under ``lock``:
+    each participant has a thread of its own) and, per topic, its counts and subscription."""
+
+    def __init__(self, writer: Any) -> None:
+        self.writer = writer
+        self.lock = threading.Lock()
+        self.stats: dict[str, TopicStats] = {}
+        self.subs: dict[str, Any] = {}
+
+    def flush_if_due(self) -> None:
+        with self.lock:
+            self.writer.flush_if_due()
+
+
+def on_vehicle_side(msgtype: str) -> bool:
+    """Whether a topic of ``msgtype`` is taken by the vehicle's participant (node ``recorder``),
+    else by the other one (INPUTS_NODE): see the module docstring."""
+    return bags.normalize_type(msgtype) in VEHICLE_TYPES
+
+
 class Recorder(Node):
     """Subscribes to the graph's topics raw and writes every message into the bag.
 
     ``topics``: exactly these (None: every pitch_sim topic, discovered as they appear);
     ``lockstep``: report the progress as ``consumer`` (the last step written on every vehicle
-    topic, contract/topics.py VEHICLE_TYPES).
+    topic, contract/topics.py VEHICLE_TYPES). ``vehicle_side``: this node takes the vehicle's
+    topics (and reports the progress), else every other one; ``shared``: the bag and the
+    per-topic state it shares with the other side (a writer: its own).
     """
 
-    def __init__(self, writer: bags.BagWriter, topics: list[str] | None, lockstep: bool,
+    def __init__(self, writer: Any, topics: list[str] | None, lockstep: bool,
                  consumer: str, discovery_period_s: float = 0.1,
-                 wait_for: Sequence[str] = ()) -> None:
-        super().__init__("recorder")
+                 wait_for: Sequence[str] = (), *, vehicle_side: bool = True,
+                 shared: Shared | None = None, context: Any = None) -> None:
+        super().__init__("recorder" if vehicle_side else INPUTS_NODE, context=context)
         refuse_undeclared(self)  # `ros2 param set` of a name it lacks: one line
-        self.writer = writer
+        self.shared = shared if shared is not None else Shared(writer)
+        self.writer = self.shared.writer
+        self.vehicle_side = vehicle_side
         self.wanted = set(topics) if topics else None
-        self.stats: dict[str, TopicStats] = {}
-        self.subs: dict[str, Any] = {}
+        self.stats = self.shared.stats
+        self.subs = self.shared.subs
         self.last_step: dict[str, int] = {}
         # ready for the start once it records every vehicle topic it wants and those of
         # ``wait_for`` (the graph's other writers), matched
         ready = [t for t in VEHICLE_TOPIC_NAMES if self.wanted is None or t in self.wanted]
         ready += [t for t in wait_for if t not in ready and (self.wanted is None or t in self.wanted)]
-        self.flow = FlowClient(self, consumer, ready=lambda: self._matched(ready)) if lockstep else None
+        self.flow = (FlowClient(self, consumer, ready=lambda: self._matched(ready))
+                     if lockstep and vehicle_side else None)
         self.create_timer(discovery_period_s, self.discover)
-        self.create_timer(0.1, self.writer.flush_if_due)
+        if vehicle_side:
+            self.create_timer(0.1, self.shared.flush_if_due)
         self.discover()
 
     def _records(self, name: str, msgtype: str) -> bool:
@@ -187,7 +233,8 @@ class Recorder(Node):
         return msgtype.startswith(bags.PITCH_PACKAGE + "/") or name in bags.PITCH_TOPICS
 
     def _matched(self, topics: list[str]) -> bool:
-        """Whether every topic of ``topics`` has a subscription matched with a publisher."""
+        """Whether every topic of ``topics`` has a subscription matched with a publisher (on
+        either side)."""
         subs = self.subs
         return all(subs.get(t) is not None and subs[t].get_publisher_count() > 0 for t in topics)
 
@@ -196,7 +243,7 @@ class Recorder(Node):
             if name in self.subs or not types:
                 continue
             msgtype = bags.normalize_type(types[0])
-            if not self._records(name, msgtype):
+            if on_vehicle_side(msgtype) != self.vehicle_side or not self._records(name, msgtype):
                 continue
             infos = self.get_publishers_info_by_topic(name)
             if not infos:
@@ -210,8 +257,9 @@ class Recorder(Node):
             try:
                 cls = message_class(msgtype)
                 # As rosbag2: the QoS and type hash the matched publishers offer.
-                self.writer.add_topic(name, msgtype, qos=offered_profiles(infos),
-                                      type_hash=type_hash_of(infos))
+                with self.shared.lock:
+                    self.writer.add_topic(name, msgtype, qos=offered_profiles(infos),
+                                          type_hash=type_hash_of(infos))
             except (ImportError, AttributeError, bags.BagError) as exc:
                 self.get_logger().warning(f"not recording {name} [{msgtype}]: {exc}")
                 self.subs[name] = None
@@ -225,13 +273,15 @@ class Recorder(Node):
         # The per-message path: a few bound methods, nothing looked up by name (at 10 k msg/s in
         # lockstep every Python operation here costs throughput).
         write = self.writer.writer_for(topic)
+        lock = self.shared.lock  # the other side writes the same bag from its thread
         stats = self.stats[topic]
         note = stats.note
         time_ns = time.time_ns
         step_of = step_reader(msgtype) if self.flow is not None else None
         if step_of is None:
             def on_message(data: bytes, info: Any) -> None:
-                write(data, time_ns())
+                with lock:
+                    write(data, time_ns())
                 note(info)
         else:
             flow, last = self.flow, self.last_step
@@ -239,7 +289,8 @@ class Recorder(Node):
             values = last.values
 
             def on_message(data: bytes, info: Any) -> None:
-                write(data, time_ns())
+                with lock:
+                    write(data, time_ns())
                 note(info)
                 step = step_of(data)
                 if step > last[topic]:
@@ -286,6 +337,17 @@ def _drain(executor, received: Callable[[], int], idle_s: float = 0.3, limit_s: 
             return
 
 
+def _spin_while(executor: Any, spinning: threading.Event) -> None:
+    """The second participant's thread: spin until ``spinning`` is cleared."""
+    while spinning.is_set():
+        executor.spin_once(timeout_sec=0.1)
+
+
+def writer_lock(node: Recorder | None) -> Any:
+    """The bag's lock (the node's, shared by both sides), or a no-op before a node exists."""
+    return node.shared.lock if node is not None else contextlib.nullcontext()
+
+
 def record(args: argparse.Namespace) -> int:
     params = load_params_json(args.params_json)
     path = resolve_output(args.output)
@@ -295,24 +357,47 @@ def record(args: argparse.Namespace) -> int:
     stop = StopRequest().install()
     use_project_dds_profile()
     rclpy.init(args=args.ros_args, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
+    inputs_context = rclpy.Context()  # the second participant (module docstring)
+    rclpy.init(args=args.ros_args, context=inputs_context,
+               signal_handler_options=SignalHandlerOptions.NO)
+    node = inputs = None
+    spinning = threading.Event()
+    inputs_thread = None
     try:
-        node = Recorder(writer, args.topics, args.lockstep, args.consumer, wait_for=args.wait_for)
-        executor = make_executor()
+        shared = Shared(writer)
+        node = Recorder(writer, args.topics, args.lockstep, args.consumer, wait_for=args.wait_for,
+                        shared=shared)
+        inputs = Recorder(writer, args.topics, False, args.consumer, vehicle_side=False,
+                          shared=shared, context=inputs_context)
+        executor, inputs_executor = make_executor(), make_executor(inputs_context)
         executor.add_node(node)
+        inputs_executor.add_node(inputs)
         said = raise_reader_dds_threads()
         print(f"pitch-record: bag {path}" + (f"; {said}" if said else ""), flush=True)
+        spinning.set()
+        inputs_thread = threading.Thread(target=_spin_while, args=(inputs_executor, spinning),
+                                         name="record-inputs", daemon=True)
+        inputs_thread.start()
         deadline = time.monotonic() + args.duration_s if args.duration_s else None
         while not stop.requested and (deadline is None or time.monotonic() < deadline):
             executor.spin_once(timeout_sec=0.1)
+        spinning.clear()
+        inputs_thread.join(timeout=5.0)
         _drain(executor, node.received_total)
+        _drain(inputs_executor, node.received_total, idle_s=0.05)
         summary = node.summary()
     finally:
+        spinning.clear()
+        if inputs_thread is not None:
+            inputs_thread.join(timeout=5.0)
         received = {k: v["received"] for k, v in (node.summary() if node else {}).items()}
-        writer.close(received=received, custom={"record_summary": json.dumps(
-            node.summary() if node else {}, sort_keys=True)})
-        if node is not None:
-            node.destroy_node()
+        with writer_lock(node):
+            writer.close(received=received, custom={"record_summary": json.dumps(
+                node.summary() if node else {}, sort_keys=True)})
+        for n in (inputs, node):
+            if n is not None:
+                n.destroy_node()
+        inputs_context.try_shutdown()
         rclpy.try_shutdown()
     total = sum(v["received"] for v in summary.values())
     detail = ", ".join(f"{k} {v['received']}" + (f" (lost {v['lost']})" if v["lost"] else "")
