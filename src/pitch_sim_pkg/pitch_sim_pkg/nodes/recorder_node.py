@@ -337,10 +337,15 @@ def _drain(executor, received: Callable[[], int], idle_s: float = 0.3, limit_s: 
             return
 
 
-def _spin_while(executor: Any, spinning: threading.Event) -> None:
-    """The second participant's thread: spin until ``spinning`` is cleared."""
-    while spinning.is_set():
-        executor.spin_once(timeout_sec=0.1)
+def spin_while(executor: Any, spinning: threading.Event, failed: list[BaseException]) -> None:
+    """The second participant's thread: spin until ``spinning`` is cleared. An exception ends
+    it into ``failed``, for the main thread to raise: the recorder stops as it would have with
+    one participant, never records on with the other topics silently gone."""
+    try:
+        while spinning.is_set():
+            executor.spin_once(timeout_sec=0.1)
+    except BaseException as exc:  # noqa: BLE001 - handed to the main thread
+        failed.append(exc)
 
 
 def writer_lock(node: Recorder | None) -> Any:
@@ -362,6 +367,7 @@ def record(args: argparse.Namespace) -> int:
                signal_handler_options=SignalHandlerOptions.NO)
     node = inputs = None
     spinning = threading.Event()
+    failed: list[BaseException] = []
     inputs_thread = None
     try:
         shared = Shared(writer)
@@ -375,14 +381,16 @@ def record(args: argparse.Namespace) -> int:
         said = raise_reader_dds_threads()
         print(f"pitch-record: bag {path}" + (f"; {said}" if said else ""), flush=True)
         spinning.set()
-        inputs_thread = threading.Thread(target=_spin_while, args=(inputs_executor, spinning),
+        inputs_thread = threading.Thread(target=spin_while, args=(inputs_executor, spinning, failed),
                                          name="record-inputs", daemon=True)
         inputs_thread.start()
         deadline = time.monotonic() + args.duration_s if args.duration_s else None
-        while not stop.requested and (deadline is None or time.monotonic() < deadline):
+        while not stop.requested and not failed and (deadline is None or time.monotonic() < deadline):
             executor.spin_once(timeout_sec=0.1)
         spinning.clear()
         inputs_thread.join(timeout=5.0)
+        if failed:
+            raise failed[0]
         _drain(executor, node.received_total)
         _drain(inputs_executor, node.received_total, idle_s=0.05)
         summary = node.summary()
