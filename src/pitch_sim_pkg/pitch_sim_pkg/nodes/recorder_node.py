@@ -37,7 +37,6 @@ under one lock.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import os
 import sys
@@ -348,11 +347,6 @@ def spin_while(executor: Any, spinning: threading.Event, failed: list[BaseExcept
         failed.append(exc)
 
 
-def writer_lock(node: Recorder | None) -> Any:
-    """The bag's lock (the node's, shared by both sides), or a no-op before a node exists."""
-    return node.shared.lock if node is not None else contextlib.nullcontext()
-
-
 def record(args: argparse.Namespace) -> int:
     params = load_params_json(args.params_json)
     path = resolve_output(args.output)
@@ -369,8 +363,8 @@ def record(args: argparse.Namespace) -> int:
     spinning = threading.Event()
     failed: list[BaseException] = []
     inputs_thread = None
+    shared = Shared(writer)
     try:
-        shared = Shared(writer)
         node = Recorder(writer, args.topics, args.lockstep, args.consumer, wait_for=args.wait_for,
                         shared=shared)
         inputs = Recorder(writer, args.topics, False, args.consumer, vehicle_side=False,
@@ -399,7 +393,7 @@ def record(args: argparse.Namespace) -> int:
         if inputs_thread is not None:
             inputs_thread.join(timeout=5.0)
         received = {k: v["received"] for k, v in (node.summary() if node else {}).items()}
-        with writer_lock(node):
+        with shared.lock:  # a second thread that outlived its join must not write meanwhile
             writer.close(received=received, custom={"record_summary": json.dumps(
                 node.summary() if node else {}, sort_keys=True)})
         for n in (inputs, node):
