@@ -19,7 +19,8 @@ Each round runs, one after the other on the same minutes of this machine:
 
 The measure is the ratio of missed deadlines (a step published more than 1 ms after its
 deadline): the vehicle's share of late steps over the floor's. A floor without a miss counts as
-one (the ratio is then a lower bound). Rounds are repeated (``--rounds``, default 3) and the
+one (the ratio is then a lower bound, printed "≥"); with no miss on either side there is no
+ratio ("0 : 0") and the round is left out of the median, counted. Rounds are repeated (``--rounds``, default 3) and the
 median ratio is quoted with every round's counts: one run of a noisy shared VM says little.
 The rounds pooled (late steps summed) are quoted as well: the host's stalls come in bursts, and
 a burst in one round is outvoted by the median but not by the pooled ratio.
@@ -55,6 +56,27 @@ def ratio(vehicle: dict, floor_summary: dict) -> float:
     """The vehicle's share of late steps over the floor's (the floor's: at least one miss)."""
     late, n, _ = missed_share(vehicle)
     return (late / n) / missed_share(floor_summary)[2] if n else float("nan")
+
+
+def ratio_text(vehicle: dict, floor_summary: dict) -> str:
+    """:func:`ratio` as the tables print it. No miss on either side: no ratio, "0 : 0" (0.00×
+    would read as a result; a floor without a miss says nothing of the vehicle's share). A floor
+    without a miss and a vehicle with some: "≥" (the floor counted as one miss)."""
+    late, floor_late = int(vehicle["missed"]), int(floor_summary["missed"])
+    if late == 0 and floor_late == 0:
+        return "0 : 0"
+    return ("≥ " if floor_late == 0 else "") + f"{ratio(vehicle, floor_summary):.2f}×"
+
+
+def median_text(pairs: list[tuple[dict, dict | None]]) -> str:
+    """The median of :func:`ratio` over the rounds (vehicle, floor) with a miss on either side;
+    the rounds with none on either side say nothing of the ratio and are left out, and counted."""
+    got = [ratio(v, f) for v, f in pairs if f is not None and (int(v["missed"]) or int(f["missed"]))]
+    empty = sum(f is not None and not (int(v["missed"]) or int(f["missed"])) for v, f in pairs)
+    if not got:
+        return f"— (no miss on either side in {empty} of {len(pairs)} rounds)"
+    note = f", {empty} of {len(pairs)} rounds with no miss on either side left out" if empty else ""
+    return f"{statistics.median(got):.2f}×{note}"
 
 
 def pooled(summaries: list[dict | None]) -> dict:
@@ -138,17 +160,18 @@ def beside_lines(rows: list[dict]) -> list[str]:
              "| round | C loop late (same minutes) | vehicle late | ratio | vehicle's misses shared "
              "| vehicle's own (of them woken > 1 ms late) | C loop's own | by chance |",
              "|---|---|---|---|---|---|---|---|"]
-    matched, ratios = [], []
+    matched = []
     for k, r in enumerate(rows, 1):
         m = same_minutes(r["A_beside"], r["A_beside_floor"])
         matched.append(m)
-        ratios.append(ratio(r["A_beside"], m["floor"]))
-        lines.append(f"| {k} | {cell(m['floor'])} | {cell(r['A_beside'])} | {ratios[-1]:.2f}× | {m['shared']} "
+        lines.append(f"| {k} | {cell(m['floor'])} | {cell(r['A_beside'])} "
+                     f"| {ratio_text(r['A_beside'], m['floor'])} | {m['shared']} "
                      f"| {m['own']} ({m['own_woke_late']}) | {m['floor_own']}"
                      + (" (the first 1000 misses matched)" if m["truncated"] else "") + f" | {m['by_chance']} |")
     pool, floor_pool = pooled([r["A_beside"] for r in rows]), pooled([m["floor"] for m in matched])
-    lines += ["", f"Beside the C pacer, median ratio {statistics.median(ratios):.2f}× (goal ≤ 1.0×); pooled "
-              f"{cell(pool)} against the C loop's {cell(floor_pool)} ({ratio(pool, floor_pool):.2f}×); of "
+    median = median_text([(r["A_beside"], m["floor"]) for r, m in zip(rows, matched)])
+    lines += ["", f"Beside the C pacer, median ratio {median} (goal ≤ 1.0×); pooled "
+              f"{cell(pool)} against the C loop's {cell(floor_pool)} ({ratio_text(pool, floor_pool)}); of "
               f"the vehicle's misses {sum(m['shared'] for m in matched)} shared with the C loop, "
               f"{sum(m['own'] for m in matched)} its own ({sum(m['own_woke_late'] for m in matched)} of them "
               f"woken > 1 ms late); the C loop's own {sum(m['floor_own'] for m in matched)}; by chance "
@@ -199,7 +222,8 @@ def main() -> int:
     lines = ["## Realtime against the C floor, side by side (bench/bench_realtime_floor.py)", "",
              f"{a.rounds} rounds; each run {a.duration_s:g} s (ride scenario, 1 kHz, recording on). Late: "
              "published more than 1 ms after the deadline. Ratio: the vehicle's share of late steps "
-             "over the floor's (a floor without a miss counts as one: the ratio is then a lower bound). "
+             "over the floor's (a floor without a miss counts as one: the ratio is then a lower bound, "
+             "marked ≥; no miss on either side: 0 : 0, no ratio, and the round is left out of the median). "
              "Set-up A's floor: the C pacer alone, SCHED_FIFO 10, sleep + spin, and (loaded) while a graph "
              "(recording, with the latency probe) runs; set-up B's: the C pacer "
              "busy-waiting alone on the last CPU while a graph (recording, with the latency probe) runs "
@@ -209,33 +233,28 @@ def main() -> int:
              "| A ratio (to loaded) | B: C floor alone | B: C floor loaded | B: vehicle late "
              "| B ratio (to loaded) | B ratio (to alone) |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
-    ratios = {"A": [], "A_loaded": [], "B": [], "B_alone": []}
     for k, r in enumerate(rows, 1):
-        ra = ratio(r["A"], r["A_floor"])
-        ra_loaded = ratio(r["A"], r["A_loaded"])
-        ratios["A_loaded"].append(ra_loaded)
-        rb = ratio(r["B"], r["B_loaded"]) if r["B_loaded"] is not None else float("nan")
-        rb_alone = ratio(r["B"], r["B_floor"])
-        ratios["A"].append(ra)
-        ratios["B"].append(rb)
-        ratios["B_alone"].append(rb_alone)
         loaded = cell(r["B_loaded"]) if r["B_loaded"] is not None else "n/a (one CPU)"
-        lines.append(f"| {k} | {cell(r['A_floor'])} | {cell(r['A_loaded'])} | {cell(r['A'])} | {ra:.2f}× "
-                     f"| {ra_loaded:.2f}× | {cell(r['B_floor'])} "
-                     f"| {loaded} | {cell(r['B'])} | {rb:.2f}× | {rb_alone:.2f}× |")
+        rb = ratio_text(r["B"], r["B_loaded"]) if r["B_loaded"] is not None else "n/a"
+        lines.append(f"| {k} | {cell(r['A_floor'])} | {cell(r['A_loaded'])} | {cell(r['A'])} "
+                     f"| {ratio_text(r['A'], r['A_floor'])} | {ratio_text(r['A'], r['A_loaded'])} "
+                     f"| {cell(r['B_floor'])} | {loaded} | {cell(r['B'])} | {rb} "
+                     f"| {ratio_text(r['B'], r['B_floor'])} |")
     if warmup is not None:
         lines += ["", f"Warm-up (not counted): a {a.warmup_s:g} s set-up B run first, {cell(warmup)} late."]
-    lines += ["", f"Median ratio: set-up A {statistics.median(ratios['A']):.2f}× the C floor's misses (goal ≤ 1.0×), "
-              f"{statistics.median(ratios['A_loaded']):.2f}× the loaded C floor's; "
-              f"set-up B {statistics.median(ratios['B']):.2f}× the loaded C floor's (goal ≤ 2×), "
-              f"{statistics.median(ratios['B_alone']):.2f}× the C floor's alone."]
+    def median(vehicle: str, floor_key: str) -> str:
+        return median_text([(r[vehicle], r[floor_key]) for r in rows])
+    lines += ["", f"Median ratio: set-up A {median('A', 'A_floor')} the C floor's misses (goal ≤ 1.0×), "
+              f"{median('A', 'A_loaded')} the loaded C floor's; "
+              f"set-up B {median('B', 'B_loaded')} the loaded C floor's (goal ≤ 2×), "
+              f"{median('B', 'B_floor')} the C floor's alone."]
     pool = {key: pooled([r[key] for r in rows]) for key in ("A", "A_floor", "A_loaded", "B", "B_floor", "B_loaded")}
     lines += ["", f"Pooled over the rounds (late steps summed; one host stall weighs in full): set-up A "
               f"{cell(pool['A'])} against the C floor's {cell(pool['A_floor'])} alone "
-              f"({ratio(pool['A'], pool['A_floor']):.2f}×) and {cell(pool['A_loaded'])} loaded "
-              f"({ratio(pool['A'], pool['A_loaded']):.2f}×); set-up B {cell(pool['B'])} against the "
-              f"loaded C floor's {cell(pool['B_loaded'])} ({ratio(pool['B'], pool['B_loaded']):.2f}×) "
-              f"and {cell(pool['B_floor'])} alone ({ratio(pool['B'], pool['B_floor']):.2f}×)."]
+              f"({ratio_text(pool['A'], pool['A_floor'])}) and {cell(pool['A_loaded'])} loaded "
+              f"({ratio_text(pool['A'], pool['A_loaded'])}); set-up B {cell(pool['B'])} against the "
+              f"loaded C floor's {cell(pool['B_loaded'])} ({ratio_text(pool['B'], pool['B_loaded'])}) "
+              f"and {cell(pool['B_floor'])} alone ({ratio_text(pool['B'], pool['B_floor'])})."]
     lines += [""] + beside_lines(rows)
     print("\n".join(lines))
     return 0

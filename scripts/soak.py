@@ -44,7 +44,7 @@ from pitch_sim_pkg.nodes.qos import stream_qos
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
 from bench_graph import CBeside, floor  # noqa: E402 - bench/: the benchmarks' floor and ratio
-from bench_realtime_floor import BURST_NS, pooled, ratio, same_minutes  # noqa: E402
+from bench_realtime_floor import BURST_NS, pooled, ratio, ratio_text, same_minutes  # noqa: E402
 
 BEGIN, END = SOAK_BEGIN, SOAK_END
 
@@ -308,7 +308,7 @@ def floor_rows(r: dict, vt: dict) -> list[tuple[str, str]]:
     return [(f"the C floor's misses ({r['floor_min']:g} min, half before and half after, set-up "
              "A's scheduling)", f"{late} of {n} ({fmt(100.0 * (n - late) / n if n else math.nan, 3)} % within)"),
             ("ratio to the floor (the soak's share of late steps over the floor's)",
-             f"{fmt(share, 2)}×" + (" (a floor without a miss counts as one: a lower bound)" if late == 0 else ""))]
+             f"{fmt(share, 2)}×" if math.isnan(share) else ratio_text(vt, pooled(floors)))]
 
 
 def beside_rows(r: dict, vt: dict) -> list[tuple[str, str]]:
@@ -320,8 +320,7 @@ def beside_rows(r: dict, vt: dict) -> list[tuple[str, str]]:
     late, n = m["floor"]["missed"], m["floor"]["published"]
     return [("the C pacer beside the graph, the same minutes (set-up A's scheduling, all along)",
              f"{late} of {n} late ({fmt(100.0 * (n - late) / n if n else math.nan, 3)} % within)"),
-            ("ratio to the C pacer beside it", f"{fmt(ratio(vt, m['floor']), 2)}×"
-             + (" (a C loop without a miss counts as one: a lower bound)" if late == 0 else "")),
+            ("ratio to the C pacer beside it", ratio_text(vt, m["floor"])),
             (f"misses matched (within {BURST_NS / 1e6:g} ms of one of the other's: the same burst)",
              f"{m['shared']} of the vehicle's shared with the C loop, {m['own']} its own ({m['own_woke_late']} "
              f"of them woken > 1 ms late); the C loop's "

@@ -13,7 +13,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
 
-from bench_realtime_floor import ratio, same_minutes  # noqa: E402 - bench/ is not a package
+from bench_realtime_floor import median_text, ratio, ratio_text, same_minutes  # noqa: E402 - bench/ is not a package
 from pacing_floor import c_binary  # noqa: E402
 
 MS = 1_000_000
@@ -102,3 +102,23 @@ def test_the_c_pacer_stops_on_sigint_and_prints_its_misses_on_the_monotonic_cloc
     assert len(s["misses_ns"]) == min(s["missed"], 1000)
     for deadline, woke, seen in s["misses_ns"]:
         assert seen - deadline > MS and (woke == -1 or woke >= deadline - 200_000)
+
+
+def _late(missed: int, steps: int = 60_000) -> dict:
+    return {"missed": missed, "published": steps}
+
+
+def test_no_miss_on_either_side_is_no_ratio_and_a_floor_without_one_a_lower_bound():
+    assert ratio_text(_late(0), _late(0)) == "0 : 0"  # not 0.00x: it says nothing of the ratio
+    assert ratio_text(_late(0), _late(3)) == "0.00×"
+    assert ratio_text(_late(2), _late(0)) == "≥ 2.00×"  # the floor counted as one miss
+    assert ratio_text(_late(6), _late(4)) == "1.50×"
+
+
+def test_the_median_leaves_out_the_rounds_with_no_miss_and_says_how_many():
+    rounds = [(_late(0), _late(0)), (_late(6), _late(4)), (_late(1), _late(1)), (_late(3), _late(1))]
+    assert median_text(rounds) == "1.50×, 1 of 4 rounds with no miss on either side left out"
+    assert median_text(rounds[1:]) == "1.50×"
+    assert median_text([(_late(0), _late(0))] * 3) == "— (no miss on either side in 3 of 3 rounds)"
+    # set-up B on one CPU has no loaded floor: that round is neither a ratio nor "no miss"
+    assert median_text([(_late(2), None), (_late(2), _late(1))]) == "2.00×"
