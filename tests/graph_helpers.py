@@ -171,6 +171,26 @@ class InProcessNode:
                 raise TimeoutError(f"timed out after {timeout_s} s waiting for {what}")
             time.sleep(0.02)
 
+    def split_readers(self, prefix: str, timeout_s: float = 30.0) -> tuple:
+        """For a process that splits its subscriptions over two DDS participants
+        (nodes/participants.py), with this node publishing /sprung/pitch and /brake/command: the
+        subscription infos of the nodes named ``prefix...`` on each, once both exist; asserts
+        that they are two participants (GUID prefixes: an endpoint GID's first 12 bytes)."""
+        from pitch_msgs_pkg.msg import BrakeCommand, SprungPitch
+
+        self.node.create_publisher(SprungPitch, "/sprung/pitch", 10)
+        self.node.create_publisher(BrakeCommand, "/brake/command", 10)
+
+        def readers(topic: str) -> list:
+            return [i for i in self.node.get_subscriptions_info_by_topic(topic)
+                    if i.node_name.startswith(prefix)]
+
+        self.wait_until(lambda: readers("/sprung/pitch") and readers("/brake/command"), timeout_s,
+                        f"{prefix}'s subscriptions on /sprung/pitch and /brake/command")
+        (pitch,), (brake,) = readers("/sprung/pitch"), readers("/brake/command")
+        assert bytes(pitch.endpoint_gid[:12]) != bytes(brake.endpoint_gid[:12])
+        return pitch, brake
+
     def call(self, srv_type, name: str, request, timeout_s: float = 10.0):
         """Call a service (waiting for it, bounded) and return the response."""
         client = self.node.create_client(srv_type, name)

@@ -38,6 +38,17 @@ def _start_foxglove(ros_env, *params):
     return proc, port
 
 
+def test_vehicle_topics_reach_a_participant_of_their_own(ros_env):
+    """As pitch-record (nodes/participants.py): the vehicle's topics are subscribed by node
+    pitch_foxglove, the others by pitch_foxglove_inputs, a DDS participant of its own."""
+    with InProcessNode("foxglove_split_probe") as probe:
+        fox, _ = _start_foxglove(ros_env)
+        with fox:
+            pitch, brake = probe.split_readers("pitch_foxglove")
+            assert (pitch.node_name, brake.node_name) == ("pitch_foxglove", "pitch_foxglove_inputs")
+            assert fox.stop() == 0, fox.output
+
+
 def _json_until(ws, op: str, timeout_s: float) -> dict:
     deadline = time.monotonic() + timeout_s
     while True:

@@ -112,29 +112,19 @@ def test_1khz_on_every_topic_published_equals_recorded(ros_env, tmp_path):
     assert states.rows == 10_000
 
 
-def test_vehicle_topics_reach_a_participant_of_their_own(ros_env, ros_domain, tmp_path):
+@pytest.mark.parametrize("remap, names", [
+    ([], ("recorder", "recorder_inputs")),
+    (["--ros-args", "-r", "__node:=rec2"], ("rec2", "rec2_inputs"))])
+def test_vehicle_topics_reach_a_participant_of_their_own(ros_env, tmp_path, remap, names):
     """Only the vehicle's writers push into the shared-memory port the recorder's vehicle side
-    listens on (recorder_node's docstring): a vehicle topic is subscribed by node ``recorder``,
-    any other by ``recorder_inputs``, and the two are different DDS participants (GUID
-    prefixes, the first 12 bytes of an endpoint's GID)."""
-    from pitch_msgs_pkg.msg import BrakeCommand, SprungPitch
-
+    listens on (nodes/participants.py): a vehicle topic is subscribed by node ``recorder``, any
+    other by ``recorder_inputs`` (a node-name remap renames both, apart), two participants."""
     with InProcessNode("recorder_split_probe") as probe:
-        probe.node.create_publisher(SprungPitch, "/sprung/pitch", 10)
-        probe.node.create_publisher(BrakeCommand, "/brake/command", 10)
-        with RosProcess(["pitch-record", "-o", str(tmp_path / "split")], env=ros_env,
+        with RosProcess(["pitch-record", "-o", str(tmp_path / "split"), *remap], env=ros_env,
                         stop_timeout_s=20) as rec:
             rec.wait_for(r"pitch-record: bag ", 20)
-
-            def readers(topic: str) -> list:
-                return [i for i in probe.node.get_subscriptions_info_by_topic(topic)
-                        if i.node_name.startswith("recorder")]
-
-            probe.wait_until(lambda: readers("/sprung/pitch") and readers("/brake/command"), 30,
-                             "the recorder's subscriptions on /sprung/pitch and /brake/command")
-            (pitch,), (brake,) = readers("/sprung/pitch"), readers("/brake/command")
-            assert (pitch.node_name, brake.node_name) == ("recorder", "recorder_inputs")
-            assert bytes(pitch.endpoint_gid[:12]) != bytes(brake.endpoint_gid[:12])
+            pitch, brake = probe.split_readers(names[0])
+            assert (pitch.node_name, brake.node_name) == names
             assert rec.stop() == 0, rec.output
 
 

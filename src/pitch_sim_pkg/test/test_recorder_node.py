@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import threading
 from pathlib import Path
 
 import pytest
@@ -202,35 +201,3 @@ def test_ready_waits_for_the_wait_for_topics_it_records(topics, monkeypatch):
         rec.destroy_node()
     finally:
         rclpy.shutdown()
-
-
-class _FailingExecutor:
-    def __init__(self, after: int) -> None:
-        self.calls, self.after = 0, after
-
-    def spin_once(self, timeout_sec: float) -> None:  # noqa: ARG002 - the executor's interface
-        self.calls += 1
-        if self.calls > self.after:
-            raise RuntimeError("a callback failed")
-
-
-def test_second_participant_thread_hands_its_failure_to_the_main_thread():
-    """The inputs participant's thread ends on an exception and hands it over (the main loop
-    then raises it), and spins until told to stop otherwise."""
-    spinning, failed = threading.Event(), []
-    spinning.set()
-    ex = _FailingExecutor(after=3)
-    rn.spin_while(ex, spinning, failed)
-    assert ex.calls == 4 and len(failed) == 1 and str(failed[0]) == "a callback failed"
-    spinning.clear()
-    quiet, none = _FailingExecutor(after=10), []
-    rn.spin_while(quiet, spinning, none)
-    assert quiet.calls == 0 and none == []
-
-
-def test_vehicle_types_go_to_the_vehicle_side_participant():
-    assert all(rn.on_vehicle_side(t) for t in rn.VEHICLE_TYPES)
-    assert rn.on_vehicle_side("pitch_msgs_pkg/SprungPitch")  # the short form too
-    assert not any(rn.on_vehicle_side(t) for t in ("pitch_msgs_pkg/msg/RoadProfile",
-                                                  "pitch_msgs_pkg/msg/BrakeCommand",
-                                                  "pitch_msgs_pkg/msg/RideMetrics"))

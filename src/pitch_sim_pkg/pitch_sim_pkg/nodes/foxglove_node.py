@@ -20,6 +20,7 @@ line on stderr, exit 2.
 
 from __future__ import annotations
 
+import sys
 import time
 from typing import Any, Callable
 
@@ -31,6 +32,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from pitch_sim_pkg.bags.schema import BagError, ros2msg_schema
 from pitch_sim_pkg.core.params import ParameterError
 from pitch_sim_pkg.nodes.messages import message_class
+from pitch_sim_pkg.nodes.participants import SideParticipant, on_vehicle_side
 from pitch_sim_pkg.nodes.ros_params import NodeParameters
 from pitch_sim_pkg.nodes.runner import spin_node
 from pitch_sim_pkg.contract.parameters import FOXGLOVE_NODE, foxglove_node_specs
@@ -45,10 +47,67 @@ READER_DEPTH = 2000
 #: Wall-clock period of looking for publishers of the topics not subscribed yet (s).
 DISCOVERY_PERIOD_S = 0.2
 
-class FoxgloveNode(Node):
-    """Forwards the graph's topics, raw, to Foxglove WebSocket clients; see the module docstring."""
+class Forwarder:
+    """On ``node``: subscribes, raw, to each of ``channels``' topics once it has a publisher
+    (with its publishers' durability) and logs every message into the topic's Foxglove channel;
+    a step topic (STEP_TOPICS) at most once per ``min_period_ns()`` of wall time (0: all)."""
 
-    def __init__(self) -> None:
+    def __init__(self, node: Node, channels: dict[str, foxglove.Channel],
+                 min_period_ns: Callable[[], int]) -> None:
+        self.node = node
+        self.channels = channels
+        self.min_period_ns = min_period_ns
+        self.subs: dict[str, Any] = {}
+        node.create_timer(DISCOVERY_PERIOD_S, self.discover)
+        self.discover()
+
+    def discover(self) -> None:
+        """Subscribe to each served topic once it has a publisher, with its publishers' durability."""
+        for topic, channel in self.channels.items():
+            if topic in self.subs:
+                continue
+            infos = self.node.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue
+            durable = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                          for i in infos)
+            qos = QoSProfile(depth=READER_DEPTH, history=HistoryPolicy.KEEP_LAST,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=(DurabilityPolicy.TRANSIENT_LOCAL if durable
+                                         else DurabilityPolicy.VOLATILE))
+            self.subs[topic] = self.node.create_subscription(
+                message_class(GRAPH_TOPICS[topic]), topic,
+                self._forwarder(channel, topic in STEP_TOPICS), qos, raw=True)
+
+    def _forwarder(self, channel: foxglove.Channel, thinned: bool) -> Callable[[bytes], None]:
+        log = channel.log
+        has_sinks = channel.has_sinks
+        min_period_ns = self.min_period_ns
+        last_ns = [-(1 << 62)]
+
+        def forward(data: bytes) -> None:
+            if not has_sinks():  # no client subscribed: nothing to do
+                return
+            if thinned:
+                period = min_period_ns()
+                if period:
+                    now = time.monotonic_ns()
+                    if now - last_ns[0] < period:
+                        return
+                    last_ns[0] = now
+            log(data)
+        return forward
+
+
+class FoxgloveNode(Node):
+    """Forwards the graph's topics, raw, to Foxglove WebSocket clients; see the module docstring.
+
+    The vehicle's topics are taken by this node, every other one by a second node in a DDS
+    participant of its own (``foxglove_node_inputs``, nodes/participants.py), so that only the
+    vehicle pushes into the shared-memory port it delivers to here, as in pitch-record.
+    ``args``: the command line (sys.argv when None), for the second participant's ROS arguments."""
+
+    def __init__(self, args: list[str] | None = None) -> None:
         super().__init__(NODE_NAME)
         try:
             self.prm = NodeParameters(self, foxglove_node_specs(), on_change=self._on_change)
@@ -56,7 +115,7 @@ class FoxgloveNode(Node):
             raise ParameterError(str(exc).partition("Reason: ")[2]) from None
         self.prm.check_all()
         v = self.prm.values
-        self.min_period_ns = 0
+        self.period_ns = 0
         self._on_change(["max_rate_hz"])
         self.context_fg = foxglove.Context()
         self.channels: dict[str, foxglove.Channel] = {}
@@ -75,59 +134,40 @@ class FoxgloveNode(Node):
         except RuntimeError as exc:
             reason = str(exc).removeprefix("FoxgloveError: ")
             raise ParameterError(f"cannot serve on {v['host']}:{v['port']}: {reason}") from None
-        self.subs: dict[str, Any] = {}
-        self.create_timer(DISCOVERY_PERIOD_S, self.discover)
-        self.discover()
+        mine = {t: c for t, c in self.channels.items() if on_vehicle_side(GRAPH_TOPICS[t])}
+        others = {t: c for t, c in self.channels.items() if t not in mine}
+        self.side = SideParticipant(sys.argv if args is None else args, "foxglove-inputs")
+        self.inputs = Node(SideParticipant.node_name(self.get_name()), context=self.side.context)
+        self.forwarders = (Forwarder(self, mine, self.min_period),
+                           Forwarder(self.inputs, others, self.min_period))
+        self.side.start(self.inputs)
+        # The second thread's failure is raised in this node's executor: the node stops as it
+        # would have with one participant.
+        self.create_timer(DISCOVERY_PERIOD_S, self.side.check)
         self.get_logger().info(f"serving {len(self.channels)} topics on "
                                f"ws://{v['host']}:{self.server.port}")
+
+    def min_period(self) -> int:
+        """The step topics' least wall-clock period between two forwarded messages (ns; 0: all)."""
+        return self.period_ns
 
     def _on_change(self, names: list[str]) -> None:
         if "max_rate_hz" in names:
             rate = self.prm.values["max_rate_hz"]
-            self.min_period_ns = int(round(1e9 / rate)) if rate > 0 else 0
-
-    def discover(self) -> None:
-        """Subscribe to each served topic once it has a publisher, with its publishers' durability."""
-        for topic, channel in self.channels.items():
-            if topic in self.subs:
-                continue
-            infos = self.get_publishers_info_by_topic(topic)
-            if not infos:
-                continue
-            durable = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
-                          for i in infos)
-            qos = QoSProfile(depth=READER_DEPTH, history=HistoryPolicy.KEEP_LAST,
-                             reliability=ReliabilityPolicy.RELIABLE,
-                             durability=(DurabilityPolicy.TRANSIENT_LOCAL if durable
-                                         else DurabilityPolicy.VOLATILE))
-            self.subs[topic] = self.create_subscription(
-                message_class(GRAPH_TOPICS[topic]), topic,
-                self._forwarder(channel, topic in STEP_TOPICS), qos, raw=True)
-
-    def _forwarder(self, channel: foxglove.Channel, thinned: bool) -> Callable[[bytes], None]:
-        log = channel.log
-        has_sinks = channel.has_sinks
-        last_ns = [-(1 << 62)]
-
-        def forward(data: bytes) -> None:
-            if not has_sinks():  # no client subscribed: nothing to do
-                return
-            if thinned and self.min_period_ns:
-                now = time.monotonic_ns()
-                if now - last_ns[0] < self.min_period_ns:
-                    return
-                last_ns[0] = now
-            log(data)
-        return forward
+            self.period_ns = int(round(1e9 / rate)) if rate > 0 else 0
 
     def stop(self) -> None:
-        """Stop the WebSocket server (clients see the connection close)."""
+        """Stop the WebSocket server (clients see the connection close) and the second
+        participant."""
         self.server.stop()
+        self.side.stop()
+        self.inputs.destroy_node()
+        self.side.shutdown()
 
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``pitch-foxglove`` and ``foxglove_node``."""
-    spin_node(NODE_NAME, FoxgloveNode, args, on_exit=FoxgloveNode.stop)
+    spin_node(NODE_NAME, lambda: FoxgloveNode(args), args, on_exit=FoxgloveNode.stop)
 
 
 if __name__ == "__main__":

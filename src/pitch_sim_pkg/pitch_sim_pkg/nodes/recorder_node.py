@@ -23,15 +23,9 @@ announce (rclpy's get_publishers_info_by_topic), as rosbag2 records them.
 
 Two DDS participants, each with a thread of its own: node ``recorder`` subscribes to the
 vehicle's topics (contract/topics.py VEHICLE_TYPES) and reports the lockstep progress, node
-``recorder_inputs`` (a second rclpy context) to every other topic. Why: Fast DDS delivers over
-shared memory into one port per receiving participant, and every writer that pushes a sample
-into a port takes that port's lock. With one participant the road, brake and metrics nodes'
-writers shared the recorder's port with the vehicle's, and a realtime vehicle's publication
-waited, 0.5-1 ms, behind the recorder's listener, which was itself waiting on one of those
-processes (scheduler trace of held publications, 2026-12-24, docs/BENCHMARKS.md: 5 of 7, the
-listener's own wait ended by road_profile_node 3 times, by brake_node and metrics_node once
-each). Now only the vehicle pushes into the port it delivers to. Both nodes write the one bag,
-under one lock.
+``recorder_inputs`` (a second rclpy context, nodes/participants.py; with ``-r __node:=NAME``,
+``NAME_inputs``) to every other topic, so that only the vehicle pushes into the port it
+delivers to (why: nodes/participants.py). Both nodes write the one bag, under one lock.
 """
 
 from __future__ import annotations
@@ -58,6 +52,7 @@ from pitch_sim_pkg.contract.schema import option_type
 from pitch_sim_pkg.contract.topics import PROGRESS_TOPIC, PROGRESS_TYPE, VEHICLE_TOPIC_NAMES, VEHICLE_TYPES
 from pitch_sim_pkg.nodes.flow_client import FlowClient
 from pitch_sim_pkg.nodes.messages import message_class
+from pitch_sim_pkg.nodes.participants import SideParticipant, on_vehicle_side
 from pitch_sim_pkg.nodes.qos import is_durable, profile
 from pitch_sim_pkg.nodes.ros_params import refuse_undeclared
 from pitch_sim_pkg.nodes.runner import (
@@ -164,8 +159,9 @@ def step_reader(msgtype: str) -> Callable[[bytes], int] | None:
     return step_of_stamped_cdr if msgtype in VEHICLE_TYPES else None
 
 
-#: Node name of the recorder's second participant (every topic but the vehicle's).
-INPUTS_NODE = "recorder_inputs"
+#: Node name of the recorder's second participant (every topic but the vehicle's); with
+#: ``-r __node:=NAME``, NAME_inputs.
+INPUTS_NODE = SideParticipant.node_name("recorder")
 
 
 class Shared:
@@ -183,12 +179,6 @@ class Shared:
             self.writer.flush_if_due()
 
 
-def on_vehicle_side(msgtype: str) -> bool:
-    """Whether a topic of ``msgtype`` is taken by the vehicle's participant (node ``recorder``),
-    else by the other one (INPUTS_NODE): see the module docstring."""
-    return bags.normalize_type(msgtype) in VEHICLE_TYPES
-
-
 class Recorder(Node):
     """Subscribes to the graph's topics raw and writes every message into the bag.
 
@@ -196,14 +186,15 @@ class Recorder(Node):
     ``lockstep``: report the progress as ``consumer`` (the last step written on every vehicle
     topic, contract/topics.py VEHICLE_TYPES). ``vehicle_side``: this node takes the vehicle's
     topics (and reports the progress), else every other one; ``shared``: the bag and the
-    per-topic state it shares with the other side (a writer: its own).
+    per-topic state it shares with the other side (a writer: its own); ``name``: the node's
+    (default ``recorder``, or INPUTS_NODE for the other side).
     """
 
     def __init__(self, writer: Any, topics: list[str] | None, lockstep: bool,
                  consumer: str, discovery_period_s: float = 0.1,
                  wait_for: Sequence[str] = (), *, vehicle_side: bool = True,
-                 shared: Shared | None = None, context: Any = None) -> None:
-        super().__init__("recorder" if vehicle_side else INPUTS_NODE, context=context)
+                 shared: Shared | None = None, context: Any = None, name: str | None = None) -> None:
+        super().__init__(name or ("recorder" if vehicle_side else INPUTS_NODE), context=context)
         refuse_undeclared(self)  # `ros2 param set` of a name it lacks: one line
         self.shared = shared if shared is not None else Shared(writer)
         self.writer = self.shared.writer
@@ -336,17 +327,6 @@ def _drain(executor, received: Callable[[], int], idle_s: float = 0.3, limit_s: 
             return
 
 
-def spin_while(executor: Any, spinning: threading.Event, failed: list[BaseException]) -> None:
-    """The second participant's thread: spin until ``spinning`` is cleared. An exception ends
-    it into ``failed``, for the main thread to raise: the recorder stops as it would have with
-    one participant, never records on with the other topics silently gone."""
-    try:
-        while spinning.is_set():
-            executor.spin_once(timeout_sec=0.1)
-    except BaseException as exc:  # noqa: BLE001 - handed to the main thread
-        failed.append(exc)
-
-
 def record(args: argparse.Namespace) -> int:
     params = load_params_json(args.params_json)
     path = resolve_output(args.output)
@@ -356,42 +336,30 @@ def record(args: argparse.Namespace) -> int:
     stop = StopRequest().install()
     use_project_dds_profile()
     rclpy.init(args=args.ros_args, signal_handler_options=SignalHandlerOptions.NO)
-    inputs_context = rclpy.Context()  # the second participant (module docstring)
-    rclpy.init(args=args.ros_args, context=inputs_context,
-               signal_handler_options=SignalHandlerOptions.NO)
+    side = SideParticipant(args.ros_args, "record-inputs")  # the second participant (docstring)
     node = inputs = None
-    spinning = threading.Event()
-    failed: list[BaseException] = []
-    inputs_thread = None
     shared = Shared(writer)
     try:
         node = Recorder(writer, args.topics, args.lockstep, args.consumer, wait_for=args.wait_for,
                         shared=shared)
         inputs = Recorder(writer, args.topics, False, args.consumer, vehicle_side=False,
-                          shared=shared, context=inputs_context)
-        executor, inputs_executor = make_executor(), make_executor(inputs_context)
+                          shared=shared, context=side.context,
+                          name=SideParticipant.node_name(node.get_name()))
+        executor = make_executor()
         executor.add_node(node)
-        inputs_executor.add_node(inputs)
         said = raise_reader_dds_threads()
         print(f"pitch-record: bag {path}" + (f"; {said}" if said else ""), flush=True)
-        spinning.set()
-        inputs_thread = threading.Thread(target=spin_while, args=(inputs_executor, spinning, failed),
-                                         name="record-inputs", daemon=True)
-        inputs_thread.start()
+        side.start(inputs)
         deadline = time.monotonic() + args.duration_s if args.duration_s else None
-        while not stop.requested and not failed and (deadline is None or time.monotonic() < deadline):
+        while not stop.requested and not side.failed and (deadline is None or time.monotonic() < deadline):
             executor.spin_once(timeout_sec=0.1)
-        spinning.clear()
-        inputs_thread.join(timeout=5.0)
-        if failed:
-            raise failed[0]
+        side.stop()  # before the second drain, which spins that executor from this thread
+        side.check()
         _drain(executor, node.received_total)
-        _drain(inputs_executor, node.received_total, idle_s=0.05)
+        _drain(side.executor, node.received_total, idle_s=0.05)
         summary = node.summary()
     finally:
-        spinning.clear()
-        if inputs_thread is not None:
-            inputs_thread.join(timeout=5.0)
+        side.stop()
         received = {k: v["received"] for k, v in (node.summary() if node else {}).items()}
         with shared.lock:  # a second thread that outlived its join must not write meanwhile
             writer.close(received=received, custom={"record_summary": json.dumps(
@@ -399,7 +367,7 @@ def record(args: argparse.Namespace) -> int:
         for n in (inputs, node):
             if n is not None:
                 n.destroy_node()
-        inputs_context.try_shutdown()
+        side.shutdown()
         rclpy.try_shutdown()
     total = sum(v["received"] for v in summary.values())
     detail = ", ".join(f"{k} {v['received']}" + (f" (lost {v['lost']})" if v["lost"] else "")
