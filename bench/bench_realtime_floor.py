@@ -68,15 +68,20 @@ def ratio_text(vehicle: dict, floor_summary: dict) -> str:
     return ("≥ " if floor_late == 0 else "") + f"{ratio(vehicle, floor_summary):.2f}×"
 
 
-def median_text(pairs: list[tuple[dict, dict | None]]) -> str:
+def median_text(pairs: list[tuple[dict, dict | None]], goal: str = "") -> str:
     """The median of :func:`ratio` over the rounds (vehicle, floor) with a miss on either side;
-    the rounds with none on either side say nothing of the ratio and are left out, and counted."""
+    the rounds with none on either side say nothing of the ratio and are left out, and counted.
+    ``goal`` (e.g. "goal ≤ 1.0×") joins that count in one parenthesis."""
     got = [ratio(v, f) for v, f in pairs if f is not None and (int(v["missed"]) or int(f["missed"]))]
     empty = sum(f is not None and not (int(v["missed"]) or int(f["missed"])) for v, f in pairs)
     if not got:
-        return f"— (no miss on either side in {empty} of {len(pairs)} rounds)"
-    note = f", {empty} of {len(pairs)} rounds with no miss on either side left out" if empty else ""
-    return f"{statistics.median(got):.2f}×{note}"
+        notes = [f"no miss on either side in {empty} of {len(pairs)} rounds", goal]
+        value = "—"
+    else:
+        notes = [goal, f"{empty} of {len(pairs)} rounds with no miss on either side left out" if empty else ""]
+        value = f"{statistics.median(got):.2f}×"
+    notes = [n for n in notes if n]
+    return value + (f" ({'; '.join(notes)})" if notes else "")
 
 
 def pooled(summaries: list[dict | None]) -> dict:
@@ -169,8 +174,8 @@ def beside_lines(rows: list[dict]) -> list[str]:
                      f"| {m['own']} ({m['own_woke_late']}) | {m['floor_own']}"
                      + (" (the first 1000 misses matched)" if m["truncated"] else "") + f" | {m['by_chance']} |")
     pool, floor_pool = pooled([r["A_beside"] for r in rows]), pooled([m["floor"] for m in matched])
-    median = median_text([(r["A_beside"], m["floor"]) for r, m in zip(rows, matched)])
-    lines += ["", f"Beside the C pacer, median ratio {median} (goal ≤ 1.0×); pooled "
+    median = median_text([(r["A_beside"], m["floor"]) for r, m in zip(rows, matched)], "goal ≤ 1.0×")
+    lines += ["", f"Beside the C pacer, median ratio {median}; pooled "
               f"{cell(pool)} against the C loop's {cell(floor_pool)} ({ratio_text(pool, floor_pool)}); of "
               f"the vehicle's misses {sum(m['shared'] for m in matched)} shared with the C loop, "
               f"{sum(m['own'] for m in matched)} its own ({sum(m['own_woke_late'] for m in matched)} of them "
@@ -242,12 +247,12 @@ def main() -> int:
                      f"| {ratio_text(r['B'], r['B_floor'])} |")
     if warmup is not None:
         lines += ["", f"Warm-up (not counted): a {a.warmup_s:g} s set-up B run first, {cell(warmup)} late."]
-    def median(vehicle: str, floor_key: str) -> str:
-        return median_text([(r[vehicle], r[floor_key]) for r in rows])
-    lines += ["", f"Median ratio: set-up A {median('A', 'A_floor')} the C floor's misses (goal ≤ 1.0×), "
-              f"{median('A', 'A_loaded')} the loaded C floor's; "
-              f"set-up B {median('B', 'B_loaded')} the loaded C floor's (goal ≤ 2×), "
-              f"{median('B', 'B_floor')} the C floor's alone."]
+    def median(vehicle: str, floor_key: str, goal: str = "") -> str:
+        return median_text([(r[vehicle], r[floor_key]) for r in rows], goal)
+    lines += ["", f"Median ratio: set-up A to the C floor's misses {median('A', 'A_floor', 'goal ≤ 1.0×')}, "
+              f"to the loaded C floor's {median('A', 'A_loaded')}; "
+              f"set-up B to the loaded C floor's {median('B', 'B_loaded', 'goal ≤ 2×')}, "
+              f"to the C floor's alone {median('B', 'B_floor')}."]
     pool = {key: pooled([r[key] for r in rows]) for key in ("A", "A_floor", "A_loaded", "B", "B_floor", "B_loaded")}
     lines += ["", f"Pooled over the rounds (late steps summed; one host stall weighs in full): set-up A "
               f"{cell(pool['A'])} against the C floor's {cell(pool['A_floor'])} alone "

@@ -117,8 +117,11 @@ def test_no_miss_on_either_side_is_no_ratio_and_a_floor_without_one_a_lower_boun
 
 def test_the_median_leaves_out_the_rounds_with_no_miss_and_says_how_many():
     rounds = [(_late(0), _late(0)), (_late(6), _late(4)), (_late(1), _late(1)), (_late(3), _late(1))]
-    assert median_text(rounds) == "1.50×, 1 of 4 rounds with no miss on either side left out"
+    assert median_text(rounds) == "1.50× (1 of 4 rounds with no miss on either side left out)"
+    assert median_text(rounds, "goal ≤ 2×") == ("1.50× (goal ≤ 2×; 1 of 4 rounds with no miss on "
+                                                "either side left out)")
     assert median_text(rounds[1:]) == "1.50×"
+    assert median_text(rounds[1:], "goal ≤ 2×") == "1.50× (goal ≤ 2×)"
     assert median_text([(_late(0), _late(0))] * 3) == "— (no miss on either side in 3 of 3 rounds)"
     # set-up B on one CPU has no loaded floor: that round is neither a ratio nor "no miss"
     assert median_text([(_late(2), None), (_late(2), _late(1))]) == "2.00×"
