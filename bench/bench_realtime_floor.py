@@ -20,8 +20,9 @@ Each round runs, one after the other on the same minutes of this machine:
 The measure is the ratio of missed deadlines (a step published more than 1 ms after its
 deadline): the vehicle's share of late steps over the floor's. A floor without a miss counts as
 one (the ratio is then a lower bound, printed "≥"); with no miss on either side there is no
-ratio ("0 : 0") and the round is left out of the median, counted. Rounds are repeated (``--rounds``, default 3) and the
-median ratio is quoted with every round's counts: one run of a noisy shared VM says little.
+ratio ("0 : 0") and the round is left out of the median, counted. Rounds are repeated
+(``--rounds``, default 3) and the median ratio is quoted with every round's counts: one run of
+a noisy shared VM says little.
 The rounds pooled (late steps summed) are quoted as well: the host's stalls come in bursts, and
 a burst in one round is outvoted by the median but not by the pooled ratio.
 

@@ -52,6 +52,9 @@ class _FailingExecutor:
     def __init__(self, after: int) -> None:
         self.calls, self.after = 0, after
 
+    def add_node(self, node: object) -> None:  # the executor's interface
+        pass
+
     def spin_once(self, timeout_sec: float) -> None:  # noqa: ARG002 - the executor's interface
         self.calls += 1
         if self.calls > self.after:
@@ -76,10 +79,7 @@ def test_check_raises_what_the_side_thread_failed_on():
     side = pp.SideParticipant([], "side-test")
     try:
         side.executor = _FailingExecutor(after=2)  # its thread's spin_once raises on the 3rd call
-        side.spinning.set()
-        side.thread = threading.Thread(target=pp.spin_while,
-                                       args=(side.executor, side.spinning, side.failed))
-        side.thread.start()
+        side.start(object())
         side.thread.join(timeout=5.0)
         with pytest.raises(RuntimeError, match="a callback failed"):
             side.check()

@@ -47,6 +47,7 @@ READER_DEPTH = 2000
 #: Wall-clock period of looking for publishers of the topics not subscribed yet (s).
 DISCOVERY_PERIOD_S = 0.2
 
+
 class Forwarder:
     """On ``node``: subscribes, raw, to each of ``channels``' topics once it has a publisher
     (with its publishers' durability) and logs every message into the topic's Foxglove channel;
@@ -103,7 +104,7 @@ class FoxgloveNode(Node):
     """Forwards the graph's topics, raw, to Foxglove WebSocket clients; see the module docstring.
 
     The vehicle's topics are taken by this node, every other one by a second node in a DDS
-    participant of its own (``foxglove_node_inputs``, nodes/participants.py), so that only the
+    participant of its own (``pitch_foxglove_inputs``, nodes/participants.py), so that only the
     vehicle pushes into the shared-memory port it delivers to here, as in pitch-record.
     ``args``: the command line (sys.argv when None), for the second participant's ROS arguments."""
 
