@@ -116,7 +116,9 @@ def same_minutes(vehicle: dict, c_loop: dict, period_ns: int = 1_000_000, burst_
     :func:`ratio`); the vehicle's misses within ``burst_ns`` of one of the C loop's (``shared``:
     the same burst, the host or the kernel held both loops), its others (``own``;
     ``own_woke_late``: of those, woken up more than a period after the deadline); the C loop's
-    misses with no vehicle miss in their burst (``floor_own``); ``by_chance``: how many of the
+    misses with no vehicle miss in their burst (``floor_own``); the sleeps of each that returned
+    more than a period late (``slept_late``: the vehicle's ``slept_late``, None in a summary
+    without it; ``floor_slept_late``: the C loop's in the window); ``by_chance``: how many of the
     vehicle's misses would be shared with the C loop's moved by CONTROL_SHIFT_NS round the
     window (coincidences of unrelated misses); and whether either side kept fewer misses than
     it counted (``truncated``: the matching then covers the first ones only).
@@ -138,9 +140,25 @@ def same_minutes(vehicle: dict, c_loop: dict, period_ns: int = 1_000_000, burst_
             # late; the others woke on time and were held after (its own work, a lock, the GIL)
             "own_woke_late": sum(w >= 0 and w - d > period_ns for d, w, _ in own),
             "floor_own": sum(not within(t, v_times, burst_ns) for t in c_times),
+            # sleeps that returned more than a period late, timed alike in both loops (the
+            # C loop's "woken up" is the vehicle's "slept"): how often the OS or the host held
+            # each, a stall counted once (the catch-up steps after it do not sleep)
+            "slept_late": vehicle.get("slept_late"),
+            "floor_slept_late": sum(start <= d <= end and w >= 0 and w - d > period_ns
+                                    for d, w, _ in c_loop["misses_ns"]),
             "by_chance": sum(within(t, moved, burst_ns) for t in v_times),
             "truncated": (len(v_times) < int(vehicle["missed"])
                           or len(c_loop["misses_ns"]) < int(c_loop["missed"]))}
+
+
+def slept_late_text(matched: list[dict]) -> str:
+    """The sentence comparing both loops' late sleeps (``same_minutes`` of each round), "" when
+    the vehicle's summaries do not count them."""
+    if any(m["slept_late"] is None for m in matched):
+        return ""
+    return (f"Sleeps that returned > 1 ms late (the OS or the host; timed alike in both loops, a "
+            f"stall once): the vehicle's {sum(m['slept_late'] for m in matched)}, the C loop's "
+            f"{sum(m['floor_slept_late'] for m in matched)}.")
 
 
 def dump(path: str | None, rows: list[dict]) -> None:
@@ -181,7 +199,7 @@ def beside_lines(rows: list[dict]) -> list[str]:
               f"the vehicle's misses {sum(m['shared'] for m in matched)} shared with the C loop, "
               f"{sum(m['own'] for m in matched)} its own ({sum(m['own_woke_late'] for m in matched)} of them "
               f"woken > 1 ms late); the C loop's own {sum(m['floor_own'] for m in matched)}; by chance "
-              f"{sum(m['by_chance'] for m in matched)}."]
+              f"{sum(m['by_chance'] for m in matched)}. {slept_late_text(matched)}"]
     return lines
 
 

@@ -88,7 +88,7 @@ def main() -> int:
     for k in range(1, n + 1):
         deadline = pacer.wait_until(k)
         woke = mono()
-        timing.record(deadline, mono(), woke)
+        timing.record(deadline, mono(), woke, pacer.slept_ns)
     print(json.dumps(dict(timing.summary(), impl="python", mode=a.mode, cpu=cpu)))
     return 0
 

@@ -61,6 +61,21 @@ def test_the_vehicles_own_misses_woken_late_are_told_from_those_held_after_wakin
     assert (m["own"], m["own_woke_late"]) == (2, 1)
 
 
+def test_both_loops_late_sleeps_are_counted_alike():
+    # The C loop's "woken up" is its sleep's return: late (> 1 ms) for its miss at 100 ms, on
+    # time (held in the spin) for the one at 300 ms; a catch-up step (-1) and a late sleep
+    # outside the vehicle's window do not count. The vehicle's count is its summary's own.
+    t0 = 10_000 * MS
+    c = _c_loop(t0 - 1000 * MS, 3000, [(1100, 1101.5), (1101, 1101.6), (1300, 1301.2), (2500, 2501.5)])
+    for m, woke in zip(c["misses_ns"], (1101.3, -1, 1300.1, 2501.3)):
+        m[1] = -1 if woke < 0 else t0 - 1000 * MS + woke * MS
+    v = _vehicle(t0, 1001, [(100, 101.5)])
+    assert same_minutes(v, c)["slept_late"] is None  # a summary from before the count
+    v["slept_late"] = 3
+    m = same_minutes(v, c)
+    assert (m["slept_late"], m["floor_slept_late"]) == (3, 1)
+
+
 def test_misses_further_apart_than_a_burst_are_not_shared():
     v = _vehicle(0, 1000, [(200, 201.5)])
     assert same_minutes(v, _c_loop(0, 1000, [(211, 212.5)]))["shared"] == 0  # 11 ms apart

@@ -20,6 +20,27 @@ def test_deadlines_are_absolute():
     assert p.deadline_ns(50) <= p.wait_until(50)
 
 
+def test_the_pacer_says_when_its_sleep_returned():
+    p = Pacer(period_ns=1_000_000, spin_ns=200_000)
+    p.restart(0)
+    before = time.monotonic_ns()
+    deadline = p.wait_until(5)  # 5 ms ahead: it sleeps until 0.2 ms before, then spins
+    assert before < p.slept_ns <= deadline <= time.monotonic_ns()
+    p.restart(k0=50)
+    p.wait_until(10)  # overdue: no sleep
+    assert p.slept_ns == -1
+
+
+def test_timing_stats_count_late_sleeps_not_catch_up_steps():
+    t = TimingStats(deadline_ns=1_000_000)
+    t.record(10_000_000, 11_300_000, 11_250_000, 11_200_000)  # slept 1.2 ms late: the OS
+    t.record(11_000_000, 11_350_000, 11_300_000, -1)  # the catch-up step after it: no sleep
+    t.record(12_000_000, 13_500_000, 13_400_000, 11_800_000)  # slept on time, lost the spin
+    t.record(13_000_000, 14_000_000, 14_000_000, 14_000_000)  # exactly 1 ms: not late
+    s = t.summary()
+    assert s["slept_late"] == 1 and s["woke_late"] == 2 and s["missed"] == 2
+
+
 def test_timing_stats_quantiles_and_misses():
     t = TimingStats(bin_ns=10_000, deadline_ns=1_000_000)
     for k in range(1000):

@@ -36,6 +36,9 @@ class Pacer:
         # The same instant on the wall clock (CLOCK_REALTIME): another process can turn a
         # step's simulation stamp into its deadline (latency stamp -> receipt).
         self.t0_wall_ns = time.time_ns() - (_monotonic_ns() - self.t0_ns)
+        # When the last wait's sleep returned (-1: it did not sleep, the step was due already):
+        # the instant bench/pacing_floor.c calls "woke", so both loops' late sleeps compare.
+        self.slept_ns = -1
 
     def restart(self, k0: int = 0) -> None:
         """Let step ``k0`` be due now."""
@@ -53,6 +56,9 @@ class Pacer:
         left = deadline - now - self.spin_ns
         if left > 0:
             _sleep(left * 1e-9)
+            self.slept_ns = _monotonic_ns()
+        else:
+            self.slept_ns = -1
         while _monotonic_ns() < deadline:
             pass
         return deadline
@@ -76,6 +82,7 @@ class RealtimePacing:
     def start(self) -> None:
         """Sample 0 is due now (it is published without a wait: no wake-up time)."""
         self.pacer.restart(0)
+        self.pacer.slept_ns = -1
         self._deadline, self._woke = self.pacer.deadline_ns(0), None
 
     def wait(self, step: int) -> None:
@@ -83,7 +90,7 @@ class RealtimePacing:
         self._woke = _monotonic_ns()
 
     def published(self, step: int) -> None:  # noqa: ARG002 - protocol
-        self.timing.record(self._deadline, _monotonic_ns(), self._woke)
+        self.timing.record(self._deadline, _monotonic_ns(), self._woke, self.pacer.slept_ns)
 
     def summary(self) -> dict[str, Any]:
         """TimingStats.summary(), and step 0's deadline on time.monotonic_ns (``t0_monotonic_ns``:
@@ -180,6 +187,12 @@ class TimingStats:
     wake-up lateness alone and the publication's own time (woken up -> published): a miss can be
     put on the OS (woke late) or on the publish, and the publications held for longer than
     ``held_ns`` (a lock, the GIL, a stall) are counted well before they add up to a miss.
+
+    With the instants the sleeps returned, also ``slept_late``: the sleeps that returned more
+    than ``deadline_ns`` after their step's deadline. That is the C floor's ``woke_late``
+    (bench/pacing_floor.c: the same sleep, timed the same way), the OS's or the host's share
+    counted alike in both loops; "woken up" (after the spin, with the GIL) also counts a
+    wait that lost the GIL, and the catch-up steps after a stall, which do not sleep.
     """
 
     def __init__(self, bin_ns: int = 10_000, max_ns: int = 50_000_000, deadline_ns: int = 1_000_000,
@@ -190,6 +203,7 @@ class TimingStats:
         self.publish = _Histogram(bin_ns, n, held_ns)  # woken up -> published
         self.interval = _Histogram(bin_ns, n, 2**62)  # published -> next published
         self.count = 0
+        self.slept_late = 0
         self._last_pub = 0
         # The first max_misses misses as (deadline, woken up, published) on time.monotonic_ns:
         # a scheduler trace on the same clock tells what held each one (bench/trace_sched.py).
@@ -199,7 +213,12 @@ class TimingStats:
         self.holds: list[tuple[int, int, int]] = []
         self._deadline_ns, self._max_misses, self._held_ns = deadline_ns, max_misses, held_ns
 
-    def record(self, deadline_ns: int, published_ns: int, woke_ns: int | None = None) -> None:
+    def record(self, deadline_ns: int, published_ns: int, woke_ns: int | None = None,
+               slept_ns: int = -1) -> None:
+        """One publication: its deadline, when it was published, when its wait ended (None: no
+        wait) and when its sleep returned (-1: no sleep), all ns on one monotonic clock."""
+        if slept_ns >= 0 and slept_ns - deadline_ns > self._deadline_ns:
+            self.slept_late += 1
         if woke_ns is not None:
             self.wake.add(woke_ns - deadline_ns)
             held = published_ns - woke_ns
@@ -217,8 +236,8 @@ class TimingStats:
 
     def summary(self) -> dict[str, Any]:
         """Counts, % within the deadline, lateness, wake-up, publication (woken up -> published;
-        ``publish_held``: how many took longer than ``held_ns``) and publish-interval p50/p99/max
-        (µs), the first misses (``misses_ns``: [deadline, woken up or -1, published], monotonic ns)
+        ``publish_held``: how many took longer than ``held_ns``), the late sleeps (``slept_late``)
+        and publish-interval p50/p99/max (µs), the first misses (``misses_ns``: [deadline, woken up or -1, published], monotonic ns)
         and the first held publications (``holds_ns``, the same)."""
         n, late, wake, iv, pub = self.count, self.late, self.wake, self.interval, self.publish
         return {
@@ -233,6 +252,7 @@ class TimingStats:
             "interval_p99_us": iv.quantile_us(0.99),
             "interval_max_us": iv.max / 1000.0,
             "woke_late": wake.over,
+            "slept_late": self.slept_late,
             "wake_p50_us": wake.quantile_us(0.5),
             "wake_p99_us": wake.quantile_us(0.99),
             "wake_max_us": wake.max / 1000.0,
