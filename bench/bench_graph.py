@@ -280,7 +280,10 @@ def main() -> int:
     row("steps published within 1 ms of their deadline",
         [f"{fmt(rt['vt']['within_deadline_pct'], '.3f')} % ({rt['vt']['missed']} of {rt['vt']['published']} late)"
          for _, _, rt in runs], ">= 99.9 %")
-    row("of those late: woken > 1 ms late (the OS / host)", [str(rt["vt"].get("woke_late")) for _, _, rt in runs])
+    row("of those late: woken > 1 ms late (after the spin: catch-up steps and GIL waits too)",
+        [str(rt["vt"].get("woke_late")) for _, _, rt in runs])
+    row("sleeps that returned > 1 ms late (the OS / host; timed as the C floor times its wake-ups)",
+        [str(rt["vt"].get("slept_late", "–")) for _, _, rt in runs])
     row("wake-up lateness p50 / p99 / max (us)", [trio(rt["vt"], "wake") for _, _, rt in runs])
     row("publish lateness p50 / p99 / max (us)", [trio(rt["vt"], "lateness") for _, _, rt in runs])
     row("publish interval p50 / p99 / max (us)", [trio(rt["vt"], "interval") for _, _, rt in runs], "p99 jitter <= 200 us")

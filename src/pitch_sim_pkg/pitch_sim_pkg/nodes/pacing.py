@@ -42,6 +42,7 @@ class Pacer:
 
     def restart(self, k0: int = 0) -> None:
         """Let step ``k0`` be due now."""
+        self.slept_ns = -1
         now = _monotonic_ns()
         self.t0_ns = now - k0 * self.period_ns
         self.t0_wall_ns = time.time_ns() - (_monotonic_ns() - self.t0_ns)
@@ -82,7 +83,6 @@ class RealtimePacing:
     def start(self) -> None:
         """Sample 0 is due now (it is published without a wait: no wake-up time)."""
         self.pacer.restart(0)
-        self.pacer.slept_ns = -1
         self._deadline, self._woke = self.pacer.deadline_ns(0), None
 
     def wait(self, step: int) -> None:
@@ -236,9 +236,10 @@ class TimingStats:
 
     def summary(self) -> dict[str, Any]:
         """Counts, % within the deadline, lateness, wake-up, publication (woken up -> published;
-        ``publish_held``: how many took longer than ``held_ns``), the late sleeps (``slept_late``)
-        and publish-interval p50/p99/max (µs), the first misses (``misses_ns``: [deadline, woken up or -1, published], monotonic ns)
-        and the first held publications (``holds_ns``, the same)."""
+        ``publish_held``: how many took longer than ``held_ns``), the late sleeps
+        (``slept_late``) and publish-interval p50/p99/max (µs), the first misses (``misses_ns``:
+        [deadline, woken up or -1, published], monotonic ns) and the first held publications
+        (``holds_ns``, the same)."""
         n, late, wake, iv, pub = self.count, self.late, self.wake, self.interval, self.publish
         return {
             "published": n,
