@@ -107,6 +107,16 @@ def within(x: int, sorted_times: list[int], w: int) -> bool:
     return i < len(sorted_times) and sorted_times[i] <= x + w
 
 
+#: What the late-sleep counts are, in both the bench's sentence and the soak's row.
+SLEPT_LATE_LABEL = ("sleeps that returned > 1 ms late (the OS or the host; timed alike in both "
+                    "loops, a stall once)")
+
+
+def woke_late(deadline_ns: int, woke_ns: int, period_ns: int = 1_000_000) -> bool:
+    """Woken up (``woke_ns``; -1: no wait) more than a period after the deadline."""
+    return woke_ns >= 0 and woke_ns - deadline_ns > period_ns
+
+
 def same_minutes(vehicle: dict, c_loop: dict, period_ns: int = 1_000_000, burst_ns: int = BURST_NS) -> dict:
     """The C loop run beside the vehicle, cut to the vehicle's stepping window, and their misses
     matched (both summaries with ``t0_monotonic_ns`` and ``misses_ns``: [deadline, woken up or
@@ -138,13 +148,13 @@ def same_minutes(vehicle: dict, c_loop: dict, period_ns: int = 1_000_000, burst_
             "shared": len(v_times) - len(own), "own": len(own),
             # woken up more than a period after the deadline: the kernel or the host woke it
             # late; the others woke on time and were held after (its own work, a lock, the GIL)
-            "own_woke_late": sum(w >= 0 and w - d > period_ns for d, w, _ in own),
+            "own_woke_late": sum(woke_late(d, w, period_ns) for d, w, _ in own),
             "floor_own": sum(not within(t, v_times, burst_ns) for t in c_times),
             # sleeps that returned more than a period late, timed alike in both loops (the
             # C loop's "woken up" is the vehicle's "slept"): how often the OS or the host held
             # each, a stall counted once (the catch-up steps after it do not sleep)
             "slept_late": vehicle.get("slept_late"),
-            "floor_slept_late": sum(start <= d <= end and w >= 0 and w - d > period_ns
+            "floor_slept_late": sum(start <= d <= end and woke_late(d, w, period_ns)
                                     for d, w, _ in c_loop["misses_ns"]),
             "by_chance": sum(within(t, moved, burst_ns) for t in v_times),
             "truncated": (len(v_times) < int(vehicle["missed"])
@@ -156,8 +166,8 @@ def slept_late_text(matched: list[dict]) -> str:
     the vehicle's summaries do not count them."""
     if any(m["slept_late"] is None for m in matched):
         return ""
-    return (f"Sleeps that returned > 1 ms late (the OS or the host; timed alike in both loops, a "
-            f"stall once): the vehicle's {sum(m['slept_late'] for m in matched)}, the C loop's "
+    return (f"{SLEPT_LATE_LABEL[:1].upper()}{SLEPT_LATE_LABEL[1:]}: the vehicle's "
+            f"{sum(m['slept_late'] for m in matched)}, the C loop's "
             f"{sum(m['floor_slept_late'] for m in matched)}.")
 
 

@@ -44,7 +44,7 @@ from pitch_sim_pkg.nodes.qos import stream_qos
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
 from bench_graph import CBeside, floor  # noqa: E402 - bench/: the benchmarks' floor and ratio
-from bench_realtime_floor import BURST_NS, pooled, ratio, ratio_text, same_minutes  # noqa: E402
+from bench_realtime_floor import BURST_NS, SLEPT_LATE_LABEL, pooled, ratio, ratio_text, same_minutes  # noqa: E402
 
 BEGIN, END = SOAK_BEGIN, SOAK_END
 
@@ -326,8 +326,7 @@ def beside_rows(r: dict, vt: dict) -> list[tuple[str, str]]:
              f"of them woken > 1 ms late); the C loop's "
              f"own {m['floor_own']}; by chance (the C loop's misses moved by seconds) {m['by_chance']}"
              + (" (the first 1000 of each side only)" if m["truncated"] else "")),
-            *([("sleeps that returned > 1 ms late (the OS or the host; timed alike in both loops, "
-                "a stall once)", f"the vehicle's {m['slept_late']}, the C loop's {m['floor_slept_late']}")]
+            *([(SLEPT_LATE_LABEL, f"the vehicle's {m['slept_late']}, the C loop's {m['floor_slept_late']}")]
               if m["slept_late"] is not None else []),
             ("the C loop's misses over time (from its start, a few seconds before the vehicle's)", miss_spread(c))]
 
